@@ -1,0 +1,61 @@
+"""The one place that decides how physics and kernel functions are compiled.
+
+Physics and kernel functions are written in the subset of Python that numba
+compiles (floats and arrays, no objects) and marked with :func:`jitable`.
+They stay plain Python functions: the reference solver path calls them as
+they are.  :func:`compile_graph` makes the fast path: it compiles a function
+and, first, every jitable function it calls, each once, each cached on disk.
+"""
+
+from __future__ import annotations
+
+import types
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+F = TypeVar("F", bound=Callable[..., object])
+
+_JITABLE: set[int] = set()
+_COMPILED: dict[tuple[str, str], Any] = {}
+
+
+def jitable(func: F) -> F:
+    """Mark ``func`` as part of the compiled kernel; it is returned unchanged."""
+    _JITABLE.add(id(func))
+    return func
+
+
+def compile_graph(func: Callable[..., Any], cache_dir: str | None = None) -> Any:
+    """numba-compiled version of ``func`` whose calls go to compiled callees.
+
+    Each jitable function becomes its own numba dispatcher (compiled once per
+    signature and cached), with its global names rebound to the compiled
+    versions of the jitable functions it calls.
+    """
+    import numba
+
+    key = (func.__module__, func.__qualname__)
+    if key in _COMPILED:
+        return _COMPILED[key]
+    namespace = dict(func.__globals__)
+    for name in func.__code__.co_names:
+        callee = func.__globals__.get(name)
+        if callable(callee) and id(callee) in _JITABLE and callee is not func:
+            namespace[name] = compile_graph(callee, cache_dir)
+    clone = types.FunctionType(
+        func.__code__, namespace, func.__name__, func.__defaults__, func.__closure__
+    )
+    clone.__module__ = func.__module__
+    clone.__qualname__ = func.__qualname__
+    clone.__doc__ = func.__doc__
+    previous = numba.config.CACHE_DIR
+    if cache_dir is not None:
+        numba.config.CACHE_DIR = cache_dir
+    try:
+        dispatcher = numba.njit(cache=True, nogil=True)(clone)
+    finally:
+        numba.config.CACHE_DIR = previous
+    # a recursive reference to itself must resolve to the compiled version too
+    namespace[func.__name__] = dispatcher
+    _COMPILED[key] = dispatcher
+    return dispatcher

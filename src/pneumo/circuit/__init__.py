@@ -1,0 +1,1 @@
+"""circuit layer of pneumo."""

@@ -1,0 +1,135 @@
+"""Joins components at named ports, checks the connections, and builds the Network.
+
+Rules a circuit must satisfy (each broken rule is a :class:`CircuitError`):
+
+* every endpoint names a known component and one of its ports (a component with
+  a single port may be named alone);
+* every port is used exactly once, and none is left unconnected;
+* a gas junction holds exactly one gas volume (source, ambient, tank or a
+  cylinder chamber) and the valve ports that open onto it;
+* a rod junction joins one cylinder's rod and one load.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from pneumo.circuit.builder import NetworkBuilder
+from pneumo.circuit.network import Network
+from pneumo.components import Component, PortKind
+from pneumo.components.actuators import Cylinder, Load
+from pneumo.components.base import ScenarioContext
+from pneumo.errors import CircuitError, InputError
+from pneumo.io.scenario import Scenario
+
+
+@dataclass(frozen=True)
+class Assembly:
+    """The network and how its nodes map back to components."""
+
+    network: Network
+    node_of_port: dict[tuple[str, str], int]
+
+
+def _resolve(endpoint: str, components: dict[str, Component], key: str, source: str
+             ) -> tuple[str, str]:
+    name, _, port = endpoint.partition(".")
+    if name not in components:
+        raise CircuitError(key, endpoint,
+                           f"an unknown component '{name}'; components: {', '.join(components)}",
+                           source)
+    comp = components[name]
+    ports = list(comp.ports)
+    if not port:
+        if len(ports) != 1:
+            raise CircuitError(key, endpoint,
+                               f"name a port of '{name}': {', '.join(f'{name}.{p}' for p in ports)}",
+                               source)
+        port = ports[0]
+    if port not in comp.ports:
+        raise CircuitError(key, endpoint,
+                           f"'{name}' ({comp.type_name}) has no port '{port}'; its ports: "
+                           f"{', '.join(ports)}", source)
+    return name, port
+
+
+def assemble(scenario: Scenario) -> Assembly:
+    """Check the connections of ``scenario`` and build its :class:`Network`."""
+    comps = scenario.components
+    src = scenario.source
+    junction_of: dict[tuple[str, str], int] = {}
+    junctions: list[list[tuple[str, str]]] = []
+    for j, connection in enumerate(scenario.connections):
+        key = f"circuit.connections[{j}]"
+        if len(connection) < 2:
+            raise CircuitError(key, connection, "a connection joins at least two ports", src)
+        members = []
+        for endpoint in connection:
+            member = _resolve(endpoint, comps, key, src)
+            if member in junction_of:
+                first = junction_of[member]
+                raise CircuitError(key, endpoint,
+                                   f"port already used in circuit.connections[{first}]; a port "
+                                   "joins one junction (list every port of a junction in one "
+                                   "connection)", src)
+            junction_of[member] = j
+            members.append(member)
+        junctions.append(members)
+    for name, comp in comps.items():
+        for port in comp.ports:
+            if (name, port) not in junction_of:
+                raise CircuitError("circuit.connections", f"{name}.{port}",
+                                   "unconnected port; every port must be joined to a junction",
+                                   src)
+    for j, members in enumerate(junctions):
+        key = f"circuit.connections[{j}]"
+        kinds = [comps[n].ports[p] for n, p in members]
+        text = [f"{n}.{p}" for n, p in members]
+        if PortKind.ROD in kinds:
+            if set(kinds) != {PortKind.ROD}:
+                raise CircuitError(key, text, "a rod joins only a load's rod, not a gas port",
+                                   src)
+            cyls = [n for n, _ in members if isinstance(comps[n], Cylinder)]
+            loads = [n for n, _ in members if isinstance(comps[n], Load)]
+            if len(cyls) != 1 or len(loads) != 1 or len(members) != 2:
+                raise CircuitError(key, text, "a rod junction joins one cylinder.rod and one "
+                                   "load.rod", src)
+            continue
+        volumes = kinds.count(PortKind.GAS_VOLUME)
+        if volumes == 0:
+            raise CircuitError(key, text, "a junction of valve ports needs a gas volume (a "
+                               "source, ambient, tank or cylinder chamber)", src)
+        if volumes > 1:
+            raise CircuitError(key, text, "two gas volumes joined directly; join them through "
+                               "a valve or restriction", src)
+    for name in scenario.schedule:
+        if not hasattr(comps[name], "positions"):
+            raise CircuitError(f"schedule.{name}", None,
+                               f"'{name}' is a {comps[name].type_name}, not a valve", src)
+
+    flow = scenario.flow_reference
+    ctx = ScenarioContext(p_ambient=scenario.ambient.p, T_ambient=scenario.ambient.T,
+                          thermal=scenario.gas.thermal, b_laminar=flow.b_laminar,
+                          t_end=scenario.simulation.t_end)
+    b = NetworkBuilder(R=scenario.gas.R, k=scenario.gas.gamma, rho0=flow.rho0, T0=flow.T0)
+    node_of_junction: dict[int, int] = {}
+    node_of_port: dict[tuple[str, str], int] = {}
+    for name, comp in comps.items():
+        for port, node in comp.build_volumes(b, ctx).items():
+            node_of_junction[junction_of[(name, port)]] = node
+    for (name, port), j in junction_of.items():
+        if j in node_of_junction:
+            node_of_port[(name, port)] = node_of_junction[j]
+    for name, comp in comps.items():
+        local = {port: node_of_port[(name, port)] for port in comp.ports
+                 if comp.ports[port] is not PortKind.ROD}
+        try:
+            comp.build_paths(b, ctx, local, scenario.schedule.get(name))
+        except InputError as exc:
+            raise (exc if exc.source else exc.with_source(src)) from None
+    for members in junctions:
+        cyl = next((comps[n] for n, _ in members if isinstance(comps[n], Cylinder)), None)
+        load = next((comps[n] for n, _ in members if isinstance(comps[n], Load)), None)
+        if isinstance(cyl, Cylinder) and isinstance(load, Load):
+            load.attach(b, cyl)
+    return Assembly(network=b.build(scenario.simulation.t_end), node_of_port=node_of_port)

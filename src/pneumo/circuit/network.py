@@ -1,0 +1,153 @@
+"""The flat numeric description of a circuit that the solvers integrate.
+
+Assembly turns components into these arrays once; the kernel functions read
+them and nothing else.  Column positions are module constants so that the
+compiled kernel sees them as literals.
+
+State vector layout: for every cylinder ``x, v``; for every gas volume ``m, U``;
+then the bookkeeping integrals (nothing depends on them): for every reservoir
+the mass and enthalpy it delivered, for every volume the heat received and the
+work done by the gas, for every cylinder the friction and load work.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+# node kinds
+RESERVOIR = 0
+VOLUME = 1
+CHAMBER = 2
+
+# thermal models of a volume
+ADIABATIC = 0
+ISOTHERMAL = 1
+WALL = 2
+
+# node_i columns
+NI_KIND = 0
+NI_THERMAL = 1
+NI_STATE = 2  # index of m (U follows); -1 for a reservoir
+NI_CYL = 3  # cylinder index of a chamber, -1 otherwise
+NI_AUX = 4  # first bookkeeping index
+NI_COLS = 5
+
+# node_f columns
+NF_P = 0  # reservoir pressure [Pa]
+NF_T = 1  # reservoir temperature, or initial temperature of a volume [K]
+NF_V0 = 2  # fixed volume, or dead volume of a chamber [m^3]
+NF_AREA = 3  # piston area acting on a chamber [m^2]
+NF_SIDE = 4  # +1: V grows with x (cap side); -1: V shrinks with x (rod side)
+NF_HA = 5  # wall heat conductance [W/K]
+NF_TWALL = 6  # wall temperature [K]
+NF_COLS = 7
+
+# edge_i columns
+EI_A = 0
+EI_B = 1
+EI_LAW = 2
+EI_COLS = 3
+
+# edge_f columns
+EF_C = 0
+EF_B = 1
+EF_M = 2
+EF_DPC = 3
+EF_AREA = 4
+EF_BLAM = 5
+EF_COLS = 6
+
+# cyl_i columns
+CI_NODE_A = 0
+CI_NODE_B = 1
+CI_STATE = 2  # index of x (v follows)
+CI_AUX = 3  # friction work, then load work
+CI_COLS = 4
+
+# cyl_f columns
+CF_ACAP = 0
+CF_AANN = 1
+CF_AROD = 2
+CF_STROKE = 3
+CF_MASS = 4
+CF_FC = 5
+CF_FS = 6
+CF_FV = 7
+CF_FEXT = 8
+CF_P0 = 9
+CF_COLS = 10
+
+# gas array
+G_R = 0
+G_K = 1
+G_RHO0 = 2
+G_T0 = 3
+G_COLS = 4
+
+
+@dataclass(frozen=True)
+class Network:
+    """Arrays describing one assembled circuit, plus the names to label its signals.
+
+    Attributes
+    ----------
+    gas : ndarray
+        ``[R, k, rho0, T0]``: gas constant [J/(kg K)], cp/cv [-], reference density
+        [kg/m^3] and temperature [K] of the flow laws.
+    node_i, node_f : ndarray
+        Integer and float columns per node (see the ``NI_*`` and ``NF_*`` constants).
+    edge_i, edge_f : ndarray
+        Integer and float columns per restriction (``EI_*``, ``EF_*``).
+    cyl_i, cyl_f : ndarray
+        Integer and float columns per cylinder (``CI_*``, ``CF_*``).
+    seg_t : ndarray
+        Boundaries of the time segments between which every opening is linear [s].
+    seg_open : ndarray
+        Opening of every restriction at the start and end of every segment,
+        shape ``(segments, edges, 2)`` [-].
+    y0 : ndarray
+        Initial state vector.
+    scale : ndarray
+        Typical magnitude of every state, for tolerances and finite differences.
+    n_dyn : int
+        Number of dynamic states; the rest are bookkeeping integrals.
+    """
+
+    gas: np.ndarray
+    node_i: np.ndarray
+    node_f: np.ndarray
+    edge_i: np.ndarray
+    edge_f: np.ndarray
+    cyl_i: np.ndarray
+    cyl_f: np.ndarray
+    seg_t: np.ndarray
+    seg_open: np.ndarray
+    y0: np.ndarray
+    scale: np.ndarray
+    n_dyn: int
+    node_names: tuple[str, ...] = field(default=())
+    edge_names: tuple[str, ...] = field(default=())
+    cyl_names: tuple[str, ...] = field(default=())
+    state_names: tuple[str, ...] = field(default=())
+    t_end: float = 1.0
+
+    @property
+    def n_state(self) -> int:
+        """Length of the state vector, bookkeeping included."""
+        return int(self.y0.size)
+
+    def kernel_args(self) -> tuple[np.ndarray, ...]:
+        """The arrays in the order every kernel function takes them."""
+        return (
+            self.gas,
+            self.node_i,
+            self.node_f,
+            self.edge_i,
+            self.edge_f,
+            self.cyl_i,
+            self.cyl_f,
+            self.seg_t,
+            self.seg_open,
+        )

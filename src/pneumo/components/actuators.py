@@ -1,0 +1,121 @@
+"""The double-acting cylinder (chambers, piston, inelastic end stops) and the load it moves."""
+
+from __future__ import annotations
+
+from typing import ClassVar, Literal
+
+from pydantic import model_validator
+
+from pneumo.circuit.builder import NetworkBuilder
+from pneumo.components.base import Component, Params, PortKind, ScenarioContext
+from pneumo.components.thermal import ThermalParams, thermal_of
+from pneumo.params.quantities import (
+    Force,
+    ForceOrZero,
+    Length,
+    LengthOrZero,
+    Mass,
+    Pressure,
+    Temperature,
+    Viscous,
+    Volume,
+)
+
+
+class CylinderParams(ThermalParams):
+    """Double-acting cylinder.
+
+    ``bore`` D and ``rod`` d [m], ``stroke`` [m], the dead volume of each chamber
+    at its own end of stroke [m^3], the initial position ``x0`` [m] (0 fully
+    retracted) and the initial chamber pressures [Pa abs] and temperatures [K].
+    """
+
+    type: Literal["cylinder"]
+    bore: Length
+    rod: Length
+    stroke: Length
+    dead_volume_A: Volume
+    dead_volume_B: Volume
+    x0: LengthOrZero = 0.0
+    pA0: Pressure | None = None
+    pB0: Pressure | None = None
+    TA0: Temperature | None = None
+    TB0: Temperature | None = None
+
+    @model_validator(mode="after")
+    def _geometry(self) -> CylinderParams:
+        if self.rod >= self.bore:
+            raise ValueError(
+                f"rod ({self.rod * 1e3:g} mm) must be smaller than bore ({self.bore * 1e3:g} mm)"
+            )
+        if self.x0 > self.stroke:
+            raise ValueError(
+                f"x0 ({self.x0 * 1e3:g} mm) must lie within the stroke "
+                f"(0 to {self.stroke * 1e3:g} mm)"
+            )
+        return self
+
+
+class Cylinder(Component):
+    """Double-acting cylinder; chamber A on the cap side, B on the rod side."""
+
+    type_name = "cylinder"
+    Params = CylinderParams
+    ports: ClassVar[dict[str, PortKind]] = {
+        "A": PortKind.GAS_VOLUME,
+        "B": PortKind.GAS_VOLUME,
+        "rod": PortKind.ROD,
+    }
+    index: int = -1
+
+    def build_volumes(self, b: NetworkBuilder, ctx: ScenarioContext) -> dict[str, int]:
+        p: CylinderParams = self.params  # type: ignore[assignment]
+        self.index = b.add_cylinder(self.name, p.bore, p.rod, p.stroke, p.x0, ctx.p_ambient)
+        nodes = {}
+        for side, V0, p0, T0 in (
+            ("A", p.dead_volume_A, p.pA0, p.TA0),
+            ("B", p.dead_volume_B, p.pB0, p.TB0),
+        ):
+            T = T0 if T0 is not None else ctx.T_ambient
+            code, hA, T_wall = thermal_of(p, ctx, T)
+            nodes[side] = b.add_chamber(
+                f"{self.name}.{side}", self.index, side == "A", V0,
+                p0 if p0 is not None else ctx.p_ambient, T, code, hA, T_wall,
+            )
+        return nodes
+
+
+class LoadParams(Params):
+    """Load on the rod: moving mass (piston and load) [kg], external force [N]
+    (positive against extension), and friction: Coulomb and static [N], viscous
+    [N s/m]."""
+
+    type: Literal["load"]
+    mass: Mass
+    force: Force = 0.0
+    coulomb: ForceOrZero = 0.0
+    static: ForceOrZero | None = None
+    viscous: Viscous = 0.0
+
+    @model_validator(mode="after")
+    def _static_not_below_coulomb(self) -> LoadParams:
+        if self.static is not None and self.static < self.coulomb:
+            raise ValueError(
+                f"static friction ({self.static:g} N) must be at least the Coulomb friction "
+                f"({self.coulomb:g} N)"
+            )
+        return self
+
+
+class Load(Component):
+    """Moving mass, external force and friction acting on a cylinder's rod."""
+
+    type_name = "load"
+    Params = LoadParams
+    ports: ClassVar[dict[str, PortKind]] = {"rod": PortKind.ROD}
+
+    def attach(self, b: NetworkBuilder, cylinder: Cylinder) -> None:
+        """Put this load on ``cylinder``'s rod."""
+        p: LoadParams = self.params  # type: ignore[assignment]
+        static = p.static if p.static is not None else p.coulomb
+        b.attach_load(cylinder.index, p.mass, p.coulomb, static, p.viscous, p.force)

@@ -1,0 +1,79 @@
+"""What every component is: validated parameters, named ports, and how it enters a network."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+from typing import ClassVar
+
+from pydantic import BaseModel, ConfigDict
+
+from pneumo.circuit.builder import NetworkBuilder
+from pneumo.params.quantities import TimeOrZero
+
+
+class PortKind(Enum):
+    """What a port brings to the junction it is joined at."""
+
+    #: the component owns the gas volume of the junction (source, ambient, tank, chamber)
+    GAS_VOLUME = "gas volume"
+    #: one end of a flow path inside the component (valve port)
+    GAS_PATH = "gas path"
+    #: the piston rod or the load it moves
+    ROD = "rod"
+
+
+class Params(BaseModel):
+    """Base of every parameter model: frozen, unknown keys rejected."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Switch(Params):
+    """One valve command: at time ``t`` [s] the valve is told to go to ``position``."""
+
+    t: TimeOrZero
+    position: str
+
+
+class Schedule(Params):
+    """Valve positions over time: ``initial`` before the first switch, then each switch."""
+
+    initial: str
+    switch: list[Switch] = []
+
+
+@dataclass(frozen=True)
+class ScenarioContext:
+    """Scenario-wide values a component may need while it builds itself."""
+
+    p_ambient: float
+    T_ambient: float
+    thermal: str
+    b_laminar: float
+    t_end: float
+
+
+class Component:
+    """A named part of a circuit; subclasses define ``type_name``, ``Params`` and ``ports``."""
+
+    type_name: ClassVar[str]
+    Params: ClassVar[type[Params]]
+    ports: ClassVar[dict[str, PortKind]]
+
+    def __init__(self, name: str, params: Params):
+        self.name = name
+        self.params = params
+
+    def build_volumes(self, b: NetworkBuilder, ctx: ScenarioContext) -> dict[str, int]:
+        """Add the gas volumes this component owns; return the node of each GAS_VOLUME port."""
+        return {}
+
+    def build_paths(
+        self, b: NetworkBuilder, ctx: ScenarioContext, node_of: dict[str, int],
+        schedule: Schedule | None,
+    ) -> None:
+        """Add the flow paths between the nodes its GAS_PATH ports are joined to."""
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.name!r})"

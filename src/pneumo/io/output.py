@@ -1,0 +1,70 @@
+"""Writing results to files atomically: a failed write never leaves a partial file."""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import io
+import json
+import os
+import sys
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import IO, Any
+
+from pneumo.results.result import Result
+
+
+def write_atomic(path: str | Path, write: Callable[[IO[bytes]], None]) -> None:
+    """Call ``write`` on a temporary file beside ``path``, then move it into place."""
+    path = Path(path)
+    directory = path.parent if str(path.parent) else Path(".")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            write(fh)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def csv_text(result: Result) -> str:
+    """Every signal over time as CSV, headers ``name [unit]``."""
+    cols = result.columns()
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(list(cols))
+    rows = zip(*[values.tolist() for values in cols.values()], strict=True)
+    writer.writerows([[repr(v) for v in row] for row in rows])
+    return buf.getvalue()
+
+
+def write_csv(result: Result, path: str | Path) -> None:
+    """Write :func:`csv_text` to ``path`` atomically."""
+    data = csv_text(result).encode()
+    write_atomic(path, lambda fh: fh.write(data))
+
+
+def metrics_json(metrics: dict[str, Any]) -> str:
+    """The metrics as a JSON object (``null`` where a figure does not apply)."""
+    return json.dumps(metrics, indent=2) + "\n"
+
+
+def write_metrics(metrics: dict[str, Any], path: str) -> None:
+    """Write the metrics JSON to ``path``, or to standard output for ``-``."""
+    text = metrics_json(metrics)
+    if path == "-":
+        sys.stdout.write(text)
+        sys.stdout.flush()
+        return
+    write_atomic(path, lambda fh: fh.write(text.encode()))
+
+
+def write_plot(result: Result, path: str | Path) -> None:
+    """Render :meth:`Result.plot` to an image file (format from the suffix) atomically."""
+    fig = result.plot()
+    fmt = Path(path).suffix.lstrip(".").lower() or "png"
+    write_atomic(path, lambda fh: fig.savefig(fh, format=fmt, dpi=120))

@@ -1,0 +1,243 @@
+"""Scenario files: TOML read, ``--set`` overrides applied, everything validated into SI once.
+
+A scenario is a set of named components, the connections that join their
+ports, valve schedules and a few global settings.  Errors are
+:class:`~pneumo.errors.InputError` naming the file (or ``--set``), the key,
+the value and what is allowed.
+"""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, Field, ValidationError
+
+from pneumo.components import COMPONENT_TYPES, Component
+from pneumo.components.base import Params, Schedule
+from pneumo.errors import InputError
+from pneumo.params.quantities import (
+    Density,
+    Duration,
+    GasConstant,
+    HeatCapacityRatio,
+    LaminarRatio,
+    Pressure,
+    Temperature,
+    Tolerance,
+)
+from pneumo.physics.constants import B_LAMINAR, GAMMA_AIR, P_ANR, R_AIR, RHO_ANR, T_ANR
+
+SECTIONS = ("scenario", "simulation", "gas", "ambient", "flow_reference", "components",
+            "circuit", "schedule")
+
+
+class ScenarioInfo(Params):
+    """Name and description shown in summaries."""
+
+    name: str = "scenario"
+    description: str = ""
+
+
+class SimulationSettings(Params):
+    """End time [s], solver (``fast`` or ``reference``), relative tolerance, largest step [s]."""
+
+    t_end: Duration = 1.0
+    solver: Literal["fast", "reference"] = "fast"
+    rtol: Tolerance = 1e-6
+    max_step: Duration | None = None
+
+
+class GasSettings(Params):
+    """Ideal gas: R [J/(kg K)], cp/cv, and the default thermal model of every volume."""
+
+    R: GasConstant = R_AIR
+    gamma: HeatCapacityRatio = GAMMA_AIR
+    thermal: Literal["adiabatic", "isothermal", "wall"] = "adiabatic"
+
+
+class AmbientSettings(Params):
+    """The atmosphere: absolute pressure [Pa] and temperature [K]."""
+
+    p: Pressure = P_ANR
+    T: Temperature = T_ANR
+
+
+class FlowReference(Params):
+    """Reference atmosphere of the flow laws (ISO 8778) and the laminar-region ratio."""
+
+    rho0: Density = RHO_ANR
+    T0: Temperature = T_ANR
+    b_laminar: LaminarRatio = B_LAMINAR
+
+
+class CircuitSettings(Params):
+    """Connections: each a list of ``component.port`` joined at one junction."""
+
+    connections: list[list[str]] = Field(min_length=1)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario, every number in SI."""
+
+    source: str
+    info: ScenarioInfo
+    simulation: SimulationSettings
+    gas: GasSettings
+    ambient: AmbientSettings
+    flow_reference: FlowReference
+    components: dict[str, Component]
+    connections: list[list[str]]
+    schedule: dict[str, Schedule]
+    document: dict[str, Any]
+
+
+def read_document(path: str | Path) -> dict[str, Any]:
+    """Read a TOML file; a syntax error becomes an :class:`InputError` naming the file."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise InputError("(file)", str(path), "no such file; give a scenario file or a preset "
+                         "name (see 'pneumo presets')") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError("(file)", str(path), f"not valid TOML: {exc}", str(path)) from None
+
+
+def apply_overrides(doc: dict[str, Any], overrides: Iterable[str]) -> tuple[dict[str, Any], set[str]]:
+    """Apply ``KEY=VALUE`` overrides to a copy of ``doc``; returns it and the keys set.
+
+    VALUE is read as a TOML value when it is one (``20``, ``"80 mm"``, ``true``),
+    otherwise as a plain string (``80 mm``).
+    """
+    doc = copy.deepcopy(doc)
+    keys: set[str] = set()
+    for item in overrides:
+        if "=" not in item:
+            raise InputError("--set", item, "KEY=VALUE, e.g. --set components.load.mass=20",
+                             "--set")
+        key, _, text = item.partition("=")
+        key = key.strip()
+        parts = key.split(".")
+        if not key or any(not part for part in parts):
+            raise InputError("--set", item, "a dotted KEY such as components.cylinder.bore",
+                             "--set")
+        try:
+            value = tomllib.loads(f"v = {text.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = text.strip()
+        node = doc
+        for depth, part in enumerate(parts[:-1]):
+            child = node.setdefault(part, {})
+            if not isinstance(child, dict):
+                raise InputError(".".join(parts[: depth + 1]), child,
+                                 "a table; this key holds a value, so it has no sub-keys",
+                                 "--set")
+            node = child
+        node[parts[-1]] = value
+        keys.add(key)
+    return doc, keys
+
+
+def _convert(exc: ValidationError, prefix: str, model: type[BaseModel], source: str,
+             set_keys: set[str]) -> InputError:
+    err = exc.errors()[0]
+    loc = [str(x) for x in err["loc"]]
+    key = ".".join([prefix, *loc]) if prefix else ".".join(loc)
+    value = err.get("input")
+    msg = err["msg"].removeprefix("Value error, ")
+    if err["type"] == "extra_forbidden":
+        allowed = list(model.model_fields) if len(loc) == 1 else []
+        msg = "unknown key" + (f"; allowed keys: {', '.join(allowed)}" if allowed else "")
+    elif err["type"] == "missing":
+        value = None
+        msg = "required key is missing"
+    elif isinstance(value, dict) and not loc:
+        value = None
+    return InputError(key, value, msg, _source_of(key, set_keys, source))
+
+
+def _source_of(key: str, set_keys: set[str], source: str) -> str:
+    for k in set_keys:
+        if key == k or key.startswith(k + ".") or k.startswith(key + "."):
+            return "--set"
+    return source
+
+
+def _validate(model: type[BaseModel], data: Any, prefix: str, source: str, set_keys: set[str],
+              context: Mapping[str, Any]) -> Any:
+    if not isinstance(data, dict):
+        raise InputError(prefix, data, "a table of keys", _source_of(prefix, set_keys, source))
+    try:
+        return model.model_validate(data, context=dict(context))
+    except ValidationError as exc:
+        raise _convert(exc, prefix, model, source, set_keys) from None
+
+
+def build_scenario(doc: dict[str, Any], source: str, set_keys: set[str] | None = None) -> Scenario:
+    """Validate a scenario document (already read and overridden) into a :class:`Scenario`."""
+    set_keys = set_keys or set()
+    for key in doc:
+        if key not in SECTIONS:
+            raise InputError(key, None, f"unknown section; allowed: {', '.join(SECTIONS)}",
+                             _source_of(key, set_keys, source))
+    ambient = _validate(AmbientSettings, doc.get("ambient", {}), "ambient", source, set_keys, {})
+    ctx = {"p_ambient": ambient.p}
+    info = _validate(ScenarioInfo, doc.get("scenario", {}), "scenario", source, set_keys, ctx)
+    sim = _validate(SimulationSettings, doc.get("simulation", {}), "simulation", source,
+                    set_keys, ctx)
+    gas = _validate(GasSettings, doc.get("gas", {}), "gas", source, set_keys, ctx)
+    flow = _validate(FlowReference, doc.get("flow_reference", {}), "flow_reference", source,
+                     set_keys, ctx)
+    raw_components = doc.get("components")
+    if not isinstance(raw_components, dict) or not raw_components:
+        raise InputError("components", raw_components,
+                         "a table of named components, e.g. [components.supply]", source)
+    components: dict[str, Component] = {}
+    for name, data in raw_components.items():
+        prefix = f"components.{name}"
+        where = _source_of(prefix, set_keys, source)
+        if not isinstance(data, dict):
+            raise InputError(prefix, data, "a table with a 'type' key", where)
+        kind = data.get("type")
+        if kind not in COMPONENT_TYPES:
+            raise InputError(f"{prefix}.type", kind,
+                             f"one of {', '.join(COMPONENT_TYPES)}",
+                             _source_of(f"{prefix}.type", set_keys, source))
+        cls = COMPONENT_TYPES[kind]
+        params = _validate(cls.Params, data, prefix, source, set_keys, ctx)
+        components[name] = cls(name, params)
+    circuit = _validate(CircuitSettings, doc.get("circuit", {}), "circuit", source, set_keys, ctx)
+    raw_schedule = doc.get("schedule", {})
+    if not isinstance(raw_schedule, dict):
+        raise InputError("schedule", raw_schedule, "a table of valve schedules", source)
+    schedule = {}
+    for name, data in raw_schedule.items():
+        if name not in components:
+            raise InputError(f"schedule.{name}", None,
+                             f"a schedule for an unknown component; components: "
+                             f"{', '.join(components)}", _source_of(f"schedule.{name}",
+                                                                   set_keys, source))
+        schedule[name] = _validate(Schedule, data, f"schedule.{name}", source, set_keys, ctx)
+    return Scenario(source=source, info=info, simulation=sim, gas=gas, ambient=ambient,
+                    flow_reference=flow, components=components,
+                    connections=circuit.connections, schedule=schedule, document=doc)
+
+
+def load_scenario(path: str | Path, overrides: Iterable[str] = ()) -> Scenario:
+    """Read, override and validate a scenario file."""
+    source = str(path)
+    doc = read_document(path)
+    doc, keys = apply_overrides(doc, overrides)
+    try:
+        return build_scenario(doc, source, keys)
+    except InputError as exc:
+        if exc.source is None:
+            raise exc.with_source(source) from None
+        raise

@@ -1,0 +1,1 @@
+"""Validated scenario parameters: quantities with units, converted once to SI."""

@@ -1,0 +1,51 @@
+"""Annotated float types for parameters: each accepts a number in SI or a string with a unit.
+
+Pressures must say absolute or gauge; gauge values get the scenario's ambient
+pressure, passed in the validation context as ``p_ambient``.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from pydantic import BeforeValidator, Field, ValidationInfo
+
+from pneumo.units import UnitError, parse_quantity
+
+
+def _converter(dimension: str) -> BeforeValidator:
+    def convert(value: Any, info: ValidationInfo) -> float:
+        if isinstance(value, bool) or not isinstance(value, int | float | str):
+            raise ValueError(f"expected a number or a string with a unit for a {dimension}")
+        p_amb = (info.context or {}).get("p_ambient")
+        try:
+            return parse_quantity(value, dimension, p_ambient=p_amb)
+        except UnitError as exc:
+            raise ValueError(str(exc)) from None
+
+    return BeforeValidator(convert)
+
+
+Length = Annotated[float, _converter("length"), Field(gt=0)]
+LengthOrZero = Annotated[float, _converter("length"), Field(ge=0)]
+Position = Annotated[float, _converter("length")]
+Area = Annotated[float, _converter("area"), Field(gt=0)]
+Volume = Annotated[float, _converter("volume"), Field(gt=0)]
+Mass = Annotated[float, _converter("mass"), Field(gt=0)]
+Force = Annotated[float, _converter("force")]
+ForceOrZero = Annotated[float, _converter("force"), Field(ge=0)]
+Duration = Annotated[float, _converter("time"), Field(gt=0)]
+TimeOrZero = Annotated[float, _converter("time"), Field(ge=0)]
+Temperature = Annotated[float, _converter("temperature"), Field(gt=0)]
+Pressure = Annotated[float, _converter("pressure"), Field(gt=0)]
+PressureDrop = Annotated[float, _converter("pressure_difference"), Field(ge=0)]
+Conductance = Annotated[float, _converter("conductance"), Field(gt=0)]
+CriticalRatio = Annotated[float, _converter("ratio"), Field(ge=0, lt=1)]
+SubsonicIndex = Annotated[float, _converter("ratio"), Field(gt=0, le=1)]
+LaminarRatio = Annotated[float, _converter("ratio"), Field(gt=0.9, lt=1)]
+Viscous = Annotated[float, _converter("viscous"), Field(ge=0)]
+HeatConductance = Annotated[float, _converter("heat_conductance"), Field(ge=0)]
+GasConstant = Annotated[float, _converter("gas_constant"), Field(gt=0)]
+Density = Annotated[float, _converter("density"), Field(gt=0)]
+HeatCapacityRatio = Annotated[float, _converter("ratio"), Field(gt=1, le=2)]
+Tolerance = Annotated[float, _converter("ratio"), Field(ge=1e-12, le=1e-2)]

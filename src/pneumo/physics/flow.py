@@ -1,0 +1,380 @@
+"""Mass flow through pneumatic restrictions (valve paths, orifices, fittings).
+
+Every law here is a plain function of SI floats, written in the subset of
+Python that numba compiles.  The one-way functions take the upstream state
+(``p1``, ``T1``) and the downstream pressure ``p2 <= p1``; :func:`restriction_flow`
+gives the signed flow between two sides in either direction, the gas carrying
+the temperature of the side it leaves.
+
+Near equal pressures each law is replaced by a straight line in ``1 - r``
+(the laminar region of MathWorks' "Orifice ISO 6358 (G)"), which removes the
+infinite slope at ``r = 1`` that would stiffen the equations.
+"""
+
+from __future__ import annotations
+
+import math
+
+from pneumo._jit import jitable
+from pneumo.physics.constants import B_LAMINAR, GAMMA_AIR, R_AIR, RHO_ANR, T_ANR
+
+#: Flow law codes used in the flat circuit description.
+LAW_ISO6358 = 0
+LAW_NOZZLE = 1
+LAW_SEED = 2
+
+
+@jitable
+def iso6358_mass_flow(
+    p1: float,
+    T1: float,
+    p2: float,
+    C: float,
+    b: float,
+    m: float = 0.5,
+    dpc: float = 0.0,
+    rho0: float = RHO_ANR,
+    T0: float = T_ANR,
+    b_lam: float = B_LAMINAR,
+) -> float:
+    r"""Mass flow through a restriction after ISO 6358-1:2013 (1989 form for m = 0.5, dpc = 0).
+
+    .. math::
+
+        q_m = C \rho_0 p_1 \sqrt{T_0/T_1}
+        \left[1 - \left(\frac{r - b}{1 - \Delta p_c/p_1 - b}\right)^2\right]^m,
+        \quad r = p_2/p_1
+
+    choked (:math:`q_m = C \rho_0 p_1 \sqrt{T_0/T_1}`) for :math:`r \le b`, zero for
+    :math:`r \ge 1 - \Delta p_c/p_1`.  Between the laminar ratio and that limit the
+    law is the straight line in :math:`r` that meets it at the laminar ratio and is
+    zero at the limit.  The laminar ratio is placed at the same fraction of the
+    subsonic range as ``b_lam`` is for the 1989 law: ``b + (b_lam - b)/(1 - b)
+    (1 - dpc/p1 - b)``.
+
+    Parameters
+    ----------
+    p1 : float
+        Upstream absolute pressure [Pa]
+    T1 : float
+        Upstream gas temperature [K]
+    p2 : float
+        Downstream absolute pressure, at most ``p1`` [Pa]
+    C : float
+        Sonic conductance [m^3/(s Pa)]
+    b : float
+        Critical pressure ratio, 0 <= b < 1 [-]
+    m : float
+        Subsonic index (0.5 in the 1989 standard) [-]
+    dpc : float
+        Cracking pressure: no flow while ``p1 - p2 <= dpc`` [Pa]
+    rho0 : float
+        Density of the ISO 8778 reference atmosphere [kg/m^3]
+    T0 : float
+        Temperature of the ISO 8778 reference atmosphere [K]
+    b_lam : float
+        Pressure ratio where the laminar region starts (1989 form) [-]
+
+    Returns
+    -------
+    float
+        Mass flow from the upstream to the downstream side [kg/s]
+
+    References
+    ----------
+    ISO 6358:1989 and ISO 6358-1:2013, Pneumatic fluid power - Determination of
+    flow-rate characteristics of components; MathWorks, "Orifice ISO 6358 (G)".
+
+    Examples
+    --------
+    SMC SY3000 (C = 1.1 dm^3/(s bar), b = 0.28) from 7 to 6 bar abs, in l/min ANR:
+
+    >>> q = iso6358_mass_flow(7e5, 293.15, 6e5, 1.1e-8, 0.28)
+    >>> round(q / 1.185 * 60e3, 1)
+    276.2
+    """
+    if p1 <= 0.0 or p2 >= p1:
+        return 0.0
+    r_max = 1.0 - dpc / p1
+    if r_max <= b:
+        return 0.0
+    r = p2 / p1
+    if r >= r_max:
+        return 0.0
+    q_choked = C * rho0 * p1 * math.sqrt(T0 / T1)
+    if r <= b:
+        return q_choked
+    span = r_max - b
+    r_lam = b + (b_lam - b) / (1.0 - b) * span
+    if r <= r_lam:
+        s = (r - b) / span
+        return q_choked * (1.0 - s * s) ** m
+    s_lam = (r_lam - b) / span
+    q_lam = q_choked * (1.0 - s_lam * s_lam) ** m
+    return q_lam * (r_max - r) / (r_max - r_lam)
+
+
+@jitable
+def nozzle_mass_flow(
+    p1: float,
+    T1: float,
+    p2: float,
+    S: float,
+    k: float = GAMMA_AIR,
+    R: float = R_AIR,
+    b_lam: float = B_LAMINAR,
+) -> float:
+    r"""Mass flow through an isentropic nozzle (Saint-Venant and Wantzel) of effective area S.
+
+    .. math::
+
+        q_m = S\,C_1 \frac{p_1}{\sqrt{T_1}} \quad (r \le b_{cr}), \qquad
+        q_m = S\,C_2 \frac{p_1}{\sqrt{T_1}} r^{1/k}\sqrt{1 - r^{(k-1)/k}} \quad (r > b_{cr})
+
+    with :math:`C_1 = \sqrt{k/R\,(2/(k+1))^{(k+1)/(k-1)}}`,
+    :math:`C_2 = \sqrt{2k/(R(k-1))}` and :math:`b_{cr} = (2/(k+1))^{k/(k-1)}`;
+    linear in ``1 - r`` above ``b_lam``.
+
+    Parameters
+    ----------
+    p1 : float
+        Upstream absolute pressure [Pa]
+    T1 : float
+        Upstream gas temperature [K]
+    p2 : float
+        Downstream absolute pressure, at most ``p1`` [Pa]
+    S : float
+        Effective flow area Cd*A [m^2]
+    k : float
+        Ratio of specific heats [-]
+    R : float
+        Specific gas constant [J/(kg K)]
+    b_lam : float
+        Pressure ratio where the laminar region starts [-]
+
+    Returns
+    -------
+    float
+        Mass flow from the upstream to the downstream side [kg/s]
+
+    References
+    ----------
+    Beater, P. (2007), Pneumatic Drives, Springer, ch. 2; CKD technical manual.
+
+    Examples
+    --------
+    Choked flow through 1 mm^2 from 7 bar abs at 293.15 K:
+
+    >>> round(nozzle_mass_flow(7e5, 293.15, 1e5, 1e-6) * 1e3, 4)
+    1.6523
+    """
+    if p1 <= 0.0 or p2 >= p1:
+        return 0.0
+    c1 = math.sqrt(k / R * (2.0 / (k + 1.0)) ** ((k + 1.0) / (k - 1.0)))
+    c2 = math.sqrt(2.0 * k / (R * (k - 1.0)))
+    b_cr = (2.0 / (k + 1.0)) ** (k / (k - 1.0))
+    r = p2 / p1
+    scale = S * p1 / math.sqrt(T1)
+    if r <= b_cr:
+        return scale * c1
+    if r <= b_lam:
+        return scale * c2 * r ** (1.0 / k) * math.sqrt(1.0 - r ** ((k - 1.0) / k))
+    q_lam = scale * c2 * b_lam ** (1.0 / k) * math.sqrt(1.0 - b_lam ** ((k - 1.0) / k))
+    return q_lam * (1.0 - r) / (1.0 - b_lam)
+
+
+@jitable
+def seed_mass_flow(
+    p1: float, T1: float, p2: float, A: float, R: float = R_AIR, b_lam: float = B_LAMINAR
+) -> float:
+    r"""Mass flow of the seed paper's Eq. 9, with the mean density of both sides.
+
+    .. math::
+
+        q_m = A \sqrt{2 \bar\rho (p_1 - p_2)}, \qquad \bar\rho = \frac{p_1 + p_2}{2 R T_1}
+
+    It has no choking, so it overstates large-ratio flows; linear in ``1 - r``
+    above ``b_lam``.
+
+    Parameters
+    ----------
+    p1 : float
+        Upstream absolute pressure [Pa]
+    T1 : float
+        Upstream gas temperature [K]
+    p2 : float
+        Downstream absolute pressure, at most ``p1`` [Pa]
+    A : float
+        Flow area [m^2]
+    R : float
+        Specific gas constant [J/(kg K)]
+    b_lam : float
+        Pressure ratio where the linear region starts [-]
+
+    Returns
+    -------
+    float
+        Mass flow from the upstream to the downstream side [kg/s]
+
+    References
+    ----------
+    "Control of a pneumatic cylinder" (the seed paper), Eq. 9.
+
+    Examples
+    --------
+    >>> round(seed_mass_flow(2e5, 293.15, 1e5, 1e-6) * 1e3, 4)
+    0.5971
+    """
+    if p1 <= 0.0 or p2 >= p1:
+        return 0.0
+    r = p2 / p1
+    if r > b_lam:
+        p2l = b_lam * p1
+        q_lam = A * math.sqrt((p1 + p2l) / (R * T1) * (p1 - p2l))
+        return q_lam * (1.0 - r) / (1.0 - b_lam)
+    return A * math.sqrt((p1 + p2) / (R * T1) * (p1 - p2))
+
+
+@jitable
+def one_way_flow(
+    law: int,
+    p1: float,
+    T1: float,
+    p2: float,
+    C: float,
+    b: float,
+    m: float,
+    dpc: float,
+    area: float,
+    rho0: float,
+    T0: float,
+    b_lam: float,
+    k: float,
+    R: float,
+) -> float:
+    """Mass flow from side 1 to side 2 (``p1 >= p2``) by the law coded in ``law``.
+
+    Parameters
+    ----------
+    law : int
+        ``LAW_ISO6358``, ``LAW_NOZZLE`` or ``LAW_SEED`` [-]
+    p1 : float
+        Upstream absolute pressure [Pa]
+    T1 : float
+        Upstream gas temperature [K]
+    p2 : float
+        Downstream absolute pressure [Pa]
+    C : float
+        Sonic conductance (ISO 6358) [m^3/(s Pa)]
+    b : float
+        Critical pressure ratio (ISO 6358) [-]
+    m : float
+        Subsonic index (ISO 6358) [-]
+    dpc : float
+        Cracking pressure (ISO 6358) [Pa]
+    area : float
+        Effective area (nozzle) or flow area (seed law) [m^2]
+    rho0 : float
+        Reference density [kg/m^3]
+    T0 : float
+        Reference temperature [K]
+    b_lam : float
+        Start of the laminar region [-]
+    k : float
+        Ratio of specific heats [-]
+    R : float
+        Specific gas constant [J/(kg K)]
+
+    Returns
+    -------
+    float
+        Mass flow from side 1 to side 2 [kg/s]
+
+    Examples
+    --------
+    >>> one_way_flow(LAW_ISO6358, 7e5, 293.15, 1e5, 4e-8, 0.3, 0.5, 0.0, 0.0,
+    ...              1.185, 293.15, 0.999, 1.4, 287.05) == 4e-8 * 1.185 * 7e5
+    True
+    """
+    if law == LAW_NOZZLE:
+        return nozzle_mass_flow(p1, T1, p2, area, k, R, b_lam)
+    if law == LAW_SEED:
+        return seed_mass_flow(p1, T1, p2, area, R, b_lam)
+    return iso6358_mass_flow(p1, T1, p2, C, b, m, dpc, rho0, T0, b_lam)
+
+
+@jitable
+def restriction_flow(
+    law: int,
+    pa: float,
+    Ta: float,
+    pb: float,
+    Tb: float,
+    C: float,
+    b: float,
+    m: float,
+    dpc: float,
+    area: float,
+    rho0: float,
+    T0: float,
+    b_lam: float,
+    k: float,
+    R: float,
+) -> tuple[float, float]:
+    """Signed mass flow from side a to side b, and the temperature the gas carries.
+
+    The flow goes from the higher to the lower pressure; the gas carries the
+    temperature of the side it leaves.  ``restriction_flow`` with the sides
+    swapped returns the negated flow (antisymmetry).
+
+    Parameters
+    ----------
+    law : int
+        Flow law code (see :func:`one_way_flow`) [-]
+    pa : float
+        Absolute pressure on side a [Pa]
+    Ta : float
+        Gas temperature on side a [K]
+    pb : float
+        Absolute pressure on side b [Pa]
+    Tb : float
+        Gas temperature on side b [K]
+    C : float
+        Sonic conductance [m^3/(s Pa)]
+    b : float
+        Critical pressure ratio [-]
+    m : float
+        Subsonic index [-]
+    dpc : float
+        Cracking pressure [Pa]
+    area : float
+        Effective or flow area for the nozzle and seed laws [m^2]
+    rho0 : float
+        Reference density [kg/m^3]
+    T0 : float
+        Reference temperature [K]
+    b_lam : float
+        Start of the laminar region [-]
+    k : float
+        Ratio of specific heats [-]
+    R : float
+        Specific gas constant [J/(kg K)]
+
+    Returns
+    -------
+    tuple of float
+        Mass flow from a to b (negative from b to a) [kg/s] and the temperature of
+        the flowing gas [K]
+
+    Examples
+    --------
+    >>> q, T = restriction_flow(0, 1e5, 293.15, 7e5, 350.0, 4e-8, 0.3, 0.5, 0.0, 0.0,
+    ...                         1.185, 293.15, 0.999, 1.4, 287.05)
+    >>> q < 0, T
+    (True, 350.0)
+    """
+    if pa >= pb:
+        q = one_way_flow(law, pa, Ta, pb, C, b, m, dpc, area, rho0, T0, b_lam, k, R)
+        return q, Ta
+    q = one_way_flow(law, pb, Tb, pa, C, b, m, dpc, area, rho0, T0, b_lam, k, R)
+    return -q, Tb

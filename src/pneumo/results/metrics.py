@@ -1,0 +1,98 @@
+"""Figures of merit of a run, computed from its signals and events only."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pneumo.physics.constants import RHO_ANR
+from pneumo.results.result import Result
+
+#: keys of the metrics dictionary, in output order
+METRIC_KEYS = (
+    "t_move",
+    "t_stroke_end",
+    "v_max",
+    "x_final",
+    "pA_final",
+    "pB_final",
+    "TA_final",
+    "TB_final",
+    "p_tank_final",
+    "T_tank_final",
+    "air_kg",
+    "air_nl",
+)
+
+
+def peak_speed(t: np.ndarray, v: np.ndarray, a: np.ndarray) -> float:
+    """Largest |v| of the cubic Hermite curve through the records (v and its derivative a).
+
+    A peak between two records (where the acceleration changes sign) is found
+    on the cubic through both ends, so coarse steps do not clip it.
+
+    Examples
+    --------
+    >>> t = np.array([0.0, 1.0]); v = np.array([0.0, 0.0]); a = np.array([1.0, -1.0])
+    >>> round(peak_speed(t, v, a), 6)
+    0.25
+    """
+    best = float(np.max(np.abs(v))) if v.size else 0.0
+    for i in range(t.size - 1):
+        h = t[i + 1] - t[i]
+        if h <= 0.0 or a[i] * a[i + 1] >= 0.0:
+            continue
+        # derivative of the Hermite cubic is a quadratic in s; find its roots in (0, 1)
+        v0, v1, m0, m1 = v[i], v[i + 1], a[i] * h, a[i + 1] * h
+        c2 = 6 * v0 + 3 * m0 - 6 * v1 + 3 * m1
+        c1 = -6 * v0 - 4 * m0 + 6 * v1 - 2 * m1
+        c0 = m0
+        roots = np.roots([c2, c1, c0]) if abs(c2) > 1e-300 else np.array([-c0 / c1])
+        for s in roots:
+            if abs(s.imag) < 1e-12 and 0.0 < s.real < 1.0:
+                x = s.real
+                h00, h10 = 2 * x**3 - 3 * x**2 + 1, x**3 - 2 * x**2 + x
+                h01, h11 = -2 * x**3 + 3 * x**2, x**3 - x**2
+                best = max(best, abs(h00 * v0 + h10 * m0 + h01 * v1 + h11 * m1))
+    return best
+
+
+def compute_metrics(result: Result) -> dict[str, float | None]:
+    """t_move, t_stroke_end, v_max, final position, pressures and temperatures, air used.
+
+    ``t_move`` is the first time the (first) piston leaves rest, ``t_stroke_end``
+    the first time after it that the piston reaches an end stop; ``air_nl`` is
+    the air delivered by the sources in normal litres (ISO 8778: 1.185 kg/m^3).
+    """
+    out: dict[str, float | None] = dict.fromkeys(METRIC_KEYS)
+    actuator = result.roles.get("actuator")
+    x, v = result.role("x"), result.role("v")
+    if actuator is not None and x is not None and v is not None:
+        mode = result.role("mode")
+        t_move = None
+        if mode is not None and mode.size and mode[0] != 0:
+            t_move = float(result.t[0])
+        else:
+            for ev in result.events:
+                if ev.actuator == actuator and ev.mode_before == 0 and ev.mode_after != 0:
+                    t_move = ev.t
+                    break
+        out["t_move"] = t_move
+        if t_move is not None:
+            for ev in result.events:
+                if ev.actuator == actuator and ev.kind == "end_stop" and ev.t >= t_move:
+                    out["t_stroke_end"] = ev.t
+                    break
+        a = result.role("a")
+        out["v_max"] = float(peak_speed(result.t, v, a if a is not None else np.zeros_like(v)))
+        out["x_final"] = float(x[-1])
+    for key, role in (("pA_final", "pA"), ("pB_final", "pB"), ("TA_final", "TA"),
+                      ("TB_final", "TB"), ("p_tank_final", "p_tank"),
+                      ("T_tank_final", "T_tank")):
+        values = result.role(role)
+        if values is not None:
+            out[key] = float(values[-1])
+    air = result.role("air_kg")
+    if air is not None:
+        out["air_kg"] = float(air[-1])
+        out["air_nl"] = float(air[-1]) / RHO_ANR * 1e3
+    return out

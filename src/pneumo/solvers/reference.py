@@ -1,0 +1,116 @@
+"""The reference solver: scipy's Radau with terminal events, the kernel in plain Python.
+
+Slow and simple on purpose: a different integrator (implicit Runge-Kutta,
+scipy's own event location) over the same equations, restarted at every event
+and time segment.  Tests check that the fast path agrees with it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from pneumo.circuit.network import Network
+from pneumo.errors import SolverError
+from pneumo.solvers import kernel
+from pneumo.solvers.base import RawSolution, failure_state
+
+_MAX_EVENTS_AT_ONE_TIME = 50
+
+
+class ReferenceSolver:
+    """scipy ``solve_ivp(method="Radau")`` segment by segment, event by event."""
+
+    name = "reference"
+
+    def solve(self, net: Network, rtol: float, max_step: float) -> RawSolution:
+        """Integrate ``net`` from its initial state to ``net.t_end``."""
+        from scipy.integrate import solve_ivp
+
+        args = net.kernel_args()
+        n_nodes, n_edges, n_cyl = net.node_i.shape[0], net.edge_i.shape[0], net.cyl_i.shape[0]
+        p, T, V = np.empty(n_nodes), np.empty(n_nodes), np.empty(n_nodes)
+        q, Fd = np.empty(n_edges), np.empty(n_cyl)
+        dy = np.empty(net.n_state)
+        g = np.empty(2 * n_cyl)
+        atol = rtol * net.scale
+        mode = np.zeros(n_cyl, dtype=np.int64)
+        y = net.y0.copy()
+        t = 0.0
+        seg = 0
+        kernel.evaluate(seg, t, y, mode, *args, dy, p, T, V, q, Fd)
+        for c in range(n_cyl):
+            mode[c] = kernel.rest_mode(y, c, net.cyl_i, net.cyl_f, Fd)
+        ts, ys, ms, events = [t], [y.copy()], [mode.copy()], []
+        rhs_calls = 0
+        same_time = 0
+        n_seg = net.seg_t.size - 1
+        while t < net.t_end:
+            while seg < n_seg - 1 and t >= net.seg_t[seg + 1]:
+                seg += 1
+            t_stop = min(float(net.seg_t[seg + 1]), net.t_end)
+            frozen_mode = mode.copy()
+
+            def rhs(tt: float, yy: np.ndarray, s: int = seg, md: np.ndarray = frozen_mode
+                    ) -> np.ndarray:
+                nonlocal rhs_calls
+                rhs_calls += 1
+                out = np.empty(net.n_state)
+                kernel.evaluate(s, tt, yy, md, *args, out, p, T, V, q, Fd)
+                return out
+
+            def make_event(idx: int, s: int = seg, md: np.ndarray = frozen_mode
+                           ) -> Callable[[float, np.ndarray], float]:
+                def event(tt: float, yy: np.ndarray) -> float:
+                    kernel.evaluate(s, tt, yy, md, *args, dy, p, T, V, q, Fd)
+                    kernel.event_values(yy, md, net.cyl_i, net.cyl_f, Fd, g)
+                    return float(g[idx])
+
+                event.terminal = True  # type: ignore[attr-defined]
+                event.direction = 1.0  # type: ignore[attr-defined]
+                return event
+
+            sol = solve_ivp(rhs, (t, t_stop), y, method="Radau", rtol=rtol, atol=atol,
+                            max_step=max_step,
+                            events=[make_event(i) for i in range(2 * n_cyl)])
+            if sol.status == -1:
+                raise SolverError(f"scipy Radau: {sol.message}", float(sol.t[-1]),
+                                  failure_state(net, sol.y[:, -1]))
+            for k in range(1, sol.t.size):
+                ts.append(float(sol.t[k]))
+                ys.append(sol.y[:, k].copy())
+                ms.append(mode.copy())
+            if sol.status == 1:
+                hits = [(float(te[0]), i) for i, te in enumerate(sol.t_events) if te.size]
+                t_ev, idx = min(hits)
+                y_ev = np.asarray(sol.y_events[idx][0], dtype=float).copy()
+                for c in range(n_cyl):
+                    if mode[c] == 0:
+                        y_ev[net.cyl_i[c, 2]] = y[net.cyl_i[c, 2]]
+                        y_ev[net.cyl_i[c, 2] + 1] = 0.0
+                kernel.evaluate(seg, t_ev, y_ev, mode, *args, dy, p, T, V, q, Fd)
+                c, kind = divmod(idx, 2)
+                old = int(mode[c])
+                if ts[-1] != t_ev:
+                    ts.append(t_ev)
+                    ys.append(y_ev.copy())
+                    ms.append(mode.copy())
+                lost = kernel.apply_event(c, kind, y_ev, mode, net.cyl_i, net.cyl_f, Fd)
+                events.append((t_ev, c, kind, old, int(mode[c]), lost))
+                same_time = same_time + 1 if t_ev <= t else 0
+                if same_time > _MAX_EVENTS_AT_ONE_TIME:
+                    raise SolverError("more than 50 stick/slip events at one instant "
+                                      "(chattering friction)", t_ev, failure_state(net, y_ev))
+                t, y = t_ev, y_ev
+                ts.append(t)
+                ys.append(y.copy())
+                ms.append(mode.copy())
+            else:
+                t = t_stop
+                y = sol.y[:, -1].copy()
+        return RawSolution(
+            t=np.array(ts), y=np.array(ys), mode=np.array(ms, dtype=np.int64),
+            events=np.array(events, dtype=float).reshape(-1, 6),
+            stats={"rhs_evaluations": rhs_calls},
+        )

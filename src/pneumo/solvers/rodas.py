@@ -1,0 +1,490 @@
+"""A hybrid integrator: Rosenbrock RODAS4 with state events and time segments.
+
+RODAS4 (Hairer and Wanner, Solving ODEs II, 2nd ed., sec. IV.7; coefficients of
+their ``rodas.f``, METH = 1) is a stiffly accurate, L-stable linearly implicit
+method of order 4 with an embedded order-3 estimate.  The chamber equations
+are mildly stiff (the laminar region of a valve path against a small dead
+volume gives eigenvalues of several thousand 1/s), which limits explicit
+methods to sub-millisecond steps; RODAS4 is not limited that way.
+
+The integrator knows states, modes and events only.  It never steps across a
+segment boundary (where valve openings may jump), it locates state events on
+the cubic Hermite interpolant of each step, re-integrates to the event time
+and applies the event map.  The whole loop runs in compiled code.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from pneumo._jit import jitable
+from pneumo.circuit.network import CI_STATE
+from pneumo.solvers.kernel import apply_event, evaluate, event_values, rest_mode
+
+# RODAS4 coefficients (Hairer and Wanner, rodas.f, METH = 1)
+GAMMA = 0.25
+C2, C3, C4 = 0.386, 0.21, 0.63
+D1, D2, D3, D4 = 0.25, -0.1043, 0.1035, -0.3620000000000023e-01
+A21 = 0.1544000000000000e01
+A31, A32 = 0.9466785280815826e00, 0.2557011698983284e00
+A41, A42, A43 = 0.3314825187068521e01, 0.2896124015972201e01, 0.9986419139977817e00
+A51, A52 = 0.1221224509226641e01, 0.6019134481288629e01
+A53, A54 = 0.1253708332932087e02, -0.6878860361058950e00
+C21 = -0.5668800000000000e01
+C31, C32 = -0.2430093356833875e01, -0.2063599157091915e00
+C41, C42, C43 = -0.1073529058151375e00, -0.9594562251023355e01, -0.2047028614809616e02
+C51, C52 = 0.7496443313967647e01, -0.1024680431464352e02
+C53, C54 = -0.3399990352819905e02, 0.1170890893206160e02
+C61, C62, C63 = 0.8083246795921522e01, -0.7981132988064893e01, -0.3152159432874371e02
+C64, C65 = 0.1631930543123136e02, -0.6058818238834054e01
+
+# status codes returned by integrate()
+OK = 0
+MAX_STEPS = 1
+STEP_UNDERFLOW = 2
+CHATTERING = 3
+
+# columns of the event log
+EVL_T, EVL_CYL, EVL_KIND, EVL_OLD, EVL_NEW, EVL_LOST = 0, 1, 2, 3, 4, 5
+
+_MAX_EVENTS_AT_ONE_TIME = 50
+
+
+@jitable
+def _lu_factor(A: np.ndarray, piv: np.ndarray) -> bool:
+    """LU decomposition with partial pivoting in place; False if singular."""
+    n = A.shape[0]
+    for k in range(n):
+        imax = k
+        amax = abs(A[k, k])
+        for i in range(k + 1, n):
+            if abs(A[i, k]) > amax:
+                amax = abs(A[i, k])
+                imax = i
+        piv[k] = imax
+        if amax == 0.0:
+            return False
+        if imax != k:
+            for j in range(n):
+                tmp = A[k, j]
+                A[k, j] = A[imax, j]
+                A[imax, j] = tmp
+        inv = 1.0 / A[k, k]
+        for i in range(k + 1, n):
+            A[i, k] *= inv
+            lik = A[i, k]
+            if lik != 0.0:
+                for j in range(k + 1, n):
+                    A[i, j] -= lik * A[k, j]
+    return True
+
+
+@jitable
+def _lu_solve(LU: np.ndarray, piv: np.ndarray, b: np.ndarray) -> None:
+    """Solve ``LU x = b`` in place of ``b``."""
+    n = LU.shape[0]
+    for k in range(n):
+        pk = piv[k]
+        if pk != k:
+            tmp = b[k]
+            b[k] = b[pk]
+            b[pk] = tmp
+    for i in range(n):
+        acc = b[i]
+        for j in range(i):
+            acc -= LU[i, j] * b[j]
+        b[i] = acc
+    for i in range(n - 1, -1, -1):
+        acc = b[i]
+        for j in range(i + 1, n):
+            acc -= LU[i, j] * b[j]
+        b[i] = acc / LU[i, i]
+
+
+@jitable
+def _grow_rows(a: np.ndarray, rows: int) -> np.ndarray:
+    """Copy of the 2-D array ``a`` with room for ``rows`` rows."""
+    out = np.empty((rows, a.shape[1]), dtype=a.dtype)
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            out[i, j] = a[i, j]
+    return out
+
+
+def integrate(
+    y0: np.ndarray,
+    mode0: np.ndarray,
+    t_end: float,
+    rtol: float,
+    atol: np.ndarray,
+    h_max: float,
+    max_steps: int,
+    n_dyn: int,
+    gas: np.ndarray,
+    node_i: np.ndarray,
+    node_f: np.ndarray,
+    edge_i: np.ndarray,
+    edge_f: np.ndarray,
+    cyl_i: np.ndarray,
+    cyl_f: np.ndarray,
+    seg_t: np.ndarray,
+    seg_open: np.ndarray,
+) -> tuple[int, float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Integrate from ``seg_t[0]`` to ``t_end``; returns status, time reached and the records.
+
+    Returns
+    -------
+    status : int
+        ``OK`` or the reason the integration stopped.
+    t_reached : float
+        Time the integration reached [s].
+    t_out, y_out, mode_out : ndarray
+        Time [s], state and modes at every accepted step and on both sides of every event.
+    events : ndarray
+        One row per event (see the ``EVL_*`` columns).
+    stats : ndarray
+        ``[accepted steps, rejected steps, rhs evaluations, jacobians]``.
+    """
+    n = y0.size
+    n_nodes = node_i.shape[0]
+    n_edges = edge_i.shape[0]
+    n_cyl = cyl_i.shape[0]
+    n_seg = seg_t.size - 1
+    eps = 2.220446049250313e-16
+    sqrt_eps = math.sqrt(eps)
+    # work arrays
+    p = np.empty(n_nodes)
+    T = np.empty(n_nodes)
+    V = np.empty(n_nodes)
+    q = np.empty(n_edges)
+    Fd = np.empty(n_cyl)
+    f0 = np.empty(n)
+    f1 = np.empty(n)
+    ftmp = np.empty(n)
+    fx = np.zeros(n)
+    ytmp = np.empty(n)
+    ynew = np.empty(n)
+    ystar = np.empty(n)
+    J = np.zeros((n, n))
+    E = np.empty((n, n))
+    piv = np.empty(n, dtype=np.int64)
+    K = np.empty((6, n))
+    g_old = np.empty(2 * n_cyl)
+    g_new = np.empty(2 * n_cyl)
+    g_try = np.empty(2 * n_cyl)
+    stats = np.zeros(4, dtype=np.int64)
+    # records
+    cap = 1024
+    t_out = np.empty((cap, 1))
+    y_out = np.empty((cap, n))
+    mode_out = np.empty((cap, n_cyl), dtype=np.int64)
+    ev_cap = 64
+    events = np.empty((ev_cap, 6))
+    n_out = 0
+    n_ev = 0
+
+    t = seg_t[0]
+    y = y0.copy()
+    mode = mode0.copy()
+    seg = 0
+    evaluate(seg, t, y, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t,
+             seg_open, f0, p, T, V, q, Fd)
+    stats[2] += 1
+    # a piston at rest at t0 slides at once if the force already exceeds static friction
+    for c in range(n_cyl):
+        if mode[c] == 0:
+            mode[c] = rest_mode(y, c, cyl_i, cyl_f, Fd)
+    evaluate(seg, t, y, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t,
+             seg_open, f0, p, T, V, q, Fd)
+    event_values(y, mode, cyl_i, cyl_f, Fd, g_old)
+    t_out[0, 0] = t
+    y_out[0] = y
+    mode_out[0] = mode
+    n_out = 1
+
+    h = min(1e-5, h_max, t_end - t)
+    status = OK
+    events_here = 0
+    t_last_event = -1.0
+    n_steps = 0
+    while t < t_end:
+        # move to the segment that contains t; openings may jump there
+        moved = False
+        while seg < n_seg - 1 and t >= seg_t[seg + 1]:
+            seg += 1
+            moved = True
+        if moved:
+            evaluate(seg, t, y, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f,
+                     seg_t, seg_open, f0, p, T, V, q, Fd)
+            stats[2] += 1
+            event_values(y, mode, cyl_i, cyl_f, Fd, g_old)
+        t_seg_end = min(seg_t[seg + 1], t_end)
+        if n_steps >= max_steps:
+            status = MAX_STEPS
+            break
+        n_steps += 1
+        # Jacobian by forward differences over the dynamic states
+        for j in range(n_dyn):
+            yj = y[j]
+            delta = sqrt_eps * max(abs(yj), atol[j] / rtol)
+            y[j] = yj + delta
+            evaluate(seg, t, y, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f,
+                     seg_t, seg_open, ftmp, p, T, V, q, Fd)
+            y[j] = yj
+            inv = 1.0 / delta
+            for i in range(n):
+                J[i, j] = (ftmp[i] - f0[i]) * inv
+        stats[2] += n_dyn
+        stats[3] += 1
+        nonautonomous = False
+        for e in range(n_edges):
+            if seg_open[seg, e, 0] != seg_open[seg, e, 1]:
+                nonautonomous = True
+        if nonautonomous:
+            dt = sqrt_eps * max(abs(t), 1e-3)
+            evaluate(seg, t + dt, y, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f,
+                     seg_t, seg_open, ftmp, p, T, V, q, Fd)
+            stats[2] += 1
+            for i in range(n):
+                fx[i] = (ftmp[i] - f0[i]) / dt
+        else:
+            fx[:] = 0.0
+        # one step, shortened until accepted
+        while True:
+            hit_end = False
+            if t + h >= t_seg_end:
+                h = t_seg_end - t
+                hit_end = True
+            ok = _rodas_step(t, y, h, f0, fx, J, E, piv, K, ytmp, ftmp, ynew, seg, mode, gas,
+                             node_i, node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t, seg_open, p,
+                             T, V, q, Fd)
+            stats[2] += 6
+            err = 0.0
+            if ok:
+                for i in range(n_dyn):
+                    sk = atol[i] + rtol * max(abs(y[i]), abs(ynew[i]))
+                    r = K[5, i] / sk
+                    err += r * r
+                err = math.sqrt(err / n_dyn)
+                if not err <= 1e300:
+                    ok = False
+            if ok and err <= 1.0:
+                break
+            stats[1] += 1
+            if ok:
+                h *= max(0.2, 0.9 * err ** -0.25)
+            else:
+                h *= 0.25
+            if h < 1e-14 * max(1.0, abs(t)):
+                status = STEP_UNDERFLOW
+                break
+        if status != OK:
+            break
+        stats[0] += 1
+        t_new = t_seg_end if hit_end else t + h
+        evaluate(seg, t_new, ynew, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f,
+                 seg_t, seg_open, f1, p, T, V, q, Fd)
+        stats[2] += 1
+        event_values(ynew, mode, cyl_i, cyl_f, Fd, g_new)
+        # earliest state event inside the step, if any
+        first = -1
+        theta_first = 2.0
+        for idx in range(2 * n_cyl):
+            if g_new[idx] > 0.0:
+                theta = _locate(idx, g_old[idx], g_new[idx], t, h, y, f0, ynew, f1, ytmp,
+                                seg, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f,
+                                seg_t, seg_open, ftmp, p, T, V, q, Fd, g_try)
+                if theta < theta_first:
+                    theta_first = theta
+                    first = idx
+        h_next = h * min(6.0, max(0.2, 0.9 * max(err, 1e-10) ** -0.25))
+        if first >= 0:
+            h_star = theta_first * h
+            if h_star > 0.0:
+                _rodas_step(t, y, h_star, f0, fx, J, E, piv, K, ytmp, ftmp, ystar, seg, mode,
+                            gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t,
+                            seg_open, p, T, V, q, Fd)
+                stats[2] += 6
+            else:
+                ystar[:] = y
+            t_star = t + h_star
+            evaluate(seg, t_star, ystar, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i,
+                     cyl_f, seg_t, seg_open, f1, p, T, V, q, Fd)
+            c = first // 2
+            kind = first % 2
+            old_mode = mode[c]
+            # the state just before the event, in the old mode
+            if n_out + 2 > t_out.shape[0]:
+                cap = 2 * t_out.shape[0]
+                t_out = _grow_rows(t_out, cap)
+                y_out = _grow_rows(y_out, cap)
+                mode_out = _grow_rows(mode_out, cap)
+            t_out[n_out, 0] = t_star
+            y_out[n_out] = ystar
+            mode_out[n_out] = mode
+            n_out += 1
+            lost = apply_event(c, kind, ystar, mode, cyl_i, cyl_f, Fd)
+            if n_ev >= events.shape[0]:
+                events = _grow_rows(events, 2 * events.shape[0])
+            events[n_ev, 0] = t_star
+            events[n_ev, 1] = c
+            events[n_ev, 2] = kind
+            events[n_ev, 3] = old_mode
+            events[n_ev, 4] = mode[c]
+            events[n_ev, 5] = lost
+            n_ev += 1
+            if t_star <= t_last_event:
+                events_here += 1
+                if events_here > _MAX_EVENTS_AT_ONE_TIME:
+                    status = CHATTERING
+                    t = t_star
+                    y[:] = ystar
+                    break
+            else:
+                events_here = 0
+                t_last_event = t_star
+            t = t_star
+            y[:] = ystar
+            evaluate(seg, t, y, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f,
+                     seg_t, seg_open, f0, p, T, V, q, Fd)
+            stats[2] += 1
+            event_values(y, mode, cyl_i, cyl_f, Fd, g_old)
+            h = min(max(h_star, h_next * 0.5, 1e-8), h_max)
+        else:
+            t = t_new
+            y[:] = ynew
+            f0[:] = f1
+            g_old[:] = g_new
+            h = min(h_next, h_max)
+        if n_out + 1 > t_out.shape[0]:
+            cap = 2 * t_out.shape[0]
+            t_out = _grow_rows(t_out, cap)
+            y_out = _grow_rows(y_out, cap)
+            mode_out = _grow_rows(mode_out, cap)
+        t_out[n_out, 0] = t
+        y_out[n_out] = y
+        mode_out[n_out] = mode
+        n_out += 1
+    return (status, t, t_out[:n_out, 0].copy(), y_out[:n_out].copy(),
+            mode_out[:n_out].copy(), events[:n_ev].copy(), stats)
+
+
+@jitable
+def _hold_resting(y: np.ndarray, ynew: np.ndarray, mode: np.ndarray, cyl_i: np.ndarray) -> None:
+    """A piston at rest does not move: undo the round-off the linear solves leave in x and v."""
+    for c in range(cyl_i.shape[0]):
+        if mode[c] == 0:
+            sx = cyl_i[c, CI_STATE]
+            ynew[sx] = y[sx]
+            ynew[sx + 1] = 0.0
+
+
+@jitable
+def _rodas_step(t, y, h, f0, fx, J, E, piv, K, ytmp, ftmp, ynew, seg, mode, gas, node_i,  # type: ignore[no-untyped-def]
+                node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t, seg_open, p, T, V, q, Fd):
+    """One RODAS4 step of size ``h`` from ``(t, y)``; ``K[5]`` holds the error estimate."""
+    n = y.size
+    fac = 1.0 / (h * GAMMA)
+    for i in range(n):
+        for j in range(n):
+            E[i, j] = -J[i, j]
+        E[i, i] += fac
+    if not _lu_factor(E, piv):
+        return False
+    hc21, hc31, hc32 = C21 / h, C31 / h, C32 / h
+    hc41, hc42, hc43 = C41 / h, C42 / h, C43 / h
+    hc51, hc52, hc53, hc54 = C51 / h, C52 / h, C53 / h, C54 / h
+    hc61, hc62, hc63, hc64, hc65 = C61 / h, C62 / h, C63 / h, C64 / h, C65 / h
+    ok = True
+    for i in range(n):
+        K[0, i] = f0[i] + h * D1 * fx[i]
+    _lu_solve(E, piv, K[0])
+    for i in range(n):
+        ytmp[i] = y[i] + A21 * K[0, i]
+    ok &= evaluate(seg, t + C2 * h, ytmp, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i,
+                   cyl_f, seg_t, seg_open, ftmp, p, T, V, q, Fd)
+    for i in range(n):
+        K[1, i] = ftmp[i] + hc21 * K[0, i] + h * D2 * fx[i]
+    _lu_solve(E, piv, K[1])
+    for i in range(n):
+        ytmp[i] = y[i] + A31 * K[0, i] + A32 * K[1, i]
+    ok &= evaluate(seg, t + C3 * h, ytmp, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i,
+                   cyl_f, seg_t, seg_open, ftmp, p, T, V, q, Fd)
+    for i in range(n):
+        K[2, i] = ftmp[i] + hc31 * K[0, i] + hc32 * K[1, i] + h * D3 * fx[i]
+    _lu_solve(E, piv, K[2])
+    for i in range(n):
+        ytmp[i] = y[i] + A41 * K[0, i] + A42 * K[1, i] + A43 * K[2, i]
+    ok &= evaluate(seg, t + C4 * h, ytmp, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i,
+                   cyl_f, seg_t, seg_open, ftmp, p, T, V, q, Fd)
+    for i in range(n):
+        K[3, i] = ftmp[i] + hc41 * K[0, i] + hc42 * K[1, i] + hc43 * K[2, i] + h * D4 * fx[i]
+    _lu_solve(E, piv, K[3])
+    for i in range(n):
+        ytmp[i] = y[i] + A51 * K[0, i] + A52 * K[1, i] + A53 * K[2, i] + A54 * K[3, i]
+    ok &= evaluate(seg, t + h, ytmp, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i,
+                   cyl_f, seg_t, seg_open, ftmp, p, T, V, q, Fd)
+    for i in range(n):
+        K[4, i] = (ftmp[i] + hc51 * K[0, i] + hc52 * K[1, i] + hc53 * K[2, i]
+                   + hc54 * K[3, i])
+    _lu_solve(E, piv, K[4])
+    for i in range(n):
+        ytmp[i] += K[4, i]
+    ok &= evaluate(seg, t + h, ytmp, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i,
+                   cyl_f, seg_t, seg_open, ftmp, p, T, V, q, Fd)
+    for i in range(n):
+        K[5, i] = (ftmp[i] + hc61 * K[0, i] + hc62 * K[1, i] + hc63 * K[2, i]
+                   + hc64 * K[3, i] + hc65 * K[4, i])
+    _lu_solve(E, piv, K[5])
+    for i in range(n):
+        ynew[i] = ytmp[i] + K[5, i]
+    _hold_resting(y, ynew, mode, cyl_i)
+    return ok
+
+
+@jitable
+def _hermite(theta, h, y0, f0, y1, f1, out):  # type: ignore[no-untyped-def]
+    """Cubic Hermite interpolant of one step at ``theta`` in [0, 1]."""
+    t2 = theta * theta
+    t3 = t2 * theta
+    h00 = 2.0 * t3 - 3.0 * t2 + 1.0
+    h10 = t3 - 2.0 * t2 + theta
+    h01 = -2.0 * t3 + 3.0 * t2
+    h11 = t3 - t2
+    for i in range(y0.size):
+        out[i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i]
+
+
+@jitable
+def _locate(idx, g_lo, g_hi, t, h, y0, f0, y1, f1, ytmp, seg, mode, gas, node_i, node_f,  # type: ignore[no-untyped-def]
+            edge_i, edge_f, cyl_i, cyl_f, seg_t, seg_open, ftmp, p, T, V, q, Fd, g):
+    """Fraction of the step where event function ``idx`` first turns positive (Illinois)."""
+    if g_lo > 0.0:
+        return 0.0
+    a, b = 0.0, 1.0
+    ga, gb = g_lo, g_hi
+    side = 0
+    for _ in range(80):
+        if (b - a) * h <= 1e-13 * max(1.0, abs(t)) or b - a <= 1e-12:
+            break
+        theta = a - ga * (b - a) / (gb - ga)
+        if not (a < theta < b):
+            theta = 0.5 * (a + b)
+        _hermite(theta, h, y0, f0, y1, f1, ytmp)
+        evaluate(seg, t + theta * h, ytmp, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i,
+                 cyl_f, seg_t, seg_open, ftmp, p, T, V, q, Fd)
+        event_values(ytmp, mode, cyl_i, cyl_f, Fd, g)
+        gt = g[idx]
+        if gt > 0.0:
+            b, gb = theta, gt
+            if side == 1:
+                ga *= 0.5
+            side = 1
+        else:
+            a, ga = theta, gt
+            if side == -1:
+                gb *= 0.5
+            side = -1
+    return b
