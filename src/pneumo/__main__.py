@@ -1,0 +1,7 @@
+"""``python -m pneumo`` runs the command line."""
+
+import sys
+
+from pneumo.cli import main
+
+sys.exit(main())

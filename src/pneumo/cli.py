@@ -1,0 +1,174 @@
+"""The ``pneumo`` command line.
+
+Exit codes: 0 success, 2 bad input (one line on standard error, no
+traceback, no output file written), 3 the solver could not finish (the
+message says at what time and in which state).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from pneumo import __version__
+from pneumo.errors import InputError, SolverError
+
+EXIT_INPUT = 2
+EXIT_SOLVER = 3
+
+_PLOT_FORMATS = ("png", "pdf", "svg")
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(EXIT_INPUT, f"{self.prog}: error: {message}\n")
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="pneumo",
+        description="Model, simulate and control pneumatic drives.",
+        epilog="Run 'pneumo presets' for the built-in scenarios, 'pneumo run S1' for one.",
+    )
+    parser.add_argument("--version", action="version", version=f"pneumo {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    run = sub.add_parser(
+        "run", help="simulate a scenario and print its summary",
+        description="Simulate a scenario file (TOML) or a built-in scenario and print a "
+        "summary. Outputs are written only when the run succeeds.",
+    )
+    run.add_argument("scenario", metavar="FILE",
+                     help="scenario file, or the name of a built-in scenario (e.g. S1)")
+    run.add_argument("--set", dest="overrides", metavar="KEY=VALUE", action="append",
+                     default=[], help="override a parameter, e.g. --set "
+                     "components.load.mass=20 or --set 'components.cylinder.bore=63 mm' "
+                     "(repeatable; validated like the file)")
+    run.add_argument("--metrics-json", metavar="PATH",
+                     help="write the figures of merit as JSON (SI units; '-' for stdout)")
+    run.add_argument("--csv", metavar="PATH", help="write every signal over time as CSV")
+    run.add_argument("--plot", metavar="PATH",
+                     help="plot chamber pressures [bar abs] and position [mm] (.png/.pdf/.svg)")
+    run.add_argument("--solver", choices=("fast", "reference"),
+                     help="override the scenario's solver (default: fast)")
+    run.add_argument("-q", "--quiet", action="store_true", help="print no summary")
+
+    sub.add_parser("presets", help="list the built-in scenarios",
+                   description="List the built-in scenarios that 'pneumo run NAME' runs.")
+    return parser
+
+
+def _check_output(option: str, path: str | None, suffixes: Sequence[str] = ()) -> None:
+    if path is None or path == "-":
+        return
+    p = Path(path)
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError(option, path, f"the folder '{parent}' does not exist")
+    if not os.access(parent, os.W_OK):
+        raise InputError(option, path, f"the folder '{parent}' is not writable")
+    if suffixes and p.suffix.lstrip(".").lower() not in suffixes:
+        raise InputError(option, path, "a file name ending in " + ", ".join(
+            f".{s}" for s in suffixes))
+
+
+def _fmt(value: float | None, scale: float, unit: str, digits: int = 4) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    return f"{value * scale:.{digits}g} {unit}"
+
+
+def summary(sim_name: str, description: str, metrics: dict[str, float | None],
+            info: dict[str, object]) -> str:
+    """Short readable summary of one run."""
+    m = metrics
+    lines = [f"{sim_name}: {description}" if description else sim_name]
+    steps = info.get("accepted")
+    elapsed = info.get("elapsed_s")
+    solver = f"solver {info.get('solver')}"
+    if steps is not None:
+        solver += f", {steps} steps"
+    if isinstance(elapsed, float):
+        solver += f", {elapsed * 1e3:.1f} ms"
+    lines.append(f"  {solver}")
+    rows = [
+        ("piston starts to move", "t_move", _fmt(m["t_move"], 1e3, "ms")),
+        ("reaches an end stop", "t_stroke_end", _fmt(m["t_stroke_end"], 1e3, "ms")),
+        ("peak speed", "v_max", _fmt(m["v_max"], 1.0, "m/s")),
+        ("final position", "x_final", _fmt(m["x_final"], 1e3, "mm")),
+        ("chamber A at the end", "pA_final", _fmt(m["pA_final"], 1e-5, "bar abs")
+         + ", " + _fmt(m["TA_final"], 1.0, "K")),
+        ("chamber B at the end", "pB_final", _fmt(m["pB_final"], 1e-5, "bar abs")
+         + ", " + _fmt(m["TB_final"], 1.0, "K")),
+    ]
+    if m.get("p_tank_final") is not None:
+        rows.append(("tank at the end", "p_tank_final", _fmt(m["p_tank_final"], 1e-5, "bar abs")
+                     + ", " + _fmt(m["T_tank_final"], 1.0, "K")))
+    if m.get("air_kg") is not None:
+        rows.append(("air consumed", "air_nl", _fmt(m["air_nl"], 1.0, "NL") + " ("
+                     + _fmt(m["air_kg"], 1e3, "g") + ")"))
+    width = max(len(r[0]) for r in rows)
+    lines += [f"  {label:<{width}}  {key:<13} {text}" for label, key, text in rows]
+    return "\n".join(lines)
+
+
+def _run(args: argparse.Namespace) -> int:
+    _check_output("--csv", args.csv)
+    _check_output("--plot", args.plot, _PLOT_FORMATS)
+    _check_output("--metrics-json", args.metrics_json)
+
+    from pneumo.io import output
+    from pneumo.simulation import load
+
+    sim = load(args.scenario, args.overrides)
+    result = sim.run(solver=args.solver)
+    metrics = result.metrics()
+    if not args.quiet and args.metrics_json != "-":
+        print(summary(sim.name, sim.scenario.info.description, metrics, result.info))
+    if args.csv:
+        output.write_csv(result, args.csv)
+    if args.plot:
+        output.write_plot(result, args.plot)
+    if args.metrics_json:
+        output.write_metrics(metrics, args.metrics_json)
+    return 0
+
+
+def _presets() -> int:
+    from pneumo.simulation import presets
+
+    items = presets()
+    width = max(len(n) for n in items)
+    for name, text in items.items():
+        print(f"{name:<{width}}  {text}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``pneumo`` command."""
+    parser = _parser()
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "run":
+            return _run(args)
+        if args.command == "presets":
+            return _presets()
+        parser.print_help()
+        return EXIT_INPUT
+    except InputError as exc:
+        print(f"pneumo: error: {exc}", file=sys.stderr)
+        return EXIT_INPUT
+    except SolverError as exc:
+        print(f"pneumo: {exc}", file=sys.stderr)
+        return EXIT_SOLVER
+    except KeyboardInterrupt:
+        print("pneumo: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
