@@ -48,13 +48,14 @@ def compile_graph(func: Callable[..., Any], cache_dir: str | None = None) -> Any
     clone.__module__ = func.__module__
     clone.__qualname__ = func.__qualname__
     clone.__doc__ = func.__doc__
-    previous = numba.config.CACHE_DIR
+    config: Any = numba.config
+    previous = config.CACHE_DIR
     if cache_dir is not None:
-        numba.config.CACHE_DIR = cache_dir
+        config.CACHE_DIR = cache_dir
     try:
         dispatcher = numba.njit(cache=True, nogil=True)(clone)
     finally:
-        numba.config.CACHE_DIR = previous
+        config.CACHE_DIR = previous
     # a recursive reference to itself must resolve to the compiled version too
     namespace[func.__name__] = dispatcher
     _COMPILED[key] = dispatcher

@@ -121,7 +121,7 @@ def _result(sim: Simulation, raw: RawSolution, solver: str, elapsed: float) -> R
         signals_pass = compiled("signals")
     else:
         from pneumo.solvers.kernel import signals_pass
-    P, T, V, Q, F, A, O = signals_pass(raw.t, raw.y, raw.mode, *net.kernel_args())
+    P, T, V, Q, F, A, OPEN = signals_pass(raw.t, raw.y, raw.mode, *net.kernel_args())
     sig: dict[str, Signal] = {}
 
     def add(name: str, unit: str, values: np.ndarray, text: str) -> None:
@@ -174,7 +174,7 @@ def _result(sim: Simulation, raw: RawSolution, solver: str, elapsed: float) -> R
             roles.update(p_tank=f"{nname}.p", T_tank=f"{nname}.T")
     for e, ename in enumerate(net.edge_names):
         add(f"{ename}.qm", "kg/s", Q[:, e], "mass flow from its first to its second port")
-        add(f"{ename}.opening", "-", O[:, e], "opening, 0 closed to 1 open")
+        add(f"{ename}.opening", "-", OPEN[:, e], "opening, 0 closed to 1 open")
     if has_source:
         add("air.consumed", "kg", air, "air delivered by the sources")
         roles["air_kg"] = "air.consumed"

@@ -13,6 +13,7 @@ Rules a circuit must satisfy (each broken rule is a :class:`CircuitError`):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 from pneumo.circuit.builder import NetworkBuilder
 from pneumo.circuit.network import Network
@@ -31,7 +32,7 @@ class Assembly:
     node_of_port: dict[tuple[str, str], int]
 
 
-def _resolve(endpoint: str, components: dict[str, Component], key: str, source: str
+def _resolve(endpoint: str, components: dict[str, Component[Any]], key: str, source: str
              ) -> tuple[str, str]:
     name, _, port = endpoint.partition(".")
     if name not in components:
@@ -42,9 +43,8 @@ def _resolve(endpoint: str, components: dict[str, Component], key: str, source: 
     ports = list(comp.ports)
     if not port:
         if len(ports) != 1:
-            raise CircuitError(key, endpoint,
-                               f"name a port of '{name}': {', '.join(f'{name}.{p}' for p in ports)}",
-                               source)
+            choices = ", ".join(f"{name}.{p}" for p in ports)
+            raise CircuitError(key, endpoint, f"name a port of '{name}': {choices}", source)
         port = ports[0]
     if port not in comp.ports:
         raise CircuitError(key, endpoint,

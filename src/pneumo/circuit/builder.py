@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from itertools import pairwise
 
 import numpy as np
 
@@ -212,7 +213,7 @@ def opening_at(bp: Breakpoints, t: float, left: bool) -> float:
         return 1.0
     if t < bp[0][0] or (left and t == bp[0][0]):
         return bp[0][1]
-    for (ta, oa), (tb, ob) in zip(bp, bp[1:], strict=False):
+    for (ta, oa), (tb, ob) in pairwise(bp):
         inside = ta <= t < tb if not left else ta < t <= tb
         if inside:
             return oa if tb == ta else oa + (ob - oa) * (t - ta) / (tb - ta)

@@ -138,7 +138,12 @@ class Network:
         """Length of the state vector, bookkeeping included."""
         return int(self.y0.size)
 
-    def kernel_args(self) -> tuple[np.ndarray, ...]:
+    def kernel_args(
+        self,
+    ) -> tuple[
+        np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+        np.ndarray, np.ndarray,
+    ]:
         """The arrays in the order every kernel function takes them."""
         return (
             self.gas,

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from pneumo.components.actuators import Cylinder, Load
 from pneumo.components.base import Component, PortKind
 from pneumo.components.sources import Ambient, Source, Tank
 from pneumo.components.valves import Valve52, Valve53Closed
 
 #: Every component type a scenario file may name, by its ``type`` key.
-COMPONENT_TYPES: dict[str, type[Component]] = {
+COMPONENT_TYPES: dict[str, type[Component[Any]]] = {
     c.type_name: c for c in (Source, Ambient, Tank, Valve52, Valve53Closed, Cylinder, Load)
 }
 

@@ -56,11 +56,11 @@ class CylinderParams(ThermalParams):
         return self
 
 
-class Cylinder(Component):
+class Cylinder(Component[CylinderParams]):
     """Double-acting cylinder; chamber A on the cap side, B on the rod side."""
 
     type_name = "cylinder"
-    Params = CylinderParams
+    params_model = CylinderParams
     ports: ClassVar[dict[str, PortKind]] = {
         "A": PortKind.GAS_VOLUME,
         "B": PortKind.GAS_VOLUME,
@@ -69,7 +69,7 @@ class Cylinder(Component):
     index: int = -1
 
     def build_volumes(self, b: NetworkBuilder, ctx: ScenarioContext) -> dict[str, int]:
-        p: CylinderParams = self.params  # type: ignore[assignment]
+        p = self.params
         self.index = b.add_cylinder(self.name, p.bore, p.rod, p.stroke, p.x0, ctx.p_ambient)
         nodes = {}
         for side, V0, p0, T0 in (
@@ -107,15 +107,15 @@ class LoadParams(Params):
         return self
 
 
-class Load(Component):
+class Load(Component[LoadParams]):
     """Moving mass, external force and friction acting on a cylinder's rod."""
 
     type_name = "load"
-    Params = LoadParams
+    params_model = LoadParams
     ports: ClassVar[dict[str, PortKind]] = {"rod": PortKind.ROD}
 
     def attach(self, b: NetworkBuilder, cylinder: Cylinder) -> None:
         """Put this load on ``cylinder``'s rod."""
-        p: LoadParams = self.params  # type: ignore[assignment]
+        p = self.params
         static = p.static if p.static is not None else p.coulomb
         b.attach_load(cylinder.index, p.mass, p.coulomb, static, p.viscous, p.force)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import Enum
-from typing import ClassVar
+from typing import ClassVar, Generic, TypeVar
 
 from pydantic import BaseModel, ConfigDict
 
@@ -54,14 +54,20 @@ class ScenarioContext:
     t_end: float
 
 
-class Component:
-    """A named part of a circuit; subclasses define ``type_name``, ``Params`` and ``ports``."""
+P = TypeVar("P", bound=Params)
+
+
+class Component(Generic[P]):
+    """A named part of a circuit.
+
+    Subclasses define ``type_name``, ``params_model`` and ``ports``.
+    """
 
     type_name: ClassVar[str]
-    Params: ClassVar[type[Params]]
+    params_model: ClassVar[type[Params]]
     ports: ClassVar[dict[str, PortKind]]
 
-    def __init__(self, name: str, params: Params):
+    def __init__(self, name: str, params: P):
         self.name = name
         self.params = params
 

@@ -18,15 +18,15 @@ class SourceParams(Params):
     T: Temperature | None = None
 
 
-class Source(Component):
+class Source(Component[SourceParams]):
     """Ideal pressure source (compressor line of infinite capacity)."""
 
     type_name = "source"
-    Params = SourceParams
+    params_model = SourceParams
     ports: ClassVar[dict[str, PortKind]] = {"port": PortKind.GAS_VOLUME}
 
     def build_volumes(self, b: NetworkBuilder, ctx: ScenarioContext) -> dict[str, int]:
-        p: SourceParams = self.params  # type: ignore[assignment]
+        p = self.params
         T = p.T if p.T is not None else ctx.T_ambient
         return {"port": b.add_reservoir(self.name, p.p, T)}
 
@@ -39,15 +39,15 @@ class AmbientParams(Params):
     T: Temperature | None = None
 
 
-class Ambient(Component):
+class Ambient(Component[AmbientParams]):
     """Exhaust to the atmosphere (a reservoir at ambient pressure and temperature)."""
 
     type_name = "ambient"
-    Params = AmbientParams
+    params_model = AmbientParams
     ports: ClassVar[dict[str, PortKind]] = {"port": PortKind.GAS_VOLUME}
 
     def build_volumes(self, b: NetworkBuilder, ctx: ScenarioContext) -> dict[str, int]:
-        p: AmbientParams = self.params  # type: ignore[assignment]
+        p = self.params
         return {
             "port": b.add_reservoir(
                 self.name,
@@ -66,15 +66,15 @@ class TankParams(ThermalParams):
     T: Temperature | None = None
 
 
-class Tank(Component):
+class Tank(Component[TankParams]):
     """A closed, rigid gas volume (air receiver, bottle, buffer tank)."""
 
     type_name = "tank"
-    Params = TankParams
+    params_model = TankParams
     ports: ClassVar[dict[str, PortKind]] = {"port": PortKind.GAS_VOLUME}
 
     def build_volumes(self, b: NetworkBuilder, ctx: ScenarioContext) -> dict[str, int]:
-        p: TankParams = self.params  # type: ignore[assignment]
+        p = self.params
         T = p.T if p.T is not None else ctx.T_ambient
         code, hA, T_wall = thermal_of(p, ctx, T)
         return {"port": b.add_volume(self.name, p.V, p.p, T, code, hA, T_wall)}

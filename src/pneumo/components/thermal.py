@@ -27,7 +27,9 @@ class ThermalParams(Params):
     wall_temperature: Temperature | None = None
 
 
-def thermal_of(p: ThermalParams, ctx: ScenarioContext, T_initial: float) -> tuple[int, float, float]:
+def thermal_of(
+    p: ThermalParams, ctx: ScenarioContext, T_initial: float
+) -> tuple[int, float, float]:
     """Kernel code, heat conductance [W/K] and wall temperature [K] of a volume."""
     name = p.thermal or ctx.thermal
     if name == "isothermal":

@@ -1,4 +1,4 @@
-"""Directional control valves: every flow path an ISO 6358 restriction whose opening follows the spool.
+"""Directional control valves: each flow path a restriction whose opening follows the spool.
 
 A valve is described by its paths (pairs of ports) and, for each named
 position, the set of open paths.  A switch moves every path's opening
@@ -8,14 +8,14 @@ zero), the usual actuator model of Simscape's "Multiposition Valve Actuator".
 
 from __future__ import annotations
 
+from itertools import pairwise
 from typing import ClassVar, Literal
 
-from pydantic import model_validator
+from pydantic import Field, model_validator
 
 from pneumo.circuit.builder import Breakpoints, NetworkBuilder
 from pneumo.components.base import Component, Params, PortKind, ScenarioContext, Schedule
 from pneumo.errors import InputError
-from pneumo.physics.flow import LAW_ISO6358, LAW_NOZZLE, LAW_SEED
 from pneumo.params.quantities import (
     Area,
     Conductance,
@@ -25,6 +25,7 @@ from pneumo.params.quantities import (
     SubsonicIndex,
     TimeOrZero,
 )
+from pneumo.physics.flow import LAW_ISO6358, LAW_NOZZLE, LAW_SEED
 
 _LAWS = {"iso6358": LAW_ISO6358, "nozzle": LAW_NOZZLE, "seed": LAW_SEED}
 
@@ -69,7 +70,7 @@ class ValveParams(Params):
     type: Literal["valve_5_2", "valve_5_3_closed"]
     switching_time: TimeOrZero = 0.0
     flow: FlowPathParams
-    paths: dict[str, FlowPathParams] = {}
+    paths: dict[str, FlowPathParams] = Field(default_factory=dict)
 
     @model_validator(mode="after")
     def _paths_known_and_complete(self) -> ValveParams:
@@ -85,21 +86,21 @@ class ValveParams(Params):
         return self
 
 
-class Valve(Component):
+class Valve(Component[ValveParams]):
     """Base of the directional valves; subclasses list their paths and positions."""
 
-    Params = ValveParams
+    params_model = ValveParams
     paths: ClassVar[dict[str, tuple[str, str]]]
     positions: ClassVar[dict[str, frozenset[str]]]
 
     def path_flow(self, path: str) -> FlowPathParams:
         """Flow parameters of one path, the valve's ``flow`` with the path's overrides."""
-        p: ValveParams = self.params  # type: ignore[assignment]
+        p = self.params
         return _merged(p.flow, p.paths.get(path))
 
     def openings(self, schedule: Schedule | None, source: str = "") -> dict[str, Breakpoints]:
         """Opening breakpoints of every path from the valve's schedule."""
-        p: ValveParams = self.params  # type: ignore[assignment]
+        p = self.params
         if schedule is None:
             raise InputError(f"schedule.{self.name}", None,
                              f"valve '{self.name}' needs a schedule (initial position and "
@@ -147,7 +148,7 @@ class Valve(Component):
 def _value_at(bp: Breakpoints, t: float) -> float:
     """Opening reached at ``t`` along breakpoints (the last value once past them)."""
     value = bp[0][1]
-    for (ta, oa), (tb, ob) in zip(bp, bp[1:], strict=False):
+    for (ta, oa), (tb, ob) in pairwise(bp):
         if t >= tb:
             value = ob
         elif t > ta:

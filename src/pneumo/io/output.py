@@ -16,7 +16,7 @@ from typing import IO, Any
 from pneumo.results.result import Result
 
 
-def write_atomic(path: str | Path, write: Callable[[IO[bytes]], None]) -> None:
+def write_atomic(path: str | Path, write: Callable[[IO[bytes]], object]) -> None:
     """Call ``write`` on a temporary file beside ``path``, then move it into place."""
     path = Path(path)
     directory = path.parent if str(path.parent) else Path(".")

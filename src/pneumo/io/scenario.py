@@ -91,7 +91,7 @@ class Scenario:
     gas: GasSettings
     ambient: AmbientSettings
     flow_reference: FlowReference
-    components: dict[str, Component]
+    components: dict[str, Component[Any]]
     connections: list[list[str]]
     schedule: dict[str, Schedule]
     document: dict[str, Any]
@@ -110,7 +110,9 @@ def read_document(path: str | Path) -> dict[str, Any]:
         raise InputError("(file)", str(path), f"not valid TOML: {exc}", str(path)) from None
 
 
-def apply_overrides(doc: dict[str, Any], overrides: Iterable[str]) -> tuple[dict[str, Any], set[str]]:
+def apply_overrides(
+    doc: dict[str, Any], overrides: Iterable[str]
+) -> tuple[dict[str, Any], set[str]]:
     """Apply ``KEY=VALUE`` overrides to a copy of ``doc``; returns it and the keys set.
 
     VALUE is read as a TOML value when it is one (``20``, ``"80 mm"``, ``true``),
@@ -199,7 +201,7 @@ def build_scenario(doc: dict[str, Any], source: str, set_keys: set[str] | None =
     if not isinstance(raw_components, dict) or not raw_components:
         raise InputError("components", raw_components,
                          "a table of named components, e.g. [components.supply]", source)
-    components: dict[str, Component] = {}
+    components: dict[str, Component[Any]] = {}
     for name, data in raw_components.items():
         prefix = f"components.{name}"
         where = _source_of(prefix, set_keys, source)
@@ -211,7 +213,7 @@ def build_scenario(doc: dict[str, Any], source: str, set_keys: set[str] | None =
                              f"one of {', '.join(COMPONENT_TYPES)}",
                              _source_of(f"{prefix}.type", set_keys, source))
         cls = COMPONENT_TYPES[kind]
-        params = _validate(cls.Params, data, prefix, source, set_keys, ctx)
+        params = _validate(cls.params_model, data, prefix, source, set_keys, ctx)
         components[name] = cls(name, params)
     circuit = _validate(CircuitSettings, doc.get("circuit", {}), "circuit", source, set_keys, ctx)
     raw_schedule = doc.get("schedule", {})

@@ -124,7 +124,11 @@ def wall_heat_flow(hA: float, T_wall: float, T: float) -> float:
 
 @jitable
 def internal_energy_rate(h_net: float, p: float, dVdt: float, q_dot: float) -> float:
-    r"""First law for an open volume: :math:`\dot U = \sum \dot H_{in} - \sum \dot H_{out} - p\dot V + \dot Q`.
+    r"""First law for an open volume.
+
+    .. math::
+
+        \dot U = \sum \dot H_{in} - \sum \dot H_{out} - p \dot V + \dot Q
 
     Parameters
     ----------

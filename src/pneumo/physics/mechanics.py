@@ -141,8 +141,10 @@ def breakaway_direction(F_drive: float, F_static: float, at_lower: bool, at_uppe
 
     Examples
     --------
-    >>> breakaway_direction(100.0, 40.0, False, True), breakaway_direction(-100.0, 40.0, False, False)
-    (0, -1)
+    >>> breakaway_direction(100.0, 40.0, False, True)
+    0
+    >>> breakaway_direction(-100.0, 40.0, False, False)
+    -1
     """
     if F_drive > F_static and not at_upper:
         return 1

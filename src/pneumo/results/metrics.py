@@ -52,7 +52,7 @@ def peak_speed(t: np.ndarray, v: np.ndarray, a: np.ndarray) -> float:
                 x = s.real
                 h00, h10 = 2 * x**3 - 3 * x**2 + 1, x**3 - 2 * x**2 + x
                 h01, h11 = -2 * x**3 + 3 * x**2, x**3 - x**2
-                best = max(best, abs(h00 * v0 + h10 * m0 + h01 * v1 + h11 * m1))
+                best = max(best, float(abs(h00 * v0 + h10 * m0 + h01 * v1 + h11 * m1)))
     return best
 
 

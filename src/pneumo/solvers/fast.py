@@ -58,7 +58,11 @@ def compiled(name: str) -> Callable[..., Any]:
         from pneumo._jit import compile_graph
         from pneumo.solvers import kernel
 
-        func = {"integrate": rodas.integrate, "signals": kernel.signals_pass}[name]
+        funcs: dict[str, Callable[..., Any]] = {
+            "integrate": rodas.integrate,
+            "signals": kernel.signals_pass,
+        }
+        func = funcs[name]
         _compiled[name] = compile_graph(func, str(cache_dir()))
     return _compiled[name]
 

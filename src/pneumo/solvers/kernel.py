@@ -268,7 +268,10 @@ def event_values(
     y: np.ndarray, mode: np.ndarray, cyl_i: np.ndarray, cyl_f: np.ndarray, Fd: np.ndarray,
     g: np.ndarray,
 ) -> None:
-    """Fill ``g`` (two per cylinder) with the event functions; an event fires when one turns positive."""
+    """Fill ``g`` (two per cylinder) with the event functions.
+
+    An event fires when one of them turns positive.
+    """
     for c in range(cyl_i.shape[0]):
         sx = cyl_i[c, CI_STATE]
         x = y[sx]
@@ -369,7 +372,7 @@ def signals_pass(
     Q = np.empty((rows, n_edges))
     F = np.empty((rows, n_cyl))
     A = np.empty((rows, n_cyl))
-    O = np.empty((rows, n_edges))
+    OPEN = np.empty((rows, n_edges))
     dy = np.empty(y_out.shape[1])
     p = np.empty(n_nodes)
     T = np.empty(n_nodes)
@@ -393,7 +396,7 @@ def signals_pass(
         frac = (t_out[r] - t0) / (t1 - t0) if t1 > t0 else 0.0
         for e in range(n_edges):
             o0 = seg_open[seg, e, 0]
-            O[r, e] = o0 + (seg_open[seg, e, 1] - o0) * frac
+            OPEN[r, e] = o0 + (seg_open[seg, e, 1] - o0) * frac
         for c in range(n_cyl):
             A[r, c] = dy[cyl_i[c, CI_STATE] + 1]
-    return P, TT, VV, Q, F, A, O
+    return P, TT, VV, Q, F, A, OPEN

@@ -21,7 +21,7 @@ import numpy as np
 
 from pneumo._jit import jitable
 from pneumo.circuit.network import CI_STATE
-from pneumo.solvers.kernel import apply_event, evaluate, event_values, rest_mode
+from pneumo.solvers.kernel import apply_event, evaluate, event_values, rest_mode, segment_of
 
 # RODAS4 coefficients (Hairer and Wanner, rodas.f, METH = 1)
 GAMMA = 0.25
@@ -188,7 +188,7 @@ def integrate(
     t = seg_t[0]
     y = y0.copy()
     mode = mode0.copy()
-    seg = 0
+    seg = segment_of(t, seg_t)
     evaluate(seg, t, y, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t,
              seg_open, f0, p, T, V, q, Fd)
     stats[2] += 1
@@ -382,7 +382,7 @@ def _hold_resting(y: np.ndarray, ynew: np.ndarray, mode: np.ndarray, cyl_i: np.n
 
 
 @jitable
-def _rodas_step(t, y, h, f0, fx, J, E, piv, K, ytmp, ftmp, ynew, seg, mode, gas, node_i,  # type: ignore[no-untyped-def]
+def _rodas_step(t, y, h, f0, fx, J, E, piv, K, ytmp, ftmp, ynew, seg, mode, gas, node_i,
                 node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t, seg_open, p, T, V, q, Fd):
     """One RODAS4 step of size ``h`` from ``(t, y)``; ``K[5]`` holds the error estimate."""
     n = y.size
@@ -445,7 +445,7 @@ def _rodas_step(t, y, h, f0, fx, J, E, piv, K, ytmp, ftmp, ynew, seg, mode, gas,
 
 
 @jitable
-def _hermite(theta, h, y0, f0, y1, f1, out):  # type: ignore[no-untyped-def]
+def _hermite(theta, h, y0, f0, y1, f1, out):
     """Cubic Hermite interpolant of one step at ``theta`` in [0, 1]."""
     t2 = theta * theta
     t3 = t2 * theta
@@ -458,7 +458,7 @@ def _hermite(theta, h, y0, f0, y1, f1, out):  # type: ignore[no-untyped-def]
 
 
 @jitable
-def _locate(idx, g_lo, g_hi, t, h, y0, f0, y1, f1, ytmp, seg, mode, gas, node_i, node_f,  # type: ignore[no-untyped-def]
+def _locate(idx, g_lo, g_hi, t, h, y0, f0, y1, f1, ytmp, seg, mode, gas, node_i, node_f,
             edge_i, edge_f, cyl_i, cyl_f, seg_t, seg_open, ftmp, p, T, V, q, Fd, g):
     """Fraction of the step where event function ``idx`` first turns positive (Illinois)."""
     if g_lo > 0.0:
