@@ -92,11 +92,32 @@ def _child(code: str, args: list[str], env: dict[str, str]) -> tuple[str, float]
     return proc.stdout.strip(), wall
 
 
+def _kernel_cached(env: dict[str, str]) -> bool:
+    """Whether the on-disk kernel cache that a child with ``env`` would use holds a kernel."""
+    from pneumo.solvers.fast import cache_dir
+
+    saved = os.environ.get("PNEUMO_CACHE_DIR")
+    try:
+        if env.get("PNEUMO_CACHE_DIR"):
+            os.environ["PNEUMO_CACHE_DIR"] = env["PNEUMO_CACHE_DIR"]
+        else:
+            os.environ.pop("PNEUMO_CACHE_DIR", None)
+        folder = cache_dir()  # named after a hash of the kernel sources as they are now
+    finally:
+        if saved is None:
+            os.environ.pop("PNEUMO_CACHE_DIR", None)
+        else:
+            os.environ["PNEUMO_CACHE_DIR"] = saved
+    return folder.is_dir() and any(folder.rglob("*.nbi"))
+
+
 def first_run(name: str, env: dict[str, str]) -> dict[str, Any]:
     """Import, load and first run of ``name`` in a fresh process [s]."""
+    cached = _kernel_cached(env)
     out, wall = _child(_FIRST_RUN_CHILD, [name], env)
     data: dict[str, Any] = json.loads(out.splitlines()[-1])
     data["process_wall_s"] = wall
+    data["kernel_cache_found"] = cached
     return data
 
 
@@ -147,6 +168,14 @@ def warm_runs(name: str, runs: int, reference_runs: int) -> dict[str, Any]:
     }
 
 
+def _load() -> str:
+    """The 1-minute load average (other processes competing for the CPUs), or '?'."""
+    try:
+        return f"{os.getloadavg()[0]:.2f}"
+    except OSError:
+        return "?"
+
+
 def _verdict(ok: bool) -> str:
     return "met" if ok else "MISSED"
 
@@ -193,15 +222,21 @@ def main(argv: list[str] | None = None) -> int:
 
     env = _use_working_tree()
     machine = _machine()
+    load_start = _load()
     print(f"# pneumo reference benchmark: {machine['cpu_count']} CPUs, {machine['processor']}, "
-          f"Python {machine['python']}, numba {machine['numba']}", flush=True)
+          f"Python {machine['python']}, numba {machine['numba']}; load average at start "
+          f"{load_start}", flush=True)
 
     # make sure the on-disk kernel cache is warm before measuring first runs against it
     first_run("S1", env)
     first: dict[str, dict[str, Any]] = {}
     for name in SCENARIOS:
         first[name] = first_run(name, env)
-        print(f"  first run {name} (warm cache): {first[name]['first_run_s']:.3f} s", flush=True)
+        note = "" if first[name]["kernel_cache_found"] else (
+            "  WARNING: no cached kernel for the current sources (edited meanwhile?): "
+            "this run compiled")
+        print(f"  first run {name} (warm cache): {first[name]['first_run_s']:.3f} s{note}",
+              flush=True)
 
     cold: dict[str, Any] | None = None
     if not args.skip_cold:
@@ -253,17 +288,23 @@ def main(argv: list[str] | None = None) -> int:
           f"{worst_name} {worst_first:.3f} s (target <= {TARGET_FIRST_S:g} s: "
           f"{_verdict(worst_first <= TARGET_FIRST_S)})")
     if cold is not None:
+        cold_ok = cold["first_run_s"] <= TARGET_FIRST_S
         print(f"first run, cold cache (S1, numba compile): {cold['first_run_s']:.3f} s "
-              f"(target <= {TARGET_FIRST_S:g} s: {_verdict(cold['first_run_s'] <= TARGET_FIRST_S)})")
+              f"(target <= {TARGET_FIRST_S:g} s: {_verdict(cold_ok)})")
     else:
         print("first run, cold cache: skipped (--skip-cold)")
     print(f"import pneumo: {import_s:.3f} s (median of {IMPORT_REPEATS}: `python -c \"import "
           f"pneumo\"` minus `python -c \"pass\"`), {import_in:.3f} s in-process "
           f"(target < {TARGET_IMPORT_S} s: {_verdict(max(import_s, import_in) < TARGET_IMPORT_S)})")
 
+    print(f"load average at the end: {_load()} (on {machine['cpu_count']} CPUs; above ~0.5 "
+          "other processes were competing and the times are inflated)")
+
     if args.json:
         data = {
             "machine": machine,
+            "load_average_start": load_start,
+            "load_average_end": _load(),
             "runs": args.runs,
             "reference_runs": REFERENCE_RUNS,
             "warm": warm,

@@ -55,6 +55,9 @@ def cache_dir() -> Path:
 def compiled(name: str) -> Callable[..., Any]:
     """The numba-compiled version of ``rodas.integrate`` or ``kernel.signals_pass``."""
     if name not in _compiled:
+        # LLVM's -O2 compiles this kernel faster than numba's default -O3 and, measured,
+        # runs it faster too; an explicit NUMBA_OPT of the user's wins
+        os.environ.setdefault("NUMBA_OPT", "2")
         from pneumo._jit import compile_graph
         from pneumo.solvers import kernel
 

@@ -152,8 +152,6 @@ def integrate(
     n_edges = edge_i.shape[0]
     n_cyl = cyl_i.shape[0]
     n_seg = seg_t.size - 1
-    eps = 2.220446049250313e-16
-    sqrt_eps = math.sqrt(eps)
     # work arrays
     p = np.empty(n_nodes)
     T = np.empty(n_nodes)
@@ -182,7 +180,6 @@ def integrate(
     mode_out = np.empty((cap, n_cyl), dtype=np.int64)
     ev_cap = 64
     events = np.empty((ev_cap, 6))
-    n_out = 0
     n_ev = 0
 
     t = seg_t[0]
@@ -225,61 +222,12 @@ def integrate(
             status = MAX_STEPS
             break
         n_steps += 1
-        # Jacobian by forward differences over the dynamic states
-        for j in range(n_dyn):
-            yj = y[j]
-            delta = sqrt_eps * max(abs(yj), atol[j] / rtol)
-            y[j] = yj + delta
-            evaluate(seg, t, y, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f,
-                     seg_t, seg_open, ftmp, p, T, V, q, Fd)
-            y[j] = yj
-            inv = 1.0 / delta
-            for i in range(n):
-                J[i, j] = (ftmp[i] - f0[i]) * inv
-        stats[2] += n_dyn
-        stats[3] += 1
-        nonautonomous = False
-        for e in range(n_edges):
-            if seg_open[seg, e, 0] != seg_open[seg, e, 1]:
-                nonautonomous = True
-        if nonautonomous:
-            dt = sqrt_eps * max(abs(t), 1e-3)
-            evaluate(seg, t + dt, y, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f,
-                     seg_t, seg_open, ftmp, p, T, V, q, Fd)
-            stats[2] += 1
-            for i in range(n):
-                fx[i] = (ftmp[i] - f0[i]) / dt
-        else:
-            fx[:] = 0.0
-        # one step, shortened until accepted
-        while True:
-            hit_end = False
-            if t + h >= t_seg_end:
-                h = t_seg_end - t
-                hit_end = True
-            ok = _rodas_step(t, y, h, f0, fx, J, E, piv, K, ytmp, ftmp, ynew, seg, mode, gas,
-                             node_i, node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t, seg_open, p,
-                             T, V, q, Fd)
-            stats[2] += 6
-            err = 0.0
-            if ok:
-                for i in range(n_dyn):
-                    sk = atol[i] + rtol * max(abs(y[i]), abs(ynew[i]))
-                    r = K[5, i] / sk
-                    err += r * r
-                err = math.sqrt(err / n_dyn)
-                if not err <= 1e300:
-                    ok = False
-            if ok and err <= 1.0:
-                break
-            stats[1] += 1
-            if ok:
-                h *= max(0.2, 0.9 * err ** -0.25)
-            else:
-                h *= 0.25
-            if h < 1e-14 * max(1.0, abs(t)):
-                status = STEP_UNDERFLOW
-                break
+        _jacobian(seg, t, y, f0, mode, rtol, atol, n_dyn, J, fx, ftmp, stats, gas, node_i,
+                  node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t, seg_open, p, T, V, q, Fd)
+        status, h, err, hit_end = _accepted_step(
+            t, y, h, t_seg_end, f0, fx, J, E, piv, K, ytmp, ftmp, ynew, rtol, atol, n_dyn,
+            stats, seg, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t,
+            seg_open, p, T, V, q, Fd)
         if status != OK:
             break
         stats[0] += 1
@@ -288,17 +236,9 @@ def integrate(
                  seg_t, seg_open, f1, p, T, V, q, Fd)
         stats[2] += 1
         event_values(ynew, mode, cyl_i, cyl_f, Fd, g_new)
-        # earliest state event inside the step, if any
-        first = -1
-        theta_first = 2.0
-        for idx in range(2 * n_cyl):
-            if g_new[idx] > 0.0:
-                theta = _locate(idx, g_old[idx], g_new[idx], t, h, y, f0, ynew, f1, ytmp,
-                                seg, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f,
-                                seg_t, seg_open, ftmp, p, T, V, q, Fd, g_try)
-                if theta < theta_first:
-                    theta_first = theta
-                    first = idx
+        first, theta_first = _first_event(g_old, g_new, t, h, y, f0, ynew, f1, ytmp, seg, mode,
+                                          gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f,
+                                          seg_t, seg_open, ftmp, p, T, V, q, Fd, g_try)
         h_next = h * min(6.0, max(0.2, 0.9 * max(err, 1e-10) ** -0.25))
         if first >= 0:
             h_star = theta_first * h
@@ -316,15 +256,8 @@ def integrate(
             kind = first % 2
             old_mode = mode[c]
             # the state just before the event, in the old mode
-            if n_out + 2 > t_out.shape[0]:
-                cap = 2 * t_out.shape[0]
-                t_out = _grow_rows(t_out, cap)
-                y_out = _grow_rows(y_out, cap)
-                mode_out = _grow_rows(mode_out, cap)
-            t_out[n_out, 0] = t_star
-            y_out[n_out] = ystar
-            mode_out[n_out] = mode
-            n_out += 1
+            t_out, y_out, mode_out, n_out = _record(t_out, y_out, mode_out, n_out, t_star,
+                                                    ystar, mode)
             lost = apply_event(c, kind, ystar, mode, cyl_i, cyl_f, Fd)
             if n_ev >= events.shape[0]:
                 events = _grow_rows(events, 2 * events.shape[0])
@@ -358,17 +291,111 @@ def integrate(
             f0[:] = f1
             g_old[:] = g_new
             h = min(h_next, h_max)
-        if n_out + 1 > t_out.shape[0]:
-            cap = 2 * t_out.shape[0]
-            t_out = _grow_rows(t_out, cap)
-            y_out = _grow_rows(y_out, cap)
-            mode_out = _grow_rows(mode_out, cap)
-        t_out[n_out, 0] = t
-        y_out[n_out] = y
-        mode_out[n_out] = mode
-        n_out += 1
+        t_out, y_out, mode_out, n_out = _record(t_out, y_out, mode_out, n_out, t, y, mode)
     return (status, t, t_out[:n_out, 0].copy(), y_out[:n_out].copy(),
             mode_out[:n_out].copy(), events[:n_ev].copy(), stats)
+
+
+@jitable
+def _record(t_out: np.ndarray, y_out: np.ndarray, mode_out: np.ndarray, n_out: int, t: float,
+            y: np.ndarray, mode: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """Append one record, growing the buffers when full."""
+    if n_out + 1 > t_out.shape[0]:
+        cap = 2 * t_out.shape[0]
+        t_out = _grow_rows(t_out, cap)
+        y_out = _grow_rows(y_out, cap)
+        mode_out = _grow_rows(mode_out, cap)
+    t_out[n_out, 0] = t
+    for i in range(y.size):
+        y_out[n_out, i] = y[i]
+    for c in range(mode.size):
+        mode_out[n_out, c] = mode[c]
+    return t_out, y_out, mode_out, n_out + 1
+
+
+@jitable
+def _jacobian(seg, t, y, f0, mode, rtol, atol, n_dyn, J, fx, ftmp, stats, gas, node_i, node_f,
+              edge_i, edge_f, cyl_i, cyl_f, seg_t, seg_open, p, T, V, q, Fd):
+    """Forward-difference Jacobian over the dynamic states, and df/dt while a valve moves."""
+    n = y.size
+    sqrt_eps = 1.4901161193847656e-08
+    for j in range(n_dyn):
+        yj = y[j]
+        delta = sqrt_eps * max(abs(yj), atol[j] / rtol)
+        y[j] = yj + delta
+        evaluate(seg, t, y, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f,
+                 seg_t, seg_open, ftmp, p, T, V, q, Fd)
+        y[j] = yj
+        inv = 1.0 / delta
+        for i in range(n):
+            J[i, j] = (ftmp[i] - f0[i]) * inv
+    stats[2] += n_dyn
+    stats[3] += 1
+    nonautonomous = False
+    for e in range(edge_i.shape[0]):
+        if seg_open[seg, e, 0] != seg_open[seg, e, 1]:
+            nonautonomous = True
+    if nonautonomous:
+        dt = sqrt_eps * max(abs(t), 1e-3)
+        evaluate(seg, t + dt, y, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f,
+                 seg_t, seg_open, ftmp, p, T, V, q, Fd)
+        stats[2] += 1
+        for i in range(n):
+            fx[i] = (ftmp[i] - f0[i]) / dt
+    else:
+        for i in range(n):
+            fx[i] = 0.0
+
+
+@jitable
+def _accepted_step(t, y, h, t_seg_end, f0, fx, J, E, piv, K, ytmp, ftmp, ynew, rtol, atol,
+                   n_dyn, stats, seg, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f,
+                   seg_t, seg_open, p, T, V, q, Fd):
+    """Shorten the step until its error estimate passes; returns status, h, error, end hit."""
+    while True:
+        hit_end = False
+        if t + h >= t_seg_end:
+            h = t_seg_end - t
+            hit_end = True
+        ok = _rodas_step(t, y, h, f0, fx, J, E, piv, K, ytmp, ftmp, ynew, seg, mode, gas,
+                         node_i, node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t, seg_open, p,
+                         T, V, q, Fd)
+        stats[2] += 6
+        err = 0.0
+        if ok:
+            for i in range(n_dyn):
+                sk = atol[i] + rtol * max(abs(y[i]), abs(ynew[i]))
+                r = K[5, i] / sk
+                err += r * r
+            err = math.sqrt(err / n_dyn)
+            if not err <= 1e300:
+                ok = False
+        if ok and err <= 1.0:
+            return OK, h, err, hit_end
+        stats[1] += 1
+        if ok:
+            h *= max(0.2, 0.9 * err ** -0.25)
+        else:
+            h *= 0.25
+        if h < 1e-14 * max(1.0, abs(t)):
+            return STEP_UNDERFLOW, h, err, hit_end
+
+
+@jitable
+def _first_event(g_old, g_new, t, h, y, f0, ynew, f1, ytmp, seg, mode, gas, node_i, node_f,
+                 edge_i, edge_f, cyl_i, cyl_f, seg_t, seg_open, ftmp, p, T, V, q, Fd, g_try):
+    """Index of the earliest state event inside the step (-1 if none) and its step fraction."""
+    first = -1
+    theta_first = 2.0
+    for idx in range(g_new.size):
+        if g_new[idx] > 0.0:
+            theta = _locate(idx, g_old[idx], g_new[idx], t, h, y, f0, ynew, f1, ytmp, seg,
+                            mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t,
+                            seg_open, ftmp, p, T, V, q, Fd, g_try)
+            if theta < theta_first:
+                theta_first = theta
+                first = idx
+    return first, theta_first
 
 
 @jitable

@@ -1,0 +1,45 @@
+"""Every example file runs as it is; the reference examples are the built-in presets."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+import pneumo
+from pneumo.simulation import preset_path
+
+EXAMPLES_DIR = Path(__file__).resolve().parents[1] / "examples"
+EXAMPLES = sorted(EXAMPLES_DIR.rglob("*.toml"))
+REFERENCE = [f"S{i}" for i in range(1, 10)]
+
+
+def test_examples_found() -> None:
+    assert EXAMPLES, f"no *.toml under {EXAMPLES_DIR}"
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=[str(p.relative_to(EXAMPLES_DIR))
+                                                for p in EXAMPLES])
+def test_example_runs(path: Path) -> None:
+    result = pneumo.load(path).run()
+    metrics = result.metrics()
+    for key in ("v_max", "x_final", "pA_final", "pB_final", "TA_final", "TB_final"):
+        assert metrics[key] is not None, key
+    for key, value in metrics.items():
+        assert value is None or math.isfinite(value), (key, value)
+    assert result.t[-1] > result.t[0]
+
+
+@pytest.mark.parametrize("name", REFERENCE)
+def test_reference_example_is_the_preset(name: str) -> None:
+    example = EXAMPLES_DIR / "reference" / f"{name}.toml"
+    assert example.is_file(), f"{example} is missing"
+    assert example.read_bytes() == preset_path(name).read_bytes()
+
+
+def test_reference_examples_match_the_presets_one_to_one() -> None:
+    names = sorted((p.stem for p in (EXAMPLES_DIR / "reference").glob("S*.toml")),
+                   key=lambda n: int(n[1:]))
+    assert names == REFERENCE
+    assert sorted(pneumo.simulation.presets(), key=lambda n: int(n[1:])) == REFERENCE
