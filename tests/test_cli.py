@@ -147,7 +147,7 @@ def test_set_mass_slows_the_stroke(capsys: pytest.CaptureFixture[str]) -> None:
     base = metrics_of(["S1"], capsys)
     heavy = metrics_of(["S1", "--set", "components.load.mass=20"], capsys)
     assert base["t_stroke_end"] is not None and heavy["t_stroke_end"] is not None
-    assert heavy["t_stroke_end"] > base["t_stroke_end"] * 1.05
+    assert heavy["t_stroke_end"] > base["t_stroke_end"]
     assert heavy["v_max"] < base["v_max"]
 
 

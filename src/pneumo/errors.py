@@ -35,6 +35,8 @@ class InputError(PneumoError, ValueError):
 
     def _message(self) -> str:
         where = f"{self.source}: " if self.source else ""
+        if not self.key:
+            return f"{where}{self.allowed}"
         if self.value is None:
             return f"{where}{self.key}: {self.allowed}"
         return f"{where}{self.key} = {self.value!r}: {self.allowed}"

@@ -104,10 +104,12 @@ def read_document(path: str | Path) -> dict[str, Any]:
         with open(path, "rb") as fh:
             return tomllib.load(fh)
     except FileNotFoundError:
-        raise InputError("(file)", str(path), "no such file; give a scenario file or a preset "
-                         "name (see 'pneumo presets')") from None
+        raise InputError("", None, "no such file; give a scenario file or the name of a "
+                         "built-in scenario (see 'pneumo presets')", str(path)) from None
+    except IsADirectoryError:
+        raise InputError("", None, "a folder, not a scenario file", str(path)) from None
     except tomllib.TOMLDecodeError as exc:
-        raise InputError("(file)", str(path), f"not valid TOML: {exc}", str(path)) from None
+        raise InputError("", None, f"not valid TOML: {exc}", str(path)) from None
 
 
 def apply_overrides(
