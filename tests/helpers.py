@@ -182,7 +182,7 @@ initial = "extend"
 
 def vented_cylinder(*, x0: str = "200 mm", mass: str = "5 kg", rod: str = "36 mm",
                     t_end: str = "0.5 s") -> str:
-    """An 80 mm cylinder at rest mid-stroke, every chamber and the source at ambient, no friction."""
+    """An 80 mm cylinder at rest mid-stroke; chambers and source at ambient; no friction."""
     return f"""
 [scenario]
 name = "vented"

@@ -180,7 +180,7 @@ def test_plot_with_wrong_suffix_refused(tmp_path: Path) -> None:
     assert os.listdir(tmp_path) == []
 
 
-class Halfway(Exception):
+class HalfwayError(Exception):
     """Raised by a writer in the middle of its output."""
 
 
@@ -193,7 +193,7 @@ def _failing_writer(exc: BaseException):  # type: ignore[no-untyped-def]
     return write
 
 
-@pytest.mark.parametrize("exc", [Halfway("disk full"), KeyboardInterrupt()],
+@pytest.mark.parametrize("exc", [HalfwayError("disk full"), KeyboardInterrupt()],
                          ids=["error", "interrupt"])
 def test_failed_write_leaves_no_file(exc: BaseException, tmp_path: Path) -> None:
     target = tmp_path / "out.csv"
@@ -206,8 +206,8 @@ def test_failed_write_leaves_no_file(exc: BaseException, tmp_path: Path) -> None
 def test_failed_write_keeps_previous_file(tmp_path: Path) -> None:
     target = tmp_path / "out.csv"
     target.write_bytes(b"old\n")
-    with pytest.raises(Halfway):
-        output.write_atomic(target, _failing_writer(Halfway()))
+    with pytest.raises(HalfwayError):
+        output.write_atomic(target, _failing_writer(HalfwayError()))
     assert target.read_bytes() == b"old\n"
     assert os.listdir(tmp_path) == ["out.csv"]
 

@@ -12,6 +12,10 @@ import functools
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import pneumo
 from helpers import (
     CP_AIR,
     REFERENCE_SCENARIOS,
@@ -21,10 +25,6 @@ from helpers import (
     relative_drift,
     volume_names,
 )
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
-import pneumo
 from pneumo.circuit.network import CF_MASS, EI_A, EI_B, NF_HA, NF_P, NF_TWALL, RESERVOIR
 from pneumo.physics.flow import iso6358_mass_flow
 from pneumo.results.result import Result
@@ -173,7 +173,7 @@ def test_steady_state_pressure(name: str, side: str, reservoir: str) -> None:
     assert res[f"cylinder.{side}.p"][-1] == pytest.approx(p_res, rel=1e-6)
 
 
-def test_steady_state_under_wall_cooling_S9() -> None:
+def test_steady_state_under_wall_cooling_s9() -> None:
     """S9 chamber A: still cooling at the end, so it cannot sit at the supply pressure.
 
     The wall still draws hA (T - T_w) from the gas at 1.5 s; holding the pressure
@@ -231,7 +231,8 @@ def test_s1_over_parameter_ranges(bore: float, rod_ratio: float, mass: float,
     sim = pneumo.load("S1", overrides)
     # the overrides reached the network
     assert sim.network.cyl_f[0, CF_MASS] == mass
-    assert max(sim.network.node_f[:, NF_P]) == pytest.approx(supply_bar * 1e5, rel=1e-12)
+    supply = sim.network.node_names.index("supply")
+    assert sim.network.node_f[supply, NF_P] == pytest.approx(supply_bar * 1e5, rel=1e-12)
     res = sim.run(solver="fast")
     check_physical(res, sim)
     total, scale = mass_balance(res, sim.network)

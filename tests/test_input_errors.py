@@ -234,9 +234,6 @@ def test_unknown_preset_name(tmp_path: Path) -> None:
     assert os.listdir(tmp_path) == []
 
 
-@pytest.mark.xfail(strict=True, reason="src/pneumo/io/scenario.py read_document catches only "
-                   "FileNotFoundError: a folder given as FILE raises IsADirectoryError "
-                   "(traceback, exit 1)")
 def test_folder_as_scenario_file(tmp_path: Path) -> None:
     folder = tmp_path / "scenarios"
     folder.mkdir()

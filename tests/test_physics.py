@@ -13,6 +13,10 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import pneumo
 from helpers import (
     K_AIR,
     P_AMB,
@@ -24,10 +28,6 @@ from helpers import (
     tank_circuit,
     vented_cylinder,
 )
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
-import pneumo
 from pneumo.circuit.network import CF_MASS, CF_P0, CI_STATE
 from pneumo.physics.flow import (
     LAW_ISO6358,
@@ -225,11 +225,11 @@ def test_nozzle_critical_ratio_and_constants() -> None:
         lo, hi = (mid, hi) if q(mid) == q_choked else (lo, mid)
     assert lo == pytest.approx(0.5283, abs=5e-5)
     C1 = q_choked * math.sqrt(T1) / (S * p1)
-    assert C1 == pytest.approx(0.04041, abs=5e-6)
+    assert abs(C1 - 0.04041) <= 5e-6
     for r in (0.6, 0.75, 0.9, 0.99):
         shape = r ** (1.0 / K_AIR) * math.sqrt(1.0 - r ** ((K_AIR - 1.0) / K_AIR))
         C2 = q(r) * math.sqrt(T1) / (S * p1 * shape)
-        assert C2 == pytest.approx(0.1562, abs=5e-5)
+        assert abs(C2 - 0.1562) <= 5e-5
 
 
 @pytest.mark.parametrize("T1", [250.0, T0, 380.0])
@@ -292,7 +292,7 @@ def test_adiabatic_blowdown_is_isentropic(tmp_path) -> None:
     assert T_i - T.min() > 80.0
 
 
-def test_meter_out_choked_speed_S5() -> None:
+def test_meter_out_choked_speed_s5() -> None:
     """Settled S5 speed v = C rho0 R sqrt(T0 T_B) / A_B (C = 0.4e-8), within 1 %."""
     res = pneumo.load("S5").run()
     t, v, a = res.t, res["cylinder.v"], res["cylinder.a"]

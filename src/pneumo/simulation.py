@@ -108,7 +108,7 @@ class Simulation:
         rtol = rtol if rtol is not None else settings.rtol
         max_step = settings.max_step or settings.t_end / 100.0
         started = time.perf_counter()
-        raw = get_solver(solver_name).solve(self.network, rtol, max_step)
+        raw = get_solver(solver_name).solve(self.network, rtol, max_step, settings.max_steps)
         elapsed = time.perf_counter() - started
         return _result(self, raw, solver_name, elapsed)
 

@@ -44,12 +44,14 @@ class ScenarioInfo(Params):
 
 
 class SimulationSettings(Params):
-    """End time [s], solver (``fast`` or ``reference``), relative tolerance, largest step [s]."""
+    """End time [s], solver (``fast`` or ``reference``), relative tolerance, largest step [s]
+    (default ``t_end / 100``) and the most steps the fast solver may take."""
 
     t_end: Duration = 1.0
     solver: Literal["fast", "reference"] = "fast"
     rtol: Tolerance = 1e-6
     max_step: Duration | None = None
+    max_steps: int = Field(default=2_000_000, ge=10)
 
 
 class GasSettings(Params):

@@ -43,11 +43,34 @@ class Solver(Protocol):
 
     name: str
 
-    def solve(self, net: Network, rtol: float, max_step: float) -> RawSolution:
+    def solve(self, net: Network, rtol: float, max_step: float,
+              max_steps: int = 2_000_000) -> RawSolution:
         """Integrate ``net``; raise :class:`pneumo.errors.SolverError` if it cannot."""
         ...
 
 
 def failure_state(net: Network, y: np.ndarray) -> dict[str, float]:
-    """Name the dynamic states of ``y`` for an error message."""
-    return {name: float(y[i]) for i, name in enumerate(net.state_names[: net.n_dyn])}
+    """Piston positions and velocities, chamber pressures and temperatures of ``y``.
+
+    Pressures are in Pa and temperatures in K, as a user reads a state; they
+    come from the plain-Python kernel, so they need no compilation.
+    """
+    from pneumo.circuit.network import CI_STATE, RESERVOIR
+    from pneumo.solvers import kernel
+
+    n_nodes, n_cyl = net.node_i.shape[0], net.cyl_i.shape[0]
+    p, T, V = np.empty(n_nodes), np.empty(n_nodes), np.empty(n_nodes)
+    q, Fd = np.empty(net.edge_i.shape[0]), np.empty(n_cyl)
+    dy = np.empty(y.size)
+    mode = np.zeros(n_cyl, dtype=np.int64)
+    kernel.evaluate(0, 0.0, y, mode, *net.kernel_args(), dy, p, T, V, q, Fd)
+    state: dict[str, float] = {}
+    for c, name in enumerate(net.cyl_names):
+        sx = int(net.cyl_i[c, CI_STATE])
+        state[f"{name}.x"] = float(y[sx])
+        state[f"{name}.v"] = float(y[sx + 1])
+    for i, name in enumerate(net.node_names):
+        if int(net.node_i[i, 0]) != RESERVOIR:
+            state[f"{name}.p"] = float(p[i])
+            state[f"{name}.T"] = float(T[i])
+    return state

@@ -75,13 +75,14 @@ class FastSolver:
 
     name = "fast"
 
-    def solve(self, net: Network, rtol: float, max_step: float) -> RawSolution:
+    def solve(self, net: Network, rtol: float, max_step: float,
+              max_steps: int = 2_000_000) -> RawSolution:
         """Integrate ``net`` from its initial state to ``net.t_end``."""
         integrate = compiled("integrate")
         atol = rtol * net.scale
         mode0 = np.zeros(net.cyl_i.shape[0], dtype=np.int64)
         status, t_reached, t, y, mode, events, stats = integrate(
-            net.y0, mode0, net.t_end, rtol, atol, max_step, 2_000_000, net.n_dyn,
+            net.y0, mode0, net.t_end, rtol, atol, max_step, max_steps, net.n_dyn,
             *net.kernel_args(),
         )
         if status != rodas.OK:

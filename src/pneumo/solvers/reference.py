@@ -24,7 +24,8 @@ class ReferenceSolver:
 
     name = "reference"
 
-    def solve(self, net: Network, rtol: float, max_step: float) -> RawSolution:
+    def solve(self, net: Network, rtol: float, max_step: float,
+              max_steps: int = 2_000_000) -> RawSolution:
         """Integrate ``net`` from its initial state to ``net.t_end``."""
         from scipy.integrate import solve_ivp
 
