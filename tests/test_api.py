@@ -115,11 +115,6 @@ def test_import_is_light() -> None:
     assert json.loads(proc.stdout) == []
 
 
-@pytest.mark.xfail(strict=True, reason="src/pneumo/__init__.py: pneumo.presets is served by a "
-                   "lazy __getattr__, but src/pneumo/presets/ is a (namespace) subpackage; once "
-                   "it is imported (by the first presets() or load() call, via "
-                   "importlib.resources.files('pneumo.presets')) the attribute pneumo.presets "
-                   "is that module and pneumo.presets() raises TypeError")
 def test_presets_callable_after_load() -> None:
     pneumo.load("S1")
     assert list(pneumo.presets()) == [f"S{i}" for i in range(1, 10)]

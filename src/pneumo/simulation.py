@@ -12,13 +12,27 @@ from __future__ import annotations
 import time
 from collections.abc import Iterable
 from importlib import resources
+from importlib.resources.abc import Traversable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from pneumo.circuit.assembly import assemble
-from pneumo.circuit.network import CHAMBER, RESERVOIR, Network
+from pneumo.circuit.network import (
+    CF_MASS,
+    CHAMBER,
+    CI_AUX,
+    CI_STATE,
+    NF_P,
+    NF_SIDE,
+    NI_AUX,
+    NI_CYL,
+    NI_KIND,
+    NI_STATE,
+    RESERVOIR,
+    Network,
+)
 from pneumo.components.sources import Tank
 from pneumo.errors import InputError
 from pneumo.io.scenario import Scenario, apply_overrides, build_scenario, read_document
@@ -28,10 +42,16 @@ from pneumo.solvers.base import RawSolution, Solver
 _EVENT_KINDS = {0: "motion", 1: "end_stop"}
 
 
+def _preset_folder() -> Traversable:
+    # a data folder of the package, not a subpackage: importing it as ``pneumo.presets``
+    # would shadow the ``pneumo.presets()`` function
+    return resources.files("pneumo").joinpath("presets")
+
+
 def presets() -> dict[str, str]:
     """Built-in scenarios: name to description."""
     out = {}
-    for entry in sorted(resources.files("pneumo.presets").iterdir(), key=lambda e: e.name):
+    for entry in sorted(_preset_folder().iterdir(), key=lambda e: e.name):
         if entry.name.endswith(".toml"):
             import tomllib
 
@@ -47,7 +67,7 @@ def _natural(name: str) -> tuple[Any, ...]:
 
 def preset_path(name: str) -> Path:
     """File of a built-in scenario."""
-    entry = resources.files("pneumo.presets").joinpath(f"{name}.toml")
+    entry = _preset_folder().joinpath(f"{name}.toml")
     if not entry.is_file():
         raise InputError("scenario", name, "a scenario file or a built-in scenario: "
                          + ", ".join(presets()))
@@ -129,16 +149,16 @@ def _result(sim: Simulation, raw: RawSolution, solver: str, elapsed: float) -> R
 
     roles: dict[str, str] = {}
     for c, cname in enumerate(net.cyl_names):
-        sx = int(net.cyl_i[c, 2])
+        sx = int(net.cyl_i[c, CI_STATE])
         add(f"{cname}.x", "m", raw.y[:, sx], "piston position (0 = retracted)")
         add(f"{cname}.v", "m/s", raw.y[:, sx + 1], "piston velocity")
         add(f"{cname}.a", "m/s^2", A[:, c], "piston acceleration")
         add(f"{cname}.F_drive", "N", F[:, c], "pressure and load force except friction")
-        mass = net.cyl_f[c, 4]
+        mass = net.cyl_f[c, CF_MASS]
         add(f"{cname}.F_friction", "N", F[:, c] - mass * A[:, c], "friction force")
         add(f"{cname}.mode", "-", raw.mode[:, c].astype(float),
             "0 at rest, +1 extending, -1 retracting")
-        aux = int(net.cyl_i[c, 3])
+        aux = int(net.cyl_i[c, CI_AUX])
         add(f"{cname}.W_friction", "J", raw.y[:, aux], "work dissipated by friction")
         add(f"{cname}.W_load", "J", raw.y[:, aux + 1],
             "work against the external force and the atmosphere on the rod")
@@ -149,16 +169,16 @@ def _result(sim: Simulation, raw: RawSolution, solver: str, elapsed: float) -> R
     air = np.zeros(raw.t.size)
     has_source = False
     for i, nname in enumerate(net.node_names):
-        kind = int(net.node_i[i, 0])
-        aux = int(net.node_i[i, 4])
+        kind = int(net.node_i[i, NI_KIND])
+        aux = int(net.node_i[i, NI_AUX])
         if kind == RESERVOIR:
             add(f"{nname}.m_delivered", "kg", raw.y[:, aux], "air mass delivered into the circuit")
             add(f"{nname}.H_delivered", "J", raw.y[:, aux + 1], "enthalpy delivered")
-            if net.node_f[i, 0] > sim.scenario.ambient.p:
+            if net.node_f[i, NF_P] > sim.scenario.ambient.p:
                 air += raw.y[:, aux]
                 has_source = True
             continue
-        s = int(net.node_i[i, 2])
+        s = int(net.node_i[i, NI_STATE])
         add(f"{nname}.p", "Pa", P[:, i], "absolute pressure")
         add(f"{nname}.T", "K", T[:, i], "gas temperature")
         add(f"{nname}.m", "kg", raw.y[:, s], "gas mass")
@@ -166,8 +186,8 @@ def _result(sim: Simulation, raw: RawSolution, solver: str, elapsed: float) -> R
         add(f"{nname}.U", "J", raw.y[:, s + 1], "internal energy")
         add(f"{nname}.Q_in", "J", raw.y[:, aux], "heat received from the wall")
         add(f"{nname}.W_out", "J", raw.y[:, aux + 1], "work done by the gas (p dV)")
-        if kind == CHAMBER and int(net.node_i[i, 3]) == 0:
-            side = "A" if net.node_f[i, 4] > 0 else "B"
+        if kind == CHAMBER and int(net.node_i[i, NI_CYL]) == 0:
+            side = "A" if net.node_f[i, NF_SIDE] > 0 else "B"
             roles[f"p{side}"] = f"{nname}.p"
             roles[f"T{side}"] = f"{nname}.T"
         if tank_names and nname == tank_names[0]:

@@ -112,6 +112,9 @@ def read_document(path: str | Path) -> dict[str, Any]:
         raise InputError("", None, "a folder, not a scenario file", str(path)) from None
     except tomllib.TOMLDecodeError as exc:
         raise InputError("", None, f"not valid TOML: {exc}", str(path)) from None
+    except UnicodeDecodeError:
+        raise InputError("", None, "not UTF-8 text; a scenario file is TOML in UTF-8",
+                         str(path)) from None
 
 
 def apply_overrides(
@@ -170,9 +173,12 @@ def _convert(exc: ValidationError, prefix: str, model: type[BaseModel], source: 
 
 
 def _source_of(key: str, set_keys: set[str], source: str) -> str:
-    for k in set_keys:
-        if key == k or key.startswith(k + ".") or k.startswith(key + "."):
-            return "--set"
+    """Where the value at ``key`` came from: ``--set``, the file, or both."""
+    if any(key == k or key.startswith(k + ".") for k in set_keys):
+        return "--set"
+    inside = sorted(k for k in set_keys if k.startswith(key + "."))
+    if inside:
+        return f"{source} with --set {', '.join(inside)}"
     return source
 
 

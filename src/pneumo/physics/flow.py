@@ -96,13 +96,12 @@ def iso6358_mass_flow(
     if p1 <= 0.0 or p2 >= p1:
         return 0.0
     r_max = 1.0 - dpc / p1
-    if r_max <= b:
-        return 0.0
     r = p2 / p1
     if r >= r_max:
         return 0.0
     q_choked = C * rho0 * p1 * math.sqrt(T0 / T1)
     if r <= b:
+        # also when the cracking pressure leaves no subsonic range (r_max <= b)
         return q_choked
     span = r_max - b
     r_lam = b + (b_lam - b) / (1.0 - b) * span

@@ -55,7 +55,7 @@ def failure_state(net: Network, y: np.ndarray) -> dict[str, float]:
     Pressures are in Pa and temperatures in K, as a user reads a state; they
     come from the plain-Python kernel, so they need no compilation.
     """
-    from pneumo.circuit.network import CI_STATE, RESERVOIR
+    from pneumo.circuit.network import CI_STATE, NI_KIND, RESERVOIR
     from pneumo.solvers import kernel
 
     n_nodes, n_cyl = net.node_i.shape[0], net.cyl_i.shape[0]
@@ -70,7 +70,7 @@ def failure_state(net: Network, y: np.ndarray) -> dict[str, float]:
         state[f"{name}.x"] = float(y[sx])
         state[f"{name}.v"] = float(y[sx + 1])
     for i, name in enumerate(net.node_names):
-        if int(net.node_i[i, 0]) != RESERVOIR:
+        if int(net.node_i[i, NI_KIND]) != RESERVOIR:
             state[f"{name}.p"] = float(p[i])
             state[f"{name}.T"] = float(T[i])
     return state

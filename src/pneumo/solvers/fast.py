@@ -89,7 +89,7 @@ class FastSolver:
             raise SolverError(_REASONS.get(status, f"status {status}"), t_reached,
                               failure_state(net, y[-1]))
         return RawSolution(
-            t=t, y=y, mode=mode, events=events,
+            t=t[:, 0].copy(), y=y, mode=mode, events=events,
             stats={"accepted": int(stats[0]), "rejected": int(stats[1]),
                    "rhs_evaluations": int(stats[2]), "jacobians": int(stats[3])},
         )

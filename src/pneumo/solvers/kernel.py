@@ -135,7 +135,8 @@ def evaluate(
     k = gas[G_K]
     cv = R / (k - 1.0)
     cp = cv + R
-    dy[:] = 0.0
+    for i in range(dy.size):
+        dy[i] = 0.0
     ok = True
     # gas state of every node
     for i in range(node_i.shape[0]):
@@ -162,8 +163,13 @@ def evaluate(
             p[i] = 1.0
             T[i] = 1.0
             continue
-        p[i] = pressure_from_energy(U, V[i], k)
-        T[i] = temperature_from_energy(U, m, cv)
+        if node_i[i, NI_THERMAL] == ISOTHERMAL:
+            # the wall holds the gas at its temperature: p = m R T / V exactly
+            T[i] = node_f[i, NF_TWALL]
+            p[i] = m * R * T[i] / V[i]
+        else:
+            p[i] = pressure_from_energy(U, V[i], k)
+            T[i] = temperature_from_energy(U, m, cv)
     # flows through restrictions, accumulated into mass and enthalpy rates
     t0 = seg_t[seg]
     t1 = seg_t[seg + 1]

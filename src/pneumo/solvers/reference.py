@@ -11,7 +11,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from pneumo.circuit.network import Network
+from pneumo.circuit.network import CI_STATE, Network
 from pneumo.errors import SolverError
 from pneumo.solvers import kernel
 from pneumo.solvers.base import RawSolution, failure_state
@@ -88,8 +88,8 @@ class ReferenceSolver:
                 y_ev = np.asarray(sol.y_events[idx][0], dtype=float).copy()
                 for c in range(n_cyl):
                     if mode[c] == 0:
-                        y_ev[net.cyl_i[c, 2]] = y[net.cyl_i[c, 2]]
-                        y_ev[net.cyl_i[c, 2] + 1] = 0.0
+                        y_ev[net.cyl_i[c, CI_STATE]] = y[net.cyl_i[c, CI_STATE]]
+                        y_ev[net.cyl_i[c, CI_STATE] + 1] = 0.0
                 kernel.evaluate(seg, t_ev, y_ev, mode, *args, dy, p, T, V, q, Fd)
                 c, kind = divmod(idx, 2)
                 old = int(mode[c])

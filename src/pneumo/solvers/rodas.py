@@ -105,12 +105,19 @@ def _lu_solve(LU: np.ndarray, piv: np.ndarray, b: np.ndarray) -> None:
 
 @jitable
 def _grow_rows(a: np.ndarray, rows: int) -> np.ndarray:
-    """Copy of the 2-D array ``a`` with room for ``rows`` rows."""
+    """Copy of the first rows of the 2-D array ``a``, or of all of it with room for ``rows``."""
     out = np.empty((rows, a.shape[1]), dtype=a.dtype)
-    for i in range(a.shape[0]):
+    for i in range(min(rows, a.shape[0])):
         for j in range(a.shape[1]):
             out[i, j] = a[i, j]
     return out
+
+
+@jitable
+def _copy(dst: np.ndarray, src: np.ndarray) -> None:
+    """``dst[:] = src`` for 1-D arrays (explicit: numba compiles slice assignment slowly)."""
+    for i in range(src.size):
+        dst[i] = src[i]
 
 
 def integrate(
@@ -183,8 +190,11 @@ def integrate(
     n_ev = 0
 
     t = seg_t[0]
-    y = y0.copy()
-    mode = mode0.copy()
+    y = np.empty(n)
+    _copy(y, y0)
+    mode = np.empty(n_cyl, dtype=np.int64)
+    for c in range(n_cyl):
+        mode[c] = mode0[c]
     seg = segment_of(t, seg_t)
     evaluate(seg, t, y, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t,
              seg_open, f0, p, T, V, q, Fd)
@@ -197,11 +207,13 @@ def integrate(
              seg_open, f0, p, T, V, q, Fd)
     event_values(y, mode, cyl_i, cyl_f, Fd, g_old)
     t_out[0, 0] = t
-    y_out[0] = y
-    mode_out[0] = mode
+    for i in range(n):
+        y_out[0, i] = y[i]
+    for c in range(n_cyl):
+        mode_out[0, c] = mode[c]
     n_out = 1
 
-    h = min(1e-5, h_max, t_end - t)
+    h = min(min(1e-5, h_max), t_end - t)
     status = OK
     events_here = 0
     t_last_event = -1.0
@@ -248,7 +260,7 @@ def integrate(
                             seg_open, p, T, V, q, Fd)
                 stats[2] += 6
             else:
-                ystar[:] = y
+                _copy(ystar, y)
             t_star = t + h_star
             evaluate(seg, t_star, ystar, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i,
                      cyl_f, seg_t, seg_open, f1, p, T, V, q, Fd)
@@ -273,27 +285,27 @@ def integrate(
                 if events_here > _MAX_EVENTS_AT_ONE_TIME:
                     status = CHATTERING
                     t = t_star
-                    y[:] = ystar
+                    _copy(y, ystar)
                     break
             else:
                 events_here = 0
                 t_last_event = t_star
             t = t_star
-            y[:] = ystar
+            _copy(y, ystar)
             evaluate(seg, t, y, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f,
                      seg_t, seg_open, f0, p, T, V, q, Fd)
             stats[2] += 1
             event_values(y, mode, cyl_i, cyl_f, Fd, g_old)
-            h = min(max(h_star, h_next * 0.5, 1e-8), h_max)
+            h = min(max(max(h_star, h_next * 0.5), 1e-8), h_max)
         else:
             t = t_new
-            y[:] = ynew
-            f0[:] = f1
-            g_old[:] = g_new
+            _copy(y, ynew)
+            _copy(f0, f1)
+            _copy(g_old, g_new)
             h = min(h_next, h_max)
         t_out, y_out, mode_out, n_out = _record(t_out, y_out, mode_out, n_out, t, y, mode)
-    return (status, t, t_out[:n_out, 0].copy(), y_out[:n_out].copy(),
-            mode_out[:n_out].copy(), events[:n_ev].copy(), stats)
+    return (status, t, _grow_rows(t_out, n_out), _grow_rows(y_out, n_out),
+            _grow_rows(mode_out, n_out), _grow_rows(events, n_ev), stats)
 
 
 @jitable
