@@ -66,7 +66,7 @@ def test_choked_limit_is_reached(run: tuple[pneumo.Simulation, pneumo.Result]) -
     """Filling from the supply starts choked: the flow equals the choked limit exactly."""
     sim, result = run
     net = sim.network
-    R, k, rho0, T0 = net.gas
+    _, _, rho0, T0 = net.gas
     reached = False
     for e, name in enumerate(net.edge_names):
         a, b, _ = (int(v) for v in net.edge_i[e])

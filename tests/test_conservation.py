@@ -92,12 +92,12 @@ def test_isothermal_temperature_held_reference_solver() -> None:
         assert np.max(np.abs(res[f"{v}.T"] - T_REF)) < 1e-9, v
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "src: kernel.evaluate takes an isothermal volume's T (and p) from U/(m cv) of the "
-    "separately integrated m and U; on the fast RODAS4 path U drifts off cv*T_wall*m "
-    "and chamber B of S2 ends 2.9e-8 K above 293.15 K (reference path: 4e-11 K)"))
 def test_isothermal_temperature_held_fast_solver() -> None:
-    """S2 on the fast path: every volume stays at 293.15 K to 1e-9 K."""
+    """S2 on the fast path: every volume stays at 293.15 K to 1e-9 K.
+
+    Regression: T of an isothermal volume was U/(m cv) of the separately integrated
+    states, and chamber B of S2 ended 2.9e-8 K off on the fast path.
+    """
     sim, res = run("S2")
     for v in volume_names(sim.network):
         assert np.max(np.abs(res[f"{v}.T"] - T_REF)) < 1e-9, v

@@ -216,8 +216,12 @@ def test_bad_set_option(case: Case, tmp_path: Path) -> None:
     sets = [arg for item in case.overrides for arg in ("--set", item)]
     proc = run_cli(["run", str(path), *sets, *output_args(tmp_path)], tmp_path)
     line = assert_rejected(proc, case.fragments)
-    # the value came from --set, so the error is attributed to it and not to the file
-    assert str(path) not in line
+    if case.id == "set-rod-above-bore":
+        # the file's bore and the --set rod clash: both are named
+        assert f"{path} with --set {CYL}.rod" in line
+    else:
+        # the value came from --set, so the error is attributed to it and not to the file
+        assert str(path) not in line
     assert sorted(os.listdir(tmp_path)) == [SCENARIO]
 
 

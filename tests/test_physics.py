@@ -173,14 +173,20 @@ def test_iso6358_cracking_pressure(C: float, b: float, p1: float, T1: float, f: 
         choked_flow(p1, T1, C), rel=1e-12)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "src bug, physics/flow.py iso6358_mass_flow: 'if r_max <= b: return 0.0' gives zero "
-    "flow whenever dpc >= (1 - b) p1, even when p1 - p2 > dpc and r <= b (choked)"))
 def test_iso6358_flows_once_cracked_even_for_large_cracking_pressure() -> None:
-    """2 bar abs upstream, 0.1 bar abs downstream, dpc 1.5 bar, b 0.3: cracked, r < b."""
-    p1, p2, dpc, b, C = 2.0e5, 0.1e5, 1.5e5, 0.3, 1e-8
-    assert p1 - p2 > dpc
-    assert iso6358_mass_flow(p1, T0, p2, C, b, 0.5, dpc) > 0.0
+    """dpc >= (1 - b) p1 leaves no subsonic range; once cracked the path is choked.
+
+    2 bar abs upstream, 0.1 bar abs downstream, dpc 1.5 bar, b 0.3 (regression: the
+    law once returned zero here, and jumped from zero to choked flow as p1 rose past
+    dpc / (1 - b)).
+    """
+    p2, dpc, b, C = 0.1e5, 1.5e5, 0.3, 1e-8
+    for p1 in (2.0e5, 2.14e5, 2.15e5):
+        assert p1 - p2 > dpc
+        assert iso6358_mass_flow(p1, T0, p2, C, b, 0.5, dpc) == pytest.approx(
+            choked_flow(p1, T0, C), rel=1e-12)
+    # still closed below the cracking drop
+    assert iso6358_mass_flow(2.0e5, T0, 0.6e5, C, b, 0.5, dpc) == 0.0
 
 
 @HYP

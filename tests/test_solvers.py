@@ -57,7 +57,7 @@ def test_events_agree() -> None:
 
 
 def test_tighter_tolerance_converges() -> None:
-    """Halving the error: results at rtol 1e-7 and 1e-9 agree far better than the benchmark needs."""
+    """Results at rtol 1e-7 and 1e-9 agree far better than the benchmark needs."""
     sim = pneumo.load("S1")
     coarse = sim.run(rtol=1e-7).metrics()
     fine = sim.run(rtol=1e-9).metrics()

@@ -123,7 +123,8 @@ def apply_overrides(
     """Apply ``KEY=VALUE`` overrides to a copy of ``doc``; returns it and the keys set.
 
     VALUE is read as a TOML value when it is one (``20``, ``"80 mm"``, ``true``),
-    otherwise as a plain string (``80 mm``).
+    otherwise as a plain string (``80 mm``).  The returned keys include every
+    table the overrides created, so errors there are attributed to ``--set``.
     """
     doc = copy.deepcopy(doc)
     keys: set[str] = set()
@@ -143,6 +144,8 @@ def apply_overrides(
             value = text.strip()
         node = doc
         for depth, part in enumerate(parts[:-1]):
+            if part not in node:
+                keys.add(".".join(parts[: depth + 1]))
             child = node.setdefault(part, {})
             if not isinstance(child, dict):
                 raise InputError(".".join(parts[: depth + 1]), child,
