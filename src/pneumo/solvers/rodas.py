@@ -211,7 +211,7 @@ def integrate(
         y_out[0, i] = y[i]
     for c in range(n_cyl):
         mode_out[0, c] = mode[c]
-    n_out = 1
+    n_out = np.int64(1)
 
     h = min(min(1e-5, h_max), t_end - t)
     status = OK
