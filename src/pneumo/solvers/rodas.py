@@ -40,6 +40,8 @@ C53, C54 = -0.3399990352819905e02, 0.1170890893206160e02
 C61, C62, C63 = 0.8083246795921522e01, -0.7981132988064893e01, -0.3152159432874371e02
 C64, C65 = 0.1631930543123136e02, -0.6058818238834054e01
 
+Arr = np.ndarray
+
 # status codes returned by integrate()
 OK = 0
 MAX_STEPS = 1
@@ -211,7 +213,8 @@ def integrate(
         y_out[0, i] = y[i]
     for c in range(n_cyl):
         mode_out[0, c] = mode[c]
-    n_out = np.int64(1)
+    # np.int64, not the literal 1: numba would compile _record a second time for a literal
+    n_out: int = np.int64(1)  # type: ignore[assignment]
 
     h = min(min(1e-5, h_max), t_end - t)
     status = OK
@@ -326,8 +329,12 @@ def _record(t_out: np.ndarray, y_out: np.ndarray, mode_out: np.ndarray, n_out: i
 
 
 @jitable
-def _jacobian(seg, t, y, f0, mode, rtol, atol, n_dyn, J, fx, ftmp, stats, gas, node_i, node_f,
-              edge_i, edge_f, cyl_i, cyl_f, seg_t, seg_open, p, T, V, q, Fd):
+def _jacobian(
+    seg: int, t: float, y: Arr, f0: Arr, mode: Arr, rtol: float, atol: Arr, n_dyn: int,
+    J: Arr, fx: Arr, ftmp: Arr, stats: Arr, gas: Arr, node_i: Arr, node_f: Arr, edge_i: Arr,
+    edge_f: Arr, cyl_i: Arr, cyl_f: Arr, seg_t: Arr, seg_open: Arr, p: Arr, T: Arr, V: Arr,
+    q: Arr, Fd: Arr,
+) -> None:
     """Forward-difference Jacobian over the dynamic states, and df/dt while a valve moves."""
     n = y.size
     sqrt_eps = 1.4901161193847656e-08
@@ -360,9 +367,12 @@ def _jacobian(seg, t, y, f0, mode, rtol, atol, n_dyn, J, fx, ftmp, stats, gas, n
 
 
 @jitable
-def _accepted_step(t, y, h, t_seg_end, f0, fx, J, E, piv, K, ytmp, ftmp, ynew, rtol, atol,
-                   n_dyn, stats, seg, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f,
-                   seg_t, seg_open, p, T, V, q, Fd):
+def _accepted_step(
+    t: float, y: Arr, h: float, t_seg_end: float, f0: Arr, fx: Arr, J: Arr, E: Arr, piv: Arr,
+    K: Arr, ytmp: Arr, ftmp: Arr, ynew: Arr, rtol: float, atol: Arr, n_dyn: int, stats: Arr,
+    seg: int, mode: Arr, gas: Arr, node_i: Arr, node_f: Arr, edge_i: Arr, edge_f: Arr,
+    cyl_i: Arr, cyl_f: Arr, seg_t: Arr, seg_open: Arr, p: Arr, T: Arr, V: Arr, q: Arr, Fd: Arr,
+) -> tuple[int, float, float, bool]:
     """Shorten the step until its error estimate passes; returns status, h, error, end hit."""
     while True:
         hit_end = False
@@ -394,8 +404,12 @@ def _accepted_step(t, y, h, t_seg_end, f0, fx, J, E, piv, K, ytmp, ftmp, ynew, r
 
 
 @jitable
-def _first_event(g_old, g_new, t, h, y, f0, ynew, f1, ytmp, seg, mode, gas, node_i, node_f,
-                 edge_i, edge_f, cyl_i, cyl_f, seg_t, seg_open, ftmp, p, T, V, q, Fd, g_try):
+def _first_event(
+    g_old: Arr, g_new: Arr, t: float, h: float, y: Arr, f0: Arr, ynew: Arr, f1: Arr, ytmp: Arr,
+    seg: int, mode: Arr, gas: Arr, node_i: Arr, node_f: Arr, edge_i: Arr, edge_f: Arr,
+    cyl_i: Arr, cyl_f: Arr, seg_t: Arr, seg_open: Arr, ftmp: Arr, p: Arr, T: Arr, V: Arr,
+    q: Arr, Fd: Arr, g_try: Arr,
+) -> tuple[int, float]:
     """Index of the earliest state event inside the step (-1 if none) and its step fraction."""
     first = -1
     theta_first = 2.0
@@ -421,8 +435,12 @@ def _hold_resting(y: np.ndarray, ynew: np.ndarray, mode: np.ndarray, cyl_i: np.n
 
 
 @jitable
-def _rodas_step(t, y, h, f0, fx, J, E, piv, K, ytmp, ftmp, ynew, seg, mode, gas, node_i,
-                node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t, seg_open, p, T, V, q, Fd):
+def _rodas_step(
+    t: float, y: Arr, h: float, f0: Arr, fx: Arr, J: Arr, E: Arr, piv: Arr, K: Arr, ytmp: Arr,
+    ftmp: Arr, ynew: Arr, seg: int, mode: Arr, gas: Arr, node_i: Arr, node_f: Arr, edge_i: Arr,
+    edge_f: Arr, cyl_i: Arr, cyl_f: Arr, seg_t: Arr, seg_open: Arr, p: Arr, T: Arr, V: Arr,
+    q: Arr, Fd: Arr,
+) -> bool:
     """One RODAS4 step of size ``h`` from ``(t, y)``; ``K[5]`` holds the error estimate."""
     n = y.size
     fac = 1.0 / (h * GAMMA)
@@ -484,7 +502,7 @@ def _rodas_step(t, y, h, f0, fx, J, E, piv, K, ytmp, ftmp, ynew, seg, mode, gas,
 
 
 @jitable
-def _hermite(theta, h, y0, f0, y1, f1, out):
+def _hermite(theta: float, h: float, y0: Arr, f0: Arr, y1: Arr, f1: Arr, out: Arr) -> None:
     """Cubic Hermite interpolant of one step at ``theta`` in [0, 1]."""
     t2 = theta * theta
     t3 = t2 * theta
@@ -497,8 +515,12 @@ def _hermite(theta, h, y0, f0, y1, f1, out):
 
 
 @jitable
-def _locate(idx, g_lo, g_hi, t, h, y0, f0, y1, f1, ytmp, seg, mode, gas, node_i, node_f,
-            edge_i, edge_f, cyl_i, cyl_f, seg_t, seg_open, ftmp, p, T, V, q, Fd, g):
+def _locate(
+    idx: int, g_lo: float, g_hi: float, t: float, h: float, y0: Arr, f0: Arr, y1: Arr, f1: Arr,
+    ytmp: Arr, seg: int, mode: Arr, gas: Arr, node_i: Arr, node_f: Arr, edge_i: Arr,
+    edge_f: Arr, cyl_i: Arr, cyl_f: Arr, seg_t: Arr, seg_open: Arr, ftmp: Arr, p: Arr, T: Arr,
+    V: Arr, q: Arr, Fd: Arr, g: Arr,
+) -> float:
     """Fraction of the step where event function ``idx`` first turns positive (Illinois)."""
     if g_lo > 0.0:
         return 0.0
