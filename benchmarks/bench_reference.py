@@ -297,8 +297,9 @@ def main(argv: list[str] | None = None) -> int:
           f"pneumo\"` minus `python -c \"pass\"`), {import_in:.3f} s in-process "
           f"(target < {TARGET_IMPORT_S} s: {_verdict(max(import_s, import_in) < TARGET_IMPORT_S)})")
 
-    print(f"load average at the end: {_load()} (on {machine['cpu_count']} CPUs; above ~0.5 "
-          "other processes were competing and the times are inflated)")
+    print(f"load average: {load_start} at the start, {_load()} at the end (on "
+          f"{machine['cpu_count']} CPUs; the end value includes this benchmark's own process, "
+          "about 1; more than that means other processes competed and inflated the times)")
 
     if args.json:
         data = {

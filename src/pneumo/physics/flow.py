@@ -25,6 +25,12 @@ LAW_SEED = 2
 
 
 @jitable
+def _power(x: float, m: float) -> float:
+    """``x ** m``, with the square root of the 1989 law (m = 0.5) taken directly: it is faster."""
+    return math.sqrt(x) if m == 0.5 else x**m
+
+
+@jitable
 def iso6358_mass_flow(
     p1: float,
     T1: float,
@@ -107,9 +113,9 @@ def iso6358_mass_flow(
     r_lam = b + (b_lam - b) / (1.0 - b) * span
     if r <= r_lam:
         s = (r - b) / span
-        return q_choked * (1.0 - s * s) ** m
+        return q_choked * _power(1.0 - s * s, m)
     s_lam = (r_lam - b) / span
-    q_lam = q_choked * (1.0 - s_lam * s_lam) ** m
+    q_lam = q_choked * _power(1.0 - s_lam * s_lam, m)
     return q_lam * (r_max - r) / (r_max - r_lam)
 
 

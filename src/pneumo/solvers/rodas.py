@@ -55,9 +55,11 @@ _MAX_EVENTS_AT_ONE_TIME = 50
 
 
 @jitable
-def _lu_factor(A: np.ndarray, piv: np.ndarray) -> bool:
-    """LU decomposition with partial pivoting in place; False if singular."""
-    n = A.shape[0]
+def _lu_factor(A: np.ndarray, piv: np.ndarray, n: int) -> bool:
+    """LU decomposition of the leading n x n block with partial pivoting, in place.
+
+    Returns False if the block is singular.
+    """
     for k in range(n):
         imax = k
         amax = abs(A[k, k])
@@ -84,9 +86,8 @@ def _lu_factor(A: np.ndarray, piv: np.ndarray) -> bool:
 
 
 @jitable
-def _lu_solve(LU: np.ndarray, piv: np.ndarray, b: np.ndarray) -> None:
-    """Solve ``LU x = b`` in place of ``b``."""
-    n = LU.shape[0]
+def _lu_solve(LU: np.ndarray, piv: np.ndarray, b: np.ndarray, n: int) -> None:
+    """Solve ``LU x = b`` for the leading n entries of ``b``, in place."""
     for k in range(n):
         pk = piv[k]
         if pk != k:
@@ -103,6 +104,23 @@ def _lu_solve(LU: np.ndarray, piv: np.ndarray, b: np.ndarray) -> None:
         for j in range(i + 1, n):
             acc -= LU[i, j] * b[j]
         b[i] = acc / LU[i, i]
+
+
+@jitable
+def _stage_solve(E: np.ndarray, piv: np.ndarray, J: np.ndarray, b: np.ndarray, n_dyn: int,
+                 fac: float) -> None:
+    """Solve ``(fac I - J) k = b`` in place of ``b``.
+
+    Nothing depends on the bookkeeping states (the columns of J past ``n_dyn``
+    are zero), so only the dynamic block is factored; the bookkeeping rows
+    follow by substitution.
+    """
+    _lu_solve(E, piv, b, n_dyn)
+    for i in range(n_dyn, b.size):
+        acc = b[i]
+        for j in range(n_dyn):
+            acc += J[i, j] * b[j]
+        b[i] = acc / fac
 
 
 @jitable
@@ -258,8 +276,8 @@ def integrate(
         if first >= 0:
             h_star = theta_first * h
             if h_star > 0.0:
-                _rodas_step(t, y, h_star, f0, fx, J, E, piv, K, ytmp, ftmp, ystar, seg, mode,
-                            gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t,
+                _rodas_step(t, y, h_star, f0, fx, J, E, piv, K, ytmp, ftmp, ystar, n_dyn, seg,
+                            mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t,
                             seg_open, p, T, V, q, Fd)
                 stats[2] += 6
             else:
@@ -379,7 +397,7 @@ def _accepted_step(
         if t + h >= t_seg_end:
             h = t_seg_end - t
             hit_end = True
-        ok = _rodas_step(t, y, h, f0, fx, J, E, piv, K, ytmp, ftmp, ynew, seg, mode, gas,
+        ok = _rodas_step(t, y, h, f0, fx, J, E, piv, K, ytmp, ftmp, ynew, n_dyn, seg, mode, gas,
                          node_i, node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t, seg_open, p,
                          T, V, q, Fd)
         stats[2] += 6
@@ -437,18 +455,18 @@ def _hold_resting(y: np.ndarray, ynew: np.ndarray, mode: np.ndarray, cyl_i: np.n
 @jitable
 def _rodas_step(
     t: float, y: Arr, h: float, f0: Arr, fx: Arr, J: Arr, E: Arr, piv: Arr, K: Arr, ytmp: Arr,
-    ftmp: Arr, ynew: Arr, seg: int, mode: Arr, gas: Arr, node_i: Arr, node_f: Arr, edge_i: Arr,
-    edge_f: Arr, cyl_i: Arr, cyl_f: Arr, seg_t: Arr, seg_open: Arr, p: Arr, T: Arr, V: Arr,
-    q: Arr, Fd: Arr,
+    ftmp: Arr, ynew: Arr, n_dyn: int, seg: int, mode: Arr, gas: Arr, node_i: Arr,
+    node_f: Arr, edge_i: Arr, edge_f: Arr, cyl_i: Arr, cyl_f: Arr, seg_t: Arr, seg_open: Arr,
+    p: Arr, T: Arr, V: Arr, q: Arr, Fd: Arr,
 ) -> bool:
     """One RODAS4 step of size ``h`` from ``(t, y)``; ``K[5]`` holds the error estimate."""
     n = y.size
     fac = 1.0 / (h * GAMMA)
-    for i in range(n):
-        for j in range(n):
+    for i in range(n_dyn):
+        for j in range(n_dyn):
             E[i, j] = -J[i, j]
         E[i, i] += fac
-    if not _lu_factor(E, piv):
+    if not _lu_factor(E, piv, n_dyn):
         return False
     hc21, hc31, hc32 = C21 / h, C31 / h, C32 / h
     hc41, hc42, hc43 = C41 / h, C42 / h, C43 / h
@@ -457,28 +475,28 @@ def _rodas_step(
     ok = True
     for i in range(n):
         K[0, i] = f0[i] + h * D1 * fx[i]
-    _lu_solve(E, piv, K[0])
+    _stage_solve(E, piv, J, K[0], n_dyn, fac)
     for i in range(n):
         ytmp[i] = y[i] + A21 * K[0, i]
     ok &= evaluate(seg, t + C2 * h, ytmp, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i,
                    cyl_f, seg_t, seg_open, ftmp, p, T, V, q, Fd)
     for i in range(n):
         K[1, i] = ftmp[i] + hc21 * K[0, i] + h * D2 * fx[i]
-    _lu_solve(E, piv, K[1])
+    _stage_solve(E, piv, J, K[1], n_dyn, fac)
     for i in range(n):
         ytmp[i] = y[i] + A31 * K[0, i] + A32 * K[1, i]
     ok &= evaluate(seg, t + C3 * h, ytmp, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i,
                    cyl_f, seg_t, seg_open, ftmp, p, T, V, q, Fd)
     for i in range(n):
         K[2, i] = ftmp[i] + hc31 * K[0, i] + hc32 * K[1, i] + h * D3 * fx[i]
-    _lu_solve(E, piv, K[2])
+    _stage_solve(E, piv, J, K[2], n_dyn, fac)
     for i in range(n):
         ytmp[i] = y[i] + A41 * K[0, i] + A42 * K[1, i] + A43 * K[2, i]
     ok &= evaluate(seg, t + C4 * h, ytmp, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i,
                    cyl_f, seg_t, seg_open, ftmp, p, T, V, q, Fd)
     for i in range(n):
         K[3, i] = ftmp[i] + hc41 * K[0, i] + hc42 * K[1, i] + hc43 * K[2, i] + h * D4 * fx[i]
-    _lu_solve(E, piv, K[3])
+    _stage_solve(E, piv, J, K[3], n_dyn, fac)
     for i in range(n):
         ytmp[i] = y[i] + A51 * K[0, i] + A52 * K[1, i] + A53 * K[2, i] + A54 * K[3, i]
     ok &= evaluate(seg, t + h, ytmp, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i,
@@ -486,7 +504,7 @@ def _rodas_step(
     for i in range(n):
         K[4, i] = (ftmp[i] + hc51 * K[0, i] + hc52 * K[1, i] + hc53 * K[2, i]
                    + hc54 * K[3, i])
-    _lu_solve(E, piv, K[4])
+    _stage_solve(E, piv, J, K[4], n_dyn, fac)
     for i in range(n):
         ytmp[i] += K[4, i]
     ok &= evaluate(seg, t + h, ytmp, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i,
@@ -494,7 +512,7 @@ def _rodas_step(
     for i in range(n):
         K[5, i] = (ftmp[i] + hc61 * K[0, i] + hc62 * K[1, i] + hc63 * K[2, i]
                    + hc64 * K[3, i] + hc65 * K[4, i])
-    _lu_solve(E, piv, K[5])
+    _stage_solve(E, piv, J, K[5], n_dyn, fac)
     for i in range(n):
         ynew[i] = ytmp[i] + K[5, i]
     _hold_resting(y, ynew, mode, cyl_i)
