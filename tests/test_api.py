@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import pneumo
@@ -118,3 +119,21 @@ def test_import_is_light() -> None:
 def test_presets_callable_after_load() -> None:
     pneumo.load("S1")
     assert list(pneumo.presets()) == [f"S{i}" for i in range(1, 10)]
+
+
+def test_friction_and_end_stop_reaction_are_told_apart() -> None:
+    """Against a stop the stop carries the force; in mid-stroke static friction holds it."""
+    r = pneumo.load("S1").run()
+    drive, friction, stop = r["cylinder.F_drive"], r["cylinder.F_friction"], r["cylinder.F_stop"]
+    # t = 0: chamber B at supply pushes the piston into the retracted stop
+    assert drive[0] < -2000.0 and stop[0] == drive[0] and friction[0] == 0.0
+    # the end: chamber A at supply holds it against the extended stop
+    assert drive[-1] > 2000.0 and stop[-1] == drive[-1] and friction[-1] == 0.0
+    # while sliding, friction is the Coulomb force (40 N) against the motion
+    sliding = r["cylinder.mode"] == 1
+    assert np.allclose(friction[sliding], 40.0, rtol=1e-6)
+    # S4 stops in mid-stroke: static friction holds the whole (small) driving force
+    s4 = pneumo.load("S4").run()
+    assert s4["cylinder.F_stop"][-1] == 0.0
+    assert s4["cylinder.F_friction"][-1] == s4["cylinder.F_drive"][-1]
+    assert abs(s4["cylinder.F_drive"][-1]) <= 40.0

@@ -206,6 +206,11 @@ SET_CASES = [
     _case("set-unknown-section", [], ["--set", "scenery"], ["scenery.name=x"]),
     _case("set-second-override-bad", [], ["--set", "components.load.mass", "-1"],
           ["components.load.force=10", "components.load.mass=-1"]),
+    _case("set-bare-conductance-in-si", [], ["--set", "components.valve.flow.C", "dm^3/(s bar)"],
+          ["components.valve.flow.C=4"]),
+    _case("set-bare-bore-in-si", [], ["--set", f"{CYL}.bore", "'80 mm'"], [f"{CYL}.bore=80"]),
+    _case("set-schedule-position", [], ["--set", "schedule.valve.initial", "centre", "extend"],
+          ["schedule.valve.initial=centre"]),
 ]
 
 

@@ -21,6 +21,7 @@ import numpy as np
 from pneumo.circuit.assembly import assemble
 from pneumo.circuit.network import (
     CF_MASS,
+    CF_STROKE,
     CHAMBER,
     CI_AUX,
     CI_STATE,
@@ -133,6 +134,25 @@ class Simulation:
         return _result(self, raw, solver_name, elapsed)
 
 
+def _friction_and_stop(x: np.ndarray, mode: np.ndarray, F: np.ndarray, a: np.ndarray,
+                       mass: float, stroke: float) -> tuple[np.ndarray, np.ndarray]:
+    """Split the force not accelerating the piston into friction and end-stop reaction.
+
+    Sliding, it is all friction.  At rest in mid-stroke static friction holds the
+    whole driving force.  At rest on a stop, a force pushing into the stop is the
+    stop's; one pulling away (at most the static friction) is held by friction.
+    """
+    from pneumo.solvers.kernel import STOP_TOLERANCE
+
+    held = F - mass * a
+    lower = (mode == 0) & (x <= STOP_TOLERANCE * stroke) & (F < 0.0)
+    upper = (mode == 0) & (x >= stroke * (1.0 - STOP_TOLERANCE)) & (F > 0.0)
+    on_stop = lower | upper
+    friction = np.where(on_stop, 0.0, held)
+    stop = np.where(on_stop, held, 0.0)
+    return friction, stop
+
+
 def _result(sim: Simulation, raw: RawSolution, solver: str, elapsed: float) -> Result:
     net = sim.network
     if solver == "fast":
@@ -154,8 +174,11 @@ def _result(sim: Simulation, raw: RawSolution, solver: str, elapsed: float) -> R
         add(f"{cname}.v", "m/s", raw.y[:, sx + 1], "piston velocity")
         add(f"{cname}.a", "m/s^2", A[:, c], "piston acceleration")
         add(f"{cname}.F_drive", "N", F[:, c], "pressure and load force except friction")
-        mass = net.cyl_f[c, CF_MASS]
-        add(f"{cname}.F_friction", "N", F[:, c] - mass * A[:, c], "friction force")
+        F_fr, F_stop = _friction_and_stop(raw.y[:, sx], raw.mode[:, c], F[:, c], A[:, c],
+                                          float(net.cyl_f[c, CF_MASS]),
+                                          float(net.cyl_f[c, CF_STROKE]))
+        add(f"{cname}.F_friction", "N", F_fr, "friction force, positive against extension")
+        add(f"{cname}.F_stop", "N", F_stop, "end-stop reaction, positive against extension")
         add(f"{cname}.mode", "-", raw.mode[:, c].astype(float),
             "0 at rest, +1 extending, -1 retracting")
         aux = int(net.cyl_i[c, CI_AUX])

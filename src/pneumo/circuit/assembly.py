@@ -56,22 +56,23 @@ def _resolve(endpoint: str, components: dict[str, Component[Any]], key: str, sou
 def assemble(scenario: Scenario) -> Assembly:
     """Check the connections of ``scenario`` and build its :class:`Network`."""
     comps = scenario.components
-    src = scenario.source
+    where = scenario.source_of
     junction_of: dict[tuple[str, str], int] = {}
     junctions: list[list[tuple[str, str]]] = []
     for j, connection in enumerate(scenario.connections):
         key = f"circuit.connections[{j}]"
         if len(connection) < 2:
-            raise CircuitError(key, connection, "a connection joins at least two ports", src)
+            raise CircuitError(key, connection, "a connection joins at least two ports",
+                               where(key))
         members = []
         for endpoint in connection:
-            member = _resolve(endpoint, comps, key, src)
+            member = _resolve(endpoint, comps, key, where(key))
             if member in junction_of:
                 first = junction_of[member]
                 raise CircuitError(key, endpoint,
                                    f"port already used in circuit.connections[{first}]; a port "
                                    "joins one junction (list every port of a junction in one "
-                                   "connection)", src)
+                                   "connection)", where(key))
             junction_of[member] = j
             members.append(member)
         junctions.append(members)
@@ -80,7 +81,7 @@ def assemble(scenario: Scenario) -> Assembly:
             if (name, port) not in junction_of:
                 raise CircuitError("circuit.connections", f"{name}.{port}",
                                    "unconnected port; every port must be joined to a junction",
-                                   src)
+                                   where("circuit.connections"))
     for j, members in enumerate(junctions):
         key = f"circuit.connections[{j}]"
         kinds = [comps[n].ports[p] for n, p in members]
@@ -88,24 +89,25 @@ def assemble(scenario: Scenario) -> Assembly:
         if PortKind.ROD in kinds:
             if set(kinds) != {PortKind.ROD}:
                 raise CircuitError(key, text, "a rod joins only a load's rod, not a gas port",
-                                   src)
+                                   where(key))
             cyls = [n for n, _ in members if isinstance(comps[n], Cylinder)]
             loads = [n for n, _ in members if isinstance(comps[n], Load)]
             if len(cyls) != 1 or len(loads) != 1 or len(members) != 2:
                 raise CircuitError(key, text, "a rod junction joins one cylinder.rod and one "
-                                   "load.rod", src)
+                                   "load.rod", where(key))
             continue
         volumes = kinds.count(PortKind.GAS_VOLUME)
         if volumes == 0:
             raise CircuitError(key, text, "a junction of valve ports needs a gas volume (a "
-                               "source, ambient, tank or cylinder chamber)", src)
+                               "source, ambient, tank or cylinder chamber)", where(key))
         if volumes > 1:
             raise CircuitError(key, text, "two gas volumes joined directly; join them through "
-                               "a valve or restriction", src)
+                               "a valve or restriction", where(key))
     for name in scenario.schedule:
         if not hasattr(comps[name], "positions"):
             raise CircuitError(f"schedule.{name}", None,
-                               f"'{name}' is a {comps[name].type_name}, not a valve", src)
+                               f"'{name}' is a {comps[name].type_name}, not a valve",
+                               where(f"schedule.{name}"))
 
     flow = scenario.flow_reference
     ctx = ScenarioContext(p_ambient=scenario.ambient.p, T_ambient=scenario.ambient.T,
@@ -126,7 +128,7 @@ def assemble(scenario: Scenario) -> Assembly:
         try:
             comp.build_paths(b, ctx, local, scenario.schedule.get(name))
         except InputError as exc:
-            raise (exc if exc.source else exc.with_source(src)) from None
+            raise (exc if exc.source else exc.with_source(scenario.source_of(exc.key))) from None
     for members in junctions:
         cyl = next((comps[n] for n, _ in members if isinstance(comps[n], Cylinder)), None)
         load = next((comps[n] for n, _ in members if isinstance(comps[n], Load)), None)

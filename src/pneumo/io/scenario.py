@@ -97,6 +97,11 @@ class Scenario:
     connections: list[list[str]]
     schedule: dict[str, Schedule]
     document: dict[str, Any]
+    set_keys: frozenset[str] = frozenset()
+
+    def source_of(self, key: str) -> str:
+        """Where the value at ``key`` came from: the file, ``--set``, or both."""
+        return source_of(key, self.set_keys, self.source)
 
 
 def read_document(path: str | Path) -> dict[str, Any]:
@@ -172,14 +177,14 @@ def _convert(exc: ValidationError, prefix: str, model: type[BaseModel], source: 
         msg = "required key is missing"
     elif isinstance(value, dict) and not loc:
         value = None
-    return InputError(key, value, msg, _source_of(key, set_keys, source))
+    return InputError(key, value, msg, source_of(key, set_keys, source))
 
 
-def _source_of(key: str, set_keys: set[str], source: str) -> str:
+def source_of(key: str, set_keys: set[str] | frozenset[str], source: str) -> str:
     """Where the value at ``key`` came from: ``--set``, the file, or both."""
-    if any(key == k or key.startswith(k + ".") for k in set_keys):
+    if any(key == k or key.startswith((k + ".", k + "[")) for k in set_keys):
         return "--set"
-    inside = sorted(k for k in set_keys if k.startswith(key + "."))
+    inside = sorted(k for k in set_keys if k.startswith((key + ".", key + "[")))
     if inside:
         return f"{source} with --set {', '.join(inside)}"
     return source
@@ -188,7 +193,7 @@ def _source_of(key: str, set_keys: set[str], source: str) -> str:
 def _validate(model: type[BaseModel], data: Any, prefix: str, source: str, set_keys: set[str],
               context: Mapping[str, Any]) -> Any:
     if not isinstance(data, dict):
-        raise InputError(prefix, data, "a table of keys", _source_of(prefix, set_keys, source))
+        raise InputError(prefix, data, "a table of keys", source_of(prefix, set_keys, source))
     try:
         return model.model_validate(data, context=dict(context))
     except ValidationError as exc:
@@ -201,7 +206,7 @@ def build_scenario(doc: dict[str, Any], source: str, set_keys: set[str] | None =
     for key in doc:
         if key not in SECTIONS:
             raise InputError(key, None, f"unknown section; allowed: {', '.join(SECTIONS)}",
-                             _source_of(key, set_keys, source))
+                             source_of(key, set_keys, source))
     ambient = _validate(AmbientSettings, doc.get("ambient", {}), "ambient", source, set_keys, {})
     ctx = {"p_ambient": ambient.p}
     info = _validate(ScenarioInfo, doc.get("scenario", {}), "scenario", source, set_keys, ctx)
@@ -217,14 +222,14 @@ def build_scenario(doc: dict[str, Any], source: str, set_keys: set[str] | None =
     components: dict[str, Component[Any]] = {}
     for name, data in raw_components.items():
         prefix = f"components.{name}"
-        where = _source_of(prefix, set_keys, source)
+        where = source_of(prefix, set_keys, source)
         if not isinstance(data, dict):
             raise InputError(prefix, data, "a table with a 'type' key", where)
         kind = data.get("type")
         if kind not in COMPONENT_TYPES:
             raise InputError(f"{prefix}.type", kind,
                              f"one of {', '.join(COMPONENT_TYPES)}",
-                             _source_of(f"{prefix}.type", set_keys, source))
+                             source_of(f"{prefix}.type", set_keys, source))
         cls = COMPONENT_TYPES[kind]
         params = _validate(cls.params_model, data, prefix, source, set_keys, ctx)
         components[name] = cls(name, params)
@@ -237,12 +242,13 @@ def build_scenario(doc: dict[str, Any], source: str, set_keys: set[str] | None =
         if name not in components:
             raise InputError(f"schedule.{name}", None,
                              f"a schedule for an unknown component; components: "
-                             f"{', '.join(components)}", _source_of(f"schedule.{name}",
+                             f"{', '.join(components)}", source_of(f"schedule.{name}",
                                                                    set_keys, source))
         schedule[name] = _validate(Schedule, data, f"schedule.{name}", source, set_keys, ctx)
     return Scenario(source=source, info=info, simulation=sim, gas=gas, ambient=ambient,
                     flow_reference=flow, components=components,
-                    connections=circuit.connections, schedule=schedule, document=doc)
+                    connections=circuit.connections, schedule=schedule, document=doc,
+                    set_keys=frozenset(set_keys))
 
 
 def load_scenario(path: str | Path, overrides: Iterable[str] = ()) -> Scenario:

@@ -13,33 +13,47 @@ from pydantic import BeforeValidator, Field, ValidationInfo
 from pneumo.units import UnitError, parse_quantity
 
 
-def _converter(dimension: str) -> BeforeValidator:
+def _converter(dimension: str, ceiling: float | None = None, example: str = "") -> BeforeValidator:
+    """Validator converting to SI; values above ``ceiling`` (SI) are refused as a likely unit slip.
+
+    A bare number is SI, so ``C = 4`` means 4 m^3/(s Pa), 10^8 times any valve:
+    the ceiling catches such slips with a message that says how to write it.
+    """
+
     def convert(value: Any, info: ValidationInfo) -> float:
         if isinstance(value, bool) or not isinstance(value, int | float | str):
             raise ValueError(f"expected a number or a string with a unit for a {dimension}")
         p_amb = (info.context or {}).get("p_ambient")
         try:
-            return parse_quantity(value, dimension, p_ambient=p_amb)
+            si = parse_quantity(value, dimension, p_ambient=p_amb)
         except UnitError as exc:
             raise ValueError(str(exc)) from None
+        if ceiling is not None and si > ceiling:
+            raise ValueError(
+                f"{si:g} (SI) is more than any pneumatic component has (at most {ceiling:g}); "
+                f"a bare number is in SI units: write the unit, e.g. '{example}'"
+            )
+        return si
 
     return BeforeValidator(convert)
 
 
-Length = Annotated[float, _converter("length"), Field(gt=0)]
-LengthOrZero = Annotated[float, _converter("length"), Field(ge=0)]
+Length = Annotated[float, _converter("length", 10.0, "80 mm"), Field(gt=0)]
+LengthOrZero = Annotated[float, _converter("length", 10.0, "200 mm"), Field(ge=0)]
 Position = Annotated[float, _converter("length")]
-Area = Annotated[float, _converter("area"), Field(gt=0)]
-Volume = Annotated[float, _converter("volume"), Field(gt=0)]
+Area = Annotated[float, _converter("area", 1.0, "20 mm^2"), Field(gt=0)]
+Volume = Annotated[float, _converter("volume", 100.0, "2 L"), Field(gt=0)]
 Mass = Annotated[float, _converter("mass"), Field(gt=0)]
 Force = Annotated[float, _converter("force")]
 ForceOrZero = Annotated[float, _converter("force"), Field(ge=0)]
 Duration = Annotated[float, _converter("time"), Field(gt=0)]
 TimeOrZero = Annotated[float, _converter("time"), Field(ge=0)]
 Temperature = Annotated[float, _converter("temperature"), Field(gt=0)]
-Pressure = Annotated[float, _converter("pressure"), Field(gt=0)]
+Pressure = Annotated[float, _converter("pressure", 1e8, "7 bar abs"), Field(gt=0)]
 PressureDrop = Annotated[float, _converter("pressure_difference"), Field(ge=0)]
-Conductance = Annotated[float, _converter("conductance"), Field(gt=0)]
+Conductance = Annotated[
+    float, _converter("conductance", 1e-5, "4 dm^3/(s bar)"), Field(gt=0)
+]
 CriticalRatio = Annotated[float, _converter("ratio"), Field(ge=0, lt=1)]
 SubsonicIndex = Annotated[float, _converter("ratio"), Field(gt=0, le=1)]
 LaminarRatio = Annotated[float, _converter("ratio"), Field(gt=0.9, lt=1)]

@@ -23,6 +23,7 @@ from pneumo.solvers.base import RawSolution, failure_state
 _KERNEL_SOURCES = (
     "_jit.py",
     "circuit/network.py",
+    "physics/constants.py",
     "physics/flow.py",
     "physics/gas.py",
     "physics/mechanics.py",
@@ -55,9 +56,6 @@ def cache_dir() -> Path:
 def compiled(name: str) -> Callable[..., Any]:
     """The numba-compiled version of ``rodas.integrate`` or ``kernel.signals_pass``."""
     if name not in _compiled:
-        # LLVM's -O2 compiles this kernel faster than numba's default -O3 and, measured,
-        # runs it faster too; an explicit NUMBA_OPT of the user's wins
-        os.environ.setdefault("NUMBA_OPT", "2")
         from pneumo._jit import compile_graph
         from pneumo.solvers import kernel
 
@@ -66,8 +64,51 @@ def compiled(name: str) -> Callable[..., Any]:
             "signals": kernel.signals_pass,
         }
         func = funcs[name]
-        _compiled[name] = compile_graph(func, str(cache_dir()))
+        _compiled[name] = _AtOptLevel2(compile_graph(func, str(cache_dir())))
+        _prune_old_caches()
     return _compiled[name]
+
+
+class _AtOptLevel2:
+    """Calls a dispatcher; its first call (which compiles) runs at LLVM -O2.
+
+    -O2 compiles this kernel faster than numba's default -O3 and, measured, runs
+    it as fast.  The level is set only around the compiling call, so the user's
+    own numba code keeps its level; an explicit NUMBA_OPT of the user's wins.
+    """
+
+    def __init__(self, dispatcher: Any):
+        self.dispatcher = dispatcher
+
+    def __call__(self, *args: Any) -> Any:
+        if self.dispatcher.signatures or "NUMBA_OPT" in os.environ:
+            return self.dispatcher(*args)
+        from numba.core import config as numba_config
+
+        config: Any = numba_config
+        previous = config.OPT
+        config.OPT = type(previous)(2)
+        try:
+            return self.dispatcher(*args)
+        finally:
+            config.OPT = previous
+
+
+def _prune_old_caches(max_age_days: float = 30.0) -> None:
+    """Remove kernel caches of other pneumo versions not used for ``max_age_days``."""
+    import shutil
+    import time
+
+    current = cache_dir()
+    cutoff = time.time() - max_age_days * 86400.0
+    if not current.parent.is_dir():
+        return
+    for folder in current.parent.glob("kernel-*"):
+        try:
+            if folder != current and folder.stat().st_mtime < cutoff:
+                shutil.rmtree(folder, ignore_errors=True)
+        except OSError:
+            continue
 
 
 class FastSolver:
