@@ -217,3 +217,13 @@ def test_write_atomic_success(tmp_path: Path) -> None:
     output.write_atomic(target, lambda fh: fh.write(b"complete\n"))
     assert target.read_bytes() == b"complete\n"
     assert os.listdir(tmp_path) == ["out.txt"]
+
+
+def test_circuit_without_cylinder_summarises_and_plots(tmp_path: Path) -> None:
+    """A tank blowdown has no piston: the summary shows the tank only, the plot one axis."""
+    example = Path(__file__).parents[1] / "examples" / "basics" / "tank_blowdown.toml"
+    png = tmp_path / "blowdown.png"
+    proc = run_cli(["run", str(example), "--plot", str(png)], tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "p_tank_final" in proc.stdout and "t_move" not in proc.stdout
+    assert png.read_bytes()[:8] == PNG_MAGIC

@@ -24,7 +24,11 @@ def test_examples_found() -> None:
 def test_example_runs(path: Path) -> None:
     result = pneumo.load(path).run()
     metrics = result.metrics()
-    for key in ("v_max", "x_final", "pA_final", "pB_final", "TA_final", "TB_final"):
+    # a circuit with a cylinder reports its figures; one without reports its tank
+    keys = ("v_max", "x_final", "pA_final", "pB_final", "TA_final", "TB_final")
+    if "actuator" not in result.roles:
+        keys = ("p_tank_final", "T_tank_final")
+    for key in keys:
         assert metrics[key] is not None, key
     for key, value in metrics.items():
         assert value is None or math.isfinite(value), (key, value)

@@ -95,22 +95,26 @@ def summary(sim_name: str, description: str, metrics: dict[str, float | None],
     if isinstance(elapsed, float):
         solver += f", {elapsed * 1e3:.1f} ms"
     lines.append(f"  {solver}")
-    rows = [
-        ("piston starts to move", "t_move", _fmt(m["t_move"], 1e3, "ms")),
-        ("reaches an end stop", "t_stroke_end", _fmt(m["t_stroke_end"], 1e3, "ms")),
-        ("peak speed", "v_max", _fmt(m["v_max"], 1.0, "m/s")),
-        ("final position", "x_final", _fmt(m["x_final"], 1e3, "mm")),
-        ("chamber A at the end", "pA_final", _fmt(m["pA_final"], 1e-5, "bar abs")
-         + ", " + _fmt(m["TA_final"], 1.0, "K")),
-        ("chamber B at the end", "pB_final", _fmt(m["pB_final"], 1e-5, "bar abs")
-         + ", " + _fmt(m["TB_final"], 1.0, "K")),
-    ]
+    rows = []
+    if m.get("x_final") is not None:
+        rows += [
+            ("piston starts to move", "t_move", _fmt(m["t_move"], 1e3, "ms")),
+            ("reaches an end stop", "t_stroke_end", _fmt(m["t_stroke_end"], 1e3, "ms")),
+            ("peak speed", "v_max", _fmt(m["v_max"], 1.0, "m/s")),
+            ("final position", "x_final", _fmt(m["x_final"], 1e3, "mm")),
+            ("chamber A at the end", "pA_final", _fmt(m["pA_final"], 1e-5, "bar abs")
+             + ", " + _fmt(m["TA_final"], 1.0, "K")),
+            ("chamber B at the end", "pB_final", _fmt(m["pB_final"], 1e-5, "bar abs")
+             + ", " + _fmt(m["TB_final"], 1.0, "K")),
+        ]
     if m.get("p_tank_final") is not None:
         rows.append(("tank at the end", "p_tank_final", _fmt(m["p_tank_final"], 1e-5, "bar abs")
                      + ", " + _fmt(m["T_tank_final"], 1.0, "K")))
     if m.get("air_kg") is not None:
         rows.append(("air consumed", "air_nl", _fmt(m["air_nl"], 1.0, "NL") + " ("
                      + _fmt(m["air_kg"], 1e3, "g") + ")"))
+    if not rows:
+        return "\n".join(lines)
     width = max(len(r[0]) for r in rows)
     lines += [f"  {label:<{width}}  {key:<13} {text}" for label, key, text in rows]
     return "\n".join(lines)

@@ -21,18 +21,21 @@ def plot_result(result: Result, title: str | None = None) -> Figure:
         matplotlib.use("Agg", force=False)
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(8.0, 6.0), layout="constrained")
-    ax_p, ax_x = fig.subplots(2, 1, sharex=True)
-    for name, sig in result.signals.items():
-        if sig.unit == "Pa" and name.endswith(".p"):
-            ax_p.plot(result.t, sig.values / 1e5, label=name.removesuffix(".p"))
-    for name, sig in result.signals.items():
-        if sig.unit == "m" and name.endswith(".x"):
-            ax_x.plot(result.t, sig.values * 1e3, label=name.removesuffix(".x"))
+    pressures = [n for n, s in result.signals.items() if s.unit == "Pa" and n.endswith(".p")]
+    positions = [n for n, s in result.signals.items() if s.unit == "m" and n.endswith(".x")]
+    fig = Figure(figsize=(8.0, 6.0 if positions else 4.0), layout="constrained")
+    axes = list(fig.subplots(2, 1, sharex=True)) if positions else [fig.subplots(1, 1)]
+    ax_p = axes[0]
+    for name in pressures:
+        ax_p.plot(result.t, result[name] / 1e5, label=name.removesuffix(".p"))
     ax_p.set_ylabel("pressure [bar abs]")
-    ax_x.set_ylabel("position [mm]")
-    ax_x.set_xlabel("time [s]")
-    for ax in (ax_p, ax_x):
+    if positions:
+        ax_x = axes[1]
+        for name in positions:
+            ax_x.plot(result.t, result[name] * 1e3, label=name.removesuffix(".x"))
+        ax_x.set_ylabel("position [mm]")
+    axes[-1].set_xlabel("time [s]")
+    for ax in axes:
         ax.grid(True, alpha=0.3)
         if ax.lines:
             ax.legend(loc="best", fontsize="small")
