@@ -227,3 +227,12 @@ def test_circuit_without_cylinder_summarises_and_plots(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stderr
     assert "p_tank_final" in proc.stdout and "t_move" not in proc.stdout
     assert png.read_bytes()[:8] == PNG_MAGIC
+
+
+def test_output_files_get_the_usual_permissions(tmp_path: Path) -> None:
+    """Atomic writes go through a private temporary file; the result is not left private."""
+    target = tmp_path / "out.bin"
+    output.write_atomic(target, lambda fh: fh.write(b"data"))
+    mask = os.umask(0)
+    os.umask(mask)
+    assert target.stat().st_mode & 0o777 == 0o666 & ~mask
