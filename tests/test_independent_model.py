@@ -42,12 +42,14 @@ class Case:
     retract: bool = False  # valve in 'retract': A exhausts, B from the supply, from x = L
     heat: float = 0.0  # wall heat conductance of each chamber [W/K], wall at T0
     C_exhaust: float = C  # conductance of the path the exhausting chamber vents through
+    centre_at: float | None = None  # 5/3 closed centre from this time on: all paths shut
 
 
 CASES = {
     "S1": Case(),
     "S2": Case(isothermal=True),
     "S6": Case(mass=20.0, coulomb=60.0, static=90.0, viscous=50.0, force=800.0, t_end=1.5),
+    "S4": Case(centre_at=0.12),
     "S5": Case(C_exhaust=0.4e-8, t_end=2.0),
     "S7": Case(retract=True),
     "S8": Case(pB0=P0),
@@ -68,9 +70,11 @@ def iso_flow(p1: float, T1: float, p2: float, C: float = C) -> float:
 
 def chamber_rates(p: float, m: float, V: float, dV: float, p_other: float, T_other: float,
                   case: Case, conductance: float) -> tuple[float, float]:
-    """dp/dt and dm/dt of a chamber joined by one open path to a reservoir."""
+    """dp/dt and dm/dt of a chamber joined by one open path (or none) to a reservoir."""
     T = p * V / (m * R)
-    if p_other >= p:
+    if conductance == 0.0:
+        q_in, heat_in = 0.0, T
+    elif p_other >= p:
         q_in, heat_in = iso_flow(p_other, T_other, p, conductance), T_other
     else:
         q_in, heat_in = -iso_flow(p, T, p_other, conductance), T
@@ -97,13 +101,15 @@ def simulate(case: Case) -> dict[str, float | None]:
     def force(yy: np.ndarray) -> float:
         return yy[2] * A_CAP - yy[3] * A_ANN - P0 * A_ROD - case.force
 
+    closed = False
+
     def rhs(_: float, yy: np.ndarray, md: int) -> list[float]:
         x, v = yy[0], (yy[1] if md else 0.0)
         VA, VB = V0 + A_CAP * x, V0 + A_ANN * (L - x)
         dpA, dmA = chamber_rates(yy[2], yy[4], VA, A_CAP * v, a_side[0], a_side[1], case,
-                                 a_side[2])
+                                 0.0 if closed else a_side[2])
         dpB, dmB = chamber_rates(yy[3], yy[5], VB, -A_ANN * v, b_side[0], b_side[1], case,
-                                 b_side[2])
+                                 0.0 if closed else b_side[2])
         friction = md * case.coulomb + case.viscous * v
         acc = (force(yy) - friction) / case.mass if md else 0.0
         return [v, acc, dpA, dpB, dmA, dmB]
@@ -146,7 +152,10 @@ def simulate(case: Case) -> dict[str, float | None]:
         def fun(tt: float, yy: np.ndarray, md: int = mode) -> list[float]:
             return rhs(tt, yy, md)
 
-        sol = solve_ivp(fun, (t, case.t_end), y, method="LSODA", rtol=1e-10,
+        t_stop = case.t_end
+        if case.centre_at is not None and not closed:
+            t_stop = case.centre_at
+        sol = solve_ivp(fun, (t, t_stop), y, method="LSODA", rtol=1e-10,
                         atol=[1e-10, 1e-10, 1e-3, 1e-3, 1e-13, 1e-13], events=events,
                         dense_output=True, max_step=1e-3)
         if mode != 0:
@@ -154,6 +163,9 @@ def simulate(case: Case) -> dict[str, float | None]:
             v_max = max(v_max, float(np.max(np.abs(sol.sol(grid)[1]))))
         if sol.status != 1:
             y = sol.y[:, -1]
+            if t_stop < case.t_end:
+                t, closed = t_stop, True
+                continue
             break
         hit = min((te[0], i) for i, te in enumerate(sol.t_events) if te.size)
         t, y = hit[0], sol.y_events[hit[1]][0].copy()
