@@ -43,12 +43,14 @@ class Case:
     heat: float = 0.0  # wall heat conductance of each chamber [W/K], wall at T0
     C_exhaust: float = C  # conductance of the path the exhausting chamber vents through
     centre_at: float | None = None  # 5/3 closed centre from this time on: all paths shut
+    tank: float | None = None  # supply from a closed adiabatic tank of this volume [m^3]
 
 
 CASES = {
     "S1": Case(),
     "S2": Case(isothermal=True),
     "S6": Case(mass=20.0, coulomb=60.0, static=90.0, viscous=50.0, force=800.0, t_end=1.5),
+    "S3": Case(tank=2.0e-3),
     "S4": Case(centre_at=0.12),
     "S5": Case(C_exhaust=0.4e-8, t_end=2.0),
     "S7": Case(retract=True),
@@ -69,8 +71,9 @@ def iso_flow(p1: float, T1: float, p2: float, C: float = C) -> float:
 
 
 def chamber_rates(p: float, m: float, V: float, dV: float, p_other: float, T_other: float,
-                  case: Case, conductance: float) -> tuple[float, float]:
-    """dp/dt and dm/dt of a chamber joined by one open path (or none) to a reservoir."""
+                  case: Case, conductance: float) -> tuple[float, float, float]:
+    """dp/dt, dm/dt of a chamber joined by one open path (or none) to a reservoir, and
+    the temperature of the gas on that path."""
     T = p * V / (m * R)
     if conductance == 0.0:
         q_in, heat_in = 0.0, T
@@ -79,9 +82,10 @@ def chamber_rates(p: float, m: float, V: float, dV: float, p_other: float, T_oth
     else:
         q_in, heat_in = -iso_flow(p, T, p_other, conductance), T
     if case.isothermal:
-        return (R * T0 / V) * q_in - p * dV / V, q_in
+        return (R * T0 / V) * q_in - p * dV / V, q_in, heat_in
     q_wall = case.heat * (T0 - T)
-    return (K * R / V) * q_in * heat_in - K * p * dV / V + (K - 1) * q_wall / V, q_in
+    dp = (K * R / V) * q_in * heat_in - K * p * dV / V + (K - 1) * q_wall / V
+    return dp, q_in, heat_in
 
 
 def simulate(case: Case) -> dict[str, float | None]:
@@ -93,7 +97,9 @@ def simulate(case: Case) -> dict[str, float | None]:
     # reservoir and path conductance each chamber is open to
     a_side = (P0, T0, case.C_exhaust) if case.retract else (PS, TS, C)
     b_side = (PS, TS, C) if case.retract else (P0, T0, case.C_exhaust)
-    y = np.array([x0, 0.0, pA0, pB0, mA0, mB0])
+    # the tank (if any) is two more states, p and m; without one they stay constant
+    VT = case.tank or 1.0
+    y = np.array([x0, 0.0, pA0, pB0, mA0, mB0, PS, PS * VT / (R * TS)])
     t, mode = 0.0, 0  # 0 at rest, +1 extending, -1 retracting
     t_move = t_stroke_end = None
     v_max = 0.0
@@ -106,13 +112,19 @@ def simulate(case: Case) -> dict[str, float | None]:
     def rhs(_: float, yy: np.ndarray, md: int) -> list[float]:
         x, v = yy[0], (yy[1] if md else 0.0)
         VA, VB = V0 + A_CAP * x, V0 + A_ANN * (L - x)
-        dpA, dmA = chamber_rates(yy[2], yy[4], VA, A_CAP * v, a_side[0], a_side[1], case,
-                                 0.0 if closed else a_side[2])
-        dpB, dmB = chamber_rates(yy[3], yy[5], VB, -A_ANN * v, b_side[0], b_side[1], case,
-                                 0.0 if closed else b_side[2])
+        p_a, T_a = a_side[0], a_side[1]
+        if case.tank is not None:
+            p_a, T_a = yy[6], yy[6] * VT / (yy[7] * R)
+        dpA, dmA, T_flow = chamber_rates(yy[2], yy[4], VA, A_CAP * v, p_a, T_a, case,
+                                         0.0 if closed else a_side[2])
+        dpB, dmB, _ = chamber_rates(yy[3], yy[5], VB, -A_ANN * v, b_side[0], b_side[1], case,
+                                    0.0 if closed else b_side[2])
+        dpT = dmT = 0.0
+        if case.tank is not None:
+            dpT, dmT = -(K * R / VT) * dmA * T_flow, -dmA
         friction = md * case.coulomb + case.viscous * v
         acc = (force(yy) - friction) / case.mass if md else 0.0
-        return [v, acc, dpA, dpB, dmA, dmB]
+        return [v, acc, dpA, dpB, dmA, dmB, dpT, dmT]
 
     def direction_from_rest(yy: np.ndarray) -> int:
         drive = force(yy)
@@ -156,7 +168,8 @@ def simulate(case: Case) -> dict[str, float | None]:
         if case.centre_at is not None and not closed:
             t_stop = case.centre_at
         sol = solve_ivp(fun, (t, t_stop), y, method="LSODA", rtol=1e-10,
-                        atol=[1e-10, 1e-10, 1e-3, 1e-3, 1e-13, 1e-13], events=events,
+                        atol=[1e-10, 1e-10, 1e-3, 1e-3, 1e-13, 1e-13, 1e-3, 1e-13],
+                        events=events,
                         dense_output=True, max_step=1e-3)
         if mode != 0:
             grid = np.linspace(t, sol.t[-1], 4000)
@@ -184,9 +197,13 @@ def simulate(case: Case) -> dict[str, float | None]:
             mode = 0 if new == mode else new
     TA = y[2] * (V0 + A_CAP * y[0]) / (y[4] * R)
     TB = y[3] * (V0 + A_ANN * (L - y[0])) / (y[5] * R)
-    return {"t_move": t_move, "t_stroke_end": t_stroke_end, "v_max": v_max,
-            "x_final": float(y[0]), "pA_final": float(y[2]), "pB_final": float(y[3]),
-            "TA_final": float(TA), "TB_final": float(TB)}
+    out = {"t_move": t_move, "t_stroke_end": t_stroke_end, "v_max": v_max,
+           "x_final": float(y[0]), "pA_final": float(y[2]), "pB_final": float(y[3]),
+           "TA_final": float(TA), "TB_final": float(TB)}
+    if case.tank is not None:
+        out["p_tank_final"] = float(y[6])
+        out["T_tank_final"] = float(y[6] * VT / (y[7] * R))
+    return out
 
 
 @pytest.mark.parametrize("name", list(CASES))
@@ -204,3 +221,6 @@ def test_pneumo_agrees_with_an_independent_model(name: str) -> None:
         assert ours[key] == pytest.approx(theirs[key], rel=5e-4), key
     for key in ("TA_final", "TB_final"):
         assert ours[key] == pytest.approx(theirs[key], abs=0.2), key
+    if "p_tank_final" in theirs:
+        assert ours["p_tank_final"] == pytest.approx(theirs["p_tank_final"], rel=5e-4)
+        assert ours["T_tank_final"] == pytest.approx(theirs["T_tank_final"], abs=0.2)
