@@ -1,6 +1,9 @@
 """Conformance harness over the built-in reference scenarios S1..S9 (fast solver).
 
-Mass and energy bookkeeping must close to round-off, the mechanical energy
+Mass and energy bookkeeping must close to round-off (the kernel's balances are
+linear in the flows, so these sums are conserved by construction: they catch
+sign and index errors in how flows are booked, not wrong physics; the heat and
+work integrals are checked against their own laws below), the mechanical energy
 balance to the integration tolerance, every state must stay physical, and the
 final states at rest must sit at the pressure of the reservoir they are open
 to.  A property test runs S1 over the valid parameter ranges.
@@ -101,6 +104,29 @@ def test_isothermal_temperature_held_fast_solver() -> None:
     sim, res = run("S2")
     for v in volume_names(sim.network):
         assert np.max(np.abs(res[f"{v}.T"] - T_REF)) < 1e-9, v
+
+
+@pytest.mark.parametrize("chamber", ["cylinder.A", "cylinder.B"])
+def test_wall_heat_follows_its_law_s9(chamber: str) -> None:
+    """S9: the heat booked into a chamber is the integral of 2 W/K x (293.15 K - T)."""
+    _, res = run("S9")
+    law = np.concatenate(([0.0], np.cumsum(np.diff(res.t) * 0.5 * 2.0 * (
+        (T_REF - res[f"{chamber}.T"][1:]) + (T_REF - res[f"{chamber}.T"][:-1])))))
+    booked = res[f"{chamber}.Q_in"]
+    assert abs(booked[-1]) > 10.0
+    np.testing.assert_allclose(booked, law, rtol=0.0, atol=2e-3 * abs(booked).max())
+
+
+@pytest.mark.parametrize("name", ["S1", "S6", "S8"])
+def test_gas_work_is_p_dv(name: str) -> None:
+    """The work a chamber's gas does equals the integral of p dV along the run."""
+    _, res = run(name)
+    for chamber in ("cylinder.A", "cylinder.B"):
+        p, V = res[f"{chamber}.p"], res[f"{chamber}.V"]
+        law = np.concatenate(([0.0], np.cumsum(0.5 * (p[1:] + p[:-1]) * np.diff(V))))
+        booked = res[f"{chamber}.W_out"]
+        assert abs(booked[-1]) > 1.0
+        np.testing.assert_allclose(booked, law, rtol=0.0, atol=2e-3 * abs(booked).max())
 
 
 @pytest.mark.parametrize("name", REFERENCE_SCENARIOS)

@@ -59,6 +59,7 @@ def test_nozzle_law_matches_iso_for_the_equivalent_area(tmp_path: Path) -> None:
         'flow = { law = "iso6358", C = "4.0 dm^3/(s bar)", b = 0.3, m = 0.5 }',
         f'flow = {{ law = "nozzle", area = {float(area)!r} }}',
     )
+    assert nozzle != text, "S8's flow line changed: update this test"
     path = tmp_path / "nozzle.toml"
     path.write_text(nozzle)
     r = pneumo.load(path).run()

@@ -39,6 +39,7 @@ from pneumo.errors import InputError
 from pneumo.io.scenario import Scenario, apply_overrides, build_scenario, read_document
 from pneumo.results.result import Event, Result, Signal
 from pneumo.solvers.base import RawSolution, Solver
+from pneumo.solvers.kernel import friction_and_stop
 
 _EVENT_KINDS = {0: "motion", 1: "end_stop"}
 
@@ -127,30 +128,13 @@ class Simulation:
         settings = self.scenario.simulation
         solver_name = solver or settings.solver
         rtol = rtol if rtol is not None else settings.rtol
+        if not 1e-12 <= rtol <= 1e-2:
+            raise InputError("rtol", rtol, "a relative tolerance from 1e-12 to 1e-2")
         max_step = settings.max_step or settings.t_end / 100.0
         started = time.perf_counter()
         raw = get_solver(solver_name).solve(self.network, rtol, max_step, settings.max_steps)
         elapsed = time.perf_counter() - started
         return _result(self, raw, solver_name, elapsed)
-
-
-def _friction_and_stop(x: np.ndarray, mode: np.ndarray, F: np.ndarray, a: np.ndarray,
-                       mass: float, stroke: float) -> tuple[np.ndarray, np.ndarray]:
-    """Split the force not accelerating the piston into friction and end-stop reaction.
-
-    Sliding, it is all friction.  At rest in mid-stroke static friction holds the
-    whole driving force.  At rest on a stop, a force pushing into the stop is the
-    stop's; one pulling away (at most the static friction) is held by friction.
-    """
-    from pneumo.solvers.kernel import STOP_TOLERANCE
-
-    held = F - mass * a
-    lower = (mode == 0) & (x <= STOP_TOLERANCE * stroke) & (F < 0.0)
-    upper = (mode == 0) & (x >= stroke * (1.0 - STOP_TOLERANCE)) & (F > 0.0)
-    on_stop = lower | upper
-    friction = np.where(on_stop, 0.0, held)
-    stop = np.where(on_stop, held, 0.0)
-    return friction, stop
 
 
 def _result(sim: Simulation, raw: RawSolution, solver: str, elapsed: float) -> Result:
@@ -174,9 +158,9 @@ def _result(sim: Simulation, raw: RawSolution, solver: str, elapsed: float) -> R
         add(f"{cname}.v", "m/s", raw.y[:, sx + 1], "piston velocity")
         add(f"{cname}.a", "m/s^2", A[:, c], "piston acceleration")
         add(f"{cname}.F_drive", "N", F[:, c], "pressure and load force except friction")
-        F_fr, F_stop = _friction_and_stop(raw.y[:, sx], raw.mode[:, c], F[:, c], A[:, c],
-                                          float(net.cyl_f[c, CF_MASS]),
-                                          float(net.cyl_f[c, CF_STROKE]))
+        F_fr, F_stop = friction_and_stop(raw.y[:, sx], raw.mode[:, c], F[:, c], A[:, c],
+                                         float(net.cyl_f[c, CF_MASS]),
+                                         float(net.cyl_f[c, CF_STROKE]))
         add(f"{cname}.F_friction", "N", F_fr, "friction force, positive against extension")
         add(f"{cname}.F_stop", "N", F_stop, "end-stop reaction, positive against extension")
         add(f"{cname}.mode", "-", raw.mode[:, c].astype(float),

@@ -37,7 +37,8 @@ _REASONS = {
     rodas.MAX_STEPS: "the maximum number of steps was reached",
     rodas.STEP_UNDERFLOW: "the step size fell below 1e-14 s (a volume may have emptied or the "
     "equations are inconsistent)",
-    rodas.CHATTERING: "more than 50 stick/slip events at one instant (chattering friction)",
+    rodas.CHATTERING: f"more than {rodas.MAX_EVENTS_AT_ONE_TIME} stick/slip events at one "
+    "instant (chattering friction)",
 }
 
 

@@ -89,6 +89,17 @@ def segment_of(t: float, seg_t: np.ndarray) -> int:
 
 
 @jitable
+def opening_at(seg: int, e: int, t: float, seg_t: np.ndarray, seg_open: np.ndarray) -> float:
+    """Opening of restriction ``e`` at ``t``, linear inside segment ``seg`` [-]."""
+    t0 = seg_t[seg]
+    t1 = seg_t[seg + 1]
+    o0 = seg_open[seg, e, 0]
+    if t1 <= t0:
+        return o0
+    return o0 + (seg_open[seg, e, 1] - o0) * (t - t0) / (t1 - t0)
+
+
+@jitable
 def _deposit(node: int, q_in: float, h_in: float, node_i: np.ndarray, dy: np.ndarray) -> None:
     """Add a mass and enthalpy inflow to a volume, or book it against a reservoir."""
     if node_i[node, NI_KIND] == RESERVOIR:
@@ -129,7 +140,7 @@ def evaluate(
     [m^3]; ``q`` every restriction's mass flow from its side a to side b [kg/s];
     ``Fd`` every cylinder's driving force except friction [N].  Openings are
     interpolated linearly inside segment ``seg``.  Returns False when a volume's
-    mass or energy is not positive (the caller must shorten its step).
+    mass, energy or volume is not positive (the caller must shorten its step).
     """
     R = gas[G_R]
     k = gas[G_K]
@@ -171,12 +182,8 @@ def evaluate(
             p[i] = pressure_from_energy(U, V[i], k)
             T[i] = temperature_from_energy(U, m, cv)
     # flows through restrictions, accumulated into mass and enthalpy rates
-    t0 = seg_t[seg]
-    t1 = seg_t[seg + 1]
-    frac = (t - t0) / (t1 - t0) if t1 > t0 else 0.0
     for e in range(edge_i.shape[0]):
-        o0 = seg_open[seg, e, 0]
-        opening = o0 + (seg_open[seg, e, 1] - o0) * frac
+        opening = opening_at(seg, e, t, seg_t, seg_open)
         if opening <= 0.0:
             q[e] = 0.0
             continue
@@ -330,13 +337,13 @@ def apply_event(
         mode[c] = rest_mode(y, c, cyl_i, cyl_f, Fd)
         return lost
     if mode[c] == 0:
-        stop = on_stop(y[sx], L)
-        if stop < 0:
-            mode[c] = 1
-        elif stop > 0:
-            mode[c] = -1
-        else:
-            mode[c] = 1 if Fd[c] > 0.0 else -1
+        # at the event the force sits at the threshold, so the strict test of
+        # rest_mode may say "stick": the event itself says "slide", away from a stop
+        new = rest_mode(y, c, cyl_i, cyl_f, Fd)
+        if new == 0:
+            stop = on_stop(y[sx], L)
+            new = -stop if stop != 0 else (1 if Fd[c] > 0.0 else -1)
+        mode[c] = new
         return lost
     v = y[sx + 1]
     lost = 0.5 * M * v * v
@@ -397,12 +404,25 @@ def signals_pass(
         VV[r] = V
         Q[r] = q
         F[r] = Fd
-        t0 = seg_t[seg]
-        t1 = seg_t[seg + 1]
-        frac = (t_out[r] - t0) / (t1 - t0) if t1 > t0 else 0.0
         for e in range(n_edges):
-            o0 = seg_open[seg, e, 0]
-            OPEN[r, e] = o0 + (seg_open[seg, e, 1] - o0) * frac
+            OPEN[r, e] = opening_at(seg, e, t_out[r], seg_t, seg_open)
         for c in range(n_cyl):
             A[r, c] = dy[cyl_i[c, CI_STATE] + 1]
     return P, TT, VV, Q, F, A, OPEN
+
+
+def friction_and_stop(
+    x: np.ndarray, mode: np.ndarray, F: np.ndarray, a: np.ndarray, mass: float, stroke: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Split the force not accelerating the piston into friction and end-stop reaction [N].
+
+    Sliding, it is all friction.  At rest in mid-stroke static friction holds the
+    whole driving force.  At rest on a stop, a force pushing into the stop is the
+    stop's; one pulling away (at most the static friction) is held by friction.
+    Arrays over the records of one cylinder.
+    """
+    held = F - mass * a
+    lower = (mode == 0) & (x <= STOP_TOLERANCE * stroke) & (F < 0.0)
+    upper = (mode == 0) & (x >= stroke * (1.0 - STOP_TOLERANCE)) & (F > 0.0)
+    on_a_stop = lower | upper
+    return np.where(on_a_stop, 0.0, held), np.where(on_a_stop, held, 0.0)

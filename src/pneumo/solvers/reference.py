@@ -15,12 +15,15 @@ from pneumo.circuit.network import CI_STATE, Network
 from pneumo.errors import SolverError
 from pneumo.solvers import kernel
 from pneumo.solvers.base import RawSolution, failure_state
-
-_MAX_EVENTS_AT_ONE_TIME = 50
+from pneumo.solvers.rodas import MAX_EVENTS_AT_ONE_TIME
 
 
 class ReferenceSolver:
-    """scipy ``solve_ivp(method="Radau")`` segment by segment, event by event."""
+    """scipy ``solve_ivp(method="Radau")`` segment by segment, event by event.
+
+    ``max_steps`` is accepted for the interface and not used: scipy offers no step
+    limit, and the reference path is meant for checks, not long runs.
+    """
 
     name = "reference"
 
@@ -46,10 +49,8 @@ class ReferenceSolver:
         ts, ys, ms, events = [t], [y.copy()], [mode.copy()], []
         rhs_calls = 0
         same_time = 0
-        n_seg = net.seg_t.size - 1
         while t < net.t_end:
-            while seg < n_seg - 1 and t >= net.seg_t[seg + 1]:
-                seg += 1
+            seg = kernel.segment_of(t, net.seg_t)
             t_stop = min(float(net.seg_t[seg + 1]), net.t_end)
             frozen_mode = mode.copy()
 
@@ -100,9 +101,10 @@ class ReferenceSolver:
                 lost = kernel.apply_event(c, kind, y_ev, mode, net.cyl_i, net.cyl_f, Fd)
                 events.append((t_ev, c, kind, old, int(mode[c]), lost))
                 same_time = same_time + 1 if t_ev <= t else 0
-                if same_time > _MAX_EVENTS_AT_ONE_TIME:
-                    raise SolverError("more than 50 stick/slip events at one instant "
-                                      "(chattering friction)", t_ev, failure_state(net, y_ev))
+                if same_time > MAX_EVENTS_AT_ONE_TIME:
+                    raise SolverError(f"more than {MAX_EVENTS_AT_ONE_TIME} stick/slip events "
+                                      "at one instant (chattering friction)", t_ev,
+                                      failure_state(net, y_ev))
                 t, y = t_ev, y_ev
                 ts.append(t)
                 ys.append(y.copy())

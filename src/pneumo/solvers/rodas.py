@@ -51,7 +51,8 @@ CHATTERING = 3
 # columns of the event log
 EVL_T, EVL_CYL, EVL_KIND, EVL_OLD, EVL_NEW, EVL_LOST = 0, 1, 2, 3, 4, 5
 
-_MAX_EVENTS_AT_ONE_TIME = 50
+#: more events than this at one instant stop the run as chattering
+MAX_EVENTS_AT_ONE_TIME = 50
 
 
 @jitable
@@ -178,7 +179,6 @@ def integrate(
     n_nodes = node_i.shape[0]
     n_edges = edge_i.shape[0]
     n_cyl = cyl_i.shape[0]
-    n_seg = seg_t.size - 1
     # work arrays
     p = np.empty(n_nodes)
     T = np.empty(n_nodes)
@@ -220,12 +220,17 @@ def integrate(
              seg_open, f0, p, T, V, q, Fd)
     stats[2] += 1
     # a piston at rest at t0 slides at once if the force already exceeds static friction
+    changed = False
     for c in range(n_cyl):
         if mode[c] == 0:
             mode[c] = rest_mode(y, c, cyl_i, cyl_f, Fd)
-    evaluate(seg, t, y, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t,
-             seg_open, f0, p, T, V, q, Fd)
+            changed = changed or mode[c] != 0
+    if changed:
+        evaluate(seg, t, y, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t,
+                 seg_open, f0, p, T, V, q, Fd)
+        stats[2] += 1
     event_values(y, mode, cyl_i, cyl_f, Fd, g_old)
+    nonautonomous = _moving_valves(seg, seg_open)
     t_out[0, 0] = t
     for i in range(n):
         y_out[0, i] = y[i]
@@ -240,23 +245,25 @@ def integrate(
     t_last_event = -1.0
     n_steps = 0
     while t < t_end:
-        # move to the segment that contains t; openings may jump there
-        moved = False
-        while seg < n_seg - 1 and t >= seg_t[seg + 1]:
-            seg += 1
-            moved = True
-        if moved:
+        # move to the segment that contains t; openings may jump there (the event
+        # functions do not: they depend on the state, whose pressures are continuous)
+        new_seg = segment_of(t, seg_t)
+        if new_seg != seg:
+            seg = new_seg
+            nonautonomous = _moving_valves(seg, seg_open)
             evaluate(seg, t, y, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f,
                      seg_t, seg_open, f0, p, T, V, q, Fd)
             stats[2] += 1
-            event_values(y, mode, cyl_i, cyl_f, Fd, g_old)
         t_seg_end = min(seg_t[seg + 1], t_end)
         if n_steps >= max_steps:
             status = MAX_STEPS
             break
         n_steps += 1
-        _jacobian(seg, t, y, f0, mode, rtol, atol, n_dyn, J, fx, ftmp, stats, gas, node_i,
-                  node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t, seg_open, p, T, V, q, Fd)
+        _jacobian(seg, t, y, f0, mode, rtol, atol, n_dyn, nonautonomous, J, fx, ftmp, stats,
+                  gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t, seg_open, p, T, V,
+                  q, Fd)
+        h_wanted = h
+        rejected_before = stats[1]
         status, h, err, hit_end = _accepted_step(
             t, y, h, t_seg_end, f0, fx, J, E, piv, K, ytmp, ftmp, ynew, rtol, atol, n_dyn,
             stats, seg, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t,
@@ -271,20 +278,26 @@ def integrate(
         event_values(ynew, mode, cyl_i, cyl_f, Fd, g_new)
         first, theta_first = _first_event(g_old, g_new, t, h, y, f0, ynew, f1, ytmp, seg, mode,
                                           gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f,
-                                          seg_t, seg_open, ftmp, p, T, V, q, Fd, g_try)
+                                          seg_t, seg_open, ftmp, p, T, V, q, Fd, g_try,
+                                          stats)
         h_next = h * min(6.0, max(0.2, 0.9 * max(err, 1e-10) ** -0.25))
+        if hit_end and stats[1] == rejected_before:
+            # a step cut short to land on a segment boundary says nothing against the
+            # step the controller wanted: do not let the cut shrink the next one
+            h_next = max(h_next, h_wanted)
         if first >= 0:
             h_star = theta_first * h
             if h_star > 0.0:
                 _rodas_step(t, y, h_star, f0, fx, J, E, piv, K, ytmp, ftmp, ystar, n_dyn, seg,
                             mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t,
                             seg_open, p, T, V, q, Fd)
-                stats[2] += 6
+                stats[2] += 5
             else:
                 _copy(ystar, y)
             t_star = t + h_star
             evaluate(seg, t_star, ystar, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i,
                      cyl_f, seg_t, seg_open, f1, p, T, V, q, Fd)
+            stats[2] += 1
             c = first // 2
             kind = first % 2
             old_mode = mode[c]
@@ -303,7 +316,7 @@ def integrate(
             n_ev += 1
             if t_star <= t_last_event:
                 events_here += 1
-                if events_here > _MAX_EVENTS_AT_ONE_TIME:
+                if events_here > MAX_EVENTS_AT_ONE_TIME:
                     status = CHATTERING
                     t = t_star
                     _copy(y, ystar)
@@ -349,9 +362,9 @@ def _record(t_out: np.ndarray, y_out: np.ndarray, mode_out: np.ndarray, n_out: i
 @jitable
 def _jacobian(
     seg: int, t: float, y: Arr, f0: Arr, mode: Arr, rtol: float, atol: Arr, n_dyn: int,
-    J: Arr, fx: Arr, ftmp: Arr, stats: Arr, gas: Arr, node_i: Arr, node_f: Arr, edge_i: Arr,
-    edge_f: Arr, cyl_i: Arr, cyl_f: Arr, seg_t: Arr, seg_open: Arr, p: Arr, T: Arr, V: Arr,
-    q: Arr, Fd: Arr,
+    nonautonomous: bool, J: Arr, fx: Arr, ftmp: Arr, stats: Arr, gas: Arr, node_i: Arr,
+    node_f: Arr, edge_i: Arr, edge_f: Arr, cyl_i: Arr, cyl_f: Arr, seg_t: Arr, seg_open: Arr,
+    p: Arr, T: Arr, V: Arr, q: Arr, Fd: Arr,
 ) -> None:
     """Forward-difference Jacobian over the dynamic states, and df/dt while a valve moves."""
     n = y.size
@@ -368,10 +381,6 @@ def _jacobian(
             J[i, j] = (ftmp[i] - f0[i]) * inv
     stats[2] += n_dyn
     stats[3] += 1
-    nonautonomous = False
-    for e in range(edge_i.shape[0]):
-        if seg_open[seg, e, 0] != seg_open[seg, e, 1]:
-            nonautonomous = True
     if nonautonomous:
         dt = sqrt_eps * max(abs(t), 1e-3)
         evaluate(seg, t + dt, y, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f,
@@ -382,6 +391,15 @@ def _jacobian(
     else:
         for i in range(n):
             fx[i] = 0.0
+
+
+@jitable
+def _moving_valves(seg: int, seg_open: Arr) -> bool:
+    """True when some opening changes inside segment ``seg`` (the equations depend on t)."""
+    for e in range(seg_open.shape[1]):  # noqa: SIM110 - numba compiles no generator in any()
+        if seg_open[seg, e, 0] != seg_open[seg, e, 1]:
+            return True
+    return False
 
 
 @jitable
@@ -400,7 +418,7 @@ def _accepted_step(
         ok = _rodas_step(t, y, h, f0, fx, J, E, piv, K, ytmp, ftmp, ynew, n_dyn, seg, mode, gas,
                          node_i, node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t, seg_open, p,
                          T, V, q, Fd)
-        stats[2] += 6
+        stats[2] += 5
         err = 0.0
         if ok:
             for i in range(n_dyn):
@@ -426,7 +444,7 @@ def _first_event(
     g_old: Arr, g_new: Arr, t: float, h: float, y: Arr, f0: Arr, ynew: Arr, f1: Arr, ytmp: Arr,
     seg: int, mode: Arr, gas: Arr, node_i: Arr, node_f: Arr, edge_i: Arr, edge_f: Arr,
     cyl_i: Arr, cyl_f: Arr, seg_t: Arr, seg_open: Arr, ftmp: Arr, p: Arr, T: Arr, V: Arr,
-    q: Arr, Fd: Arr, g_try: Arr,
+    q: Arr, Fd: Arr, g_try: Arr, stats: Arr,
 ) -> tuple[int, float]:
     """Index of the earliest state event inside the step (-1 if none) and its step fraction."""
     first = -1
@@ -435,7 +453,7 @@ def _first_event(
         if g_new[idx] > 0.0:
             theta = _locate(idx, g_old[idx], g_new[idx], t, h, y, f0, ynew, f1, ytmp, seg,
                             mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t,
-                            seg_open, ftmp, p, T, V, q, Fd, g_try)
+                            seg_open, ftmp, p, T, V, q, Fd, g_try, stats)
             if theta < theta_first:
                 theta_first = theta
                 first = idx
@@ -537,7 +555,7 @@ def _locate(
     idx: int, g_lo: float, g_hi: float, t: float, h: float, y0: Arr, f0: Arr, y1: Arr, f1: Arr,
     ytmp: Arr, seg: int, mode: Arr, gas: Arr, node_i: Arr, node_f: Arr, edge_i: Arr,
     edge_f: Arr, cyl_i: Arr, cyl_f: Arr, seg_t: Arr, seg_open: Arr, ftmp: Arr, p: Arr, T: Arr,
-    V: Arr, q: Arr, Fd: Arr, g: Arr,
+    V: Arr, q: Arr, Fd: Arr, g: Arr, stats: Arr,
 ) -> float:
     """Fraction of the step where event function ``idx`` first turns positive (Illinois)."""
     if g_lo > 0.0:
@@ -554,6 +572,7 @@ def _locate(
         _hermite(theta, h, y0, f0, y1, f1, ytmp)
         evaluate(seg, t + theta * h, ytmp, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i,
                  cyl_f, seg_t, seg_open, ftmp, p, T, V, q, Fd)
+        stats[2] += 1
         event_values(ytmp, mode, cyl_i, cyl_f, Fd, g)
         gt = g[idx]
         if gt > 0.0:
