@@ -16,6 +16,7 @@ from typing import Any, TypeVar
 F = TypeVar("F", bound=Callable[..., object])
 
 _JITABLE: set[int] = set()
+_ALLOCATES: set[int] = set()
 _COMPILED: dict[tuple[str, str], Any] = {}
 
 
@@ -25,7 +26,20 @@ def jitable(func: F) -> F:
     return func
 
 
-def compile_graph(func: Callable[..., Any], cache_dir: str | None = None) -> Any:
+def allocating(func: F) -> F:
+    """Mark a jitable ``func`` that creates arrays.
+
+    Every other kernel function is compiled without numba's reference counting:
+    it only reads and writes the arrays it is given, and skipping the atomic
+    count updates on each of its many array arguments makes every call cheaper.
+    """
+    _JITABLE.add(id(func))
+    _ALLOCATES.add(id(func))
+    return func
+
+
+def compile_graph(func: Callable[..., Any], cache_dir: str | None = None,
+                  entry: bool = True) -> Any:
     """numba-compiled version of ``func`` whose calls go to compiled callees.
 
     Each jitable function becomes its own numba dispatcher (compiled once per
@@ -41,7 +55,7 @@ def compile_graph(func: Callable[..., Any], cache_dir: str | None = None) -> Any
     for name in func.__code__.co_names:
         callee = func.__globals__.get(name)
         if callable(callee) and id(callee) in _JITABLE and callee is not func:
-            namespace[name] = compile_graph(callee, cache_dir)
+            namespace[name] = compile_graph(callee, cache_dir, entry=False)
     clone = types.FunctionType(
         func.__code__, namespace, func.__name__, func.__defaults__, func.__closure__
     )
@@ -53,7 +67,10 @@ def compile_graph(func: Callable[..., Any], cache_dir: str | None = None) -> Any
     if cache_dir is not None:
         config.CACHE_DIR = cache_dir
     try:
-        dispatcher = numba.njit(cache=True, nogil=True)(clone)
+        # an entry point returns new arrays to Python; so do allocating callees
+        counted = entry or id(func) in _ALLOCATES
+        options: dict[str, Any] = {"cache": True, "nogil": True, "_nrt": counted}
+        dispatcher = numba.njit(**options)(clone)
     finally:
         config.CACHE_DIR = previous
     # a recursive reference to itself must resolve to the compiled version too

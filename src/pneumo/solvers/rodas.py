@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from pneumo._jit import jitable
+from pneumo._jit import allocating, jitable
 from pneumo.circuit.network import CI_STATE
 from pneumo.solvers.kernel import apply_event, evaluate, event_values, rest_mode, segment_of
 
@@ -124,7 +124,7 @@ def _stage_solve(E: np.ndarray, piv: np.ndarray, J: np.ndarray, b: np.ndarray, n
         b[i] = acc / fac
 
 
-@jitable
+@allocating
 def _grow_rows(a: np.ndarray, rows: int) -> np.ndarray:
     """Copy of the first rows of the 2-D array ``a``, or of all of it with room for ``rows``."""
     out = np.empty((rows, a.shape[1]), dtype=a.dtype)
@@ -342,7 +342,7 @@ def integrate(
             _grow_rows(mode_out, n_out), _grow_rows(events, n_ev), stats)
 
 
-@jitable
+@allocating
 def _record(t_out: np.ndarray, y_out: np.ndarray, mode_out: np.ndarray, n_out: int, t: float,
             y: np.ndarray, mode: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     """Append one record, growing the buffers when full."""
