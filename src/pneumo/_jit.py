@@ -67,9 +67,12 @@ def compile_graph(func: Callable[..., Any], cache_dir: str | None = None,
     if cache_dir is not None:
         config.CACHE_DIR = cache_dir
     try:
-        # an entry point returns new arrays to Python; so do allocating callees
+        # an entry point returns new arrays to Python; so do allocating callees.
+        # NumPy's error model: a division by zero gives inf or nan, which the step
+        # control rejects, instead of an exception out of compiled code
         counted = entry or id(func) in _ALLOCATES
-        options: dict[str, Any] = {"cache": True, "nogil": True, "_nrt": counted}
+        options: dict[str, Any] = {"cache": True, "nogil": True, "_nrt": counted,
+                                   "error_model": "numpy"}
         dispatcher = numba.njit(**options)(clone)
     finally:
         config.CACHE_DIR = previous
