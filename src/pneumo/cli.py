@@ -41,6 +41,8 @@ def _parser() -> argparse.ArgumentParser:
         "run", help="simulate a scenario and print its summary",
         description="Simulate a scenario file (TOML) or a built-in scenario and print a "
         "summary. Outputs are written only when the run succeeds.",
+        epilog="Exit codes: 0 success; 2 bad input (one line naming the file, key, value "
+        "and what is allowed); 3 the solver could not finish (time and state given).",
     )
     run.add_argument("scenario", metavar="FILE",
                      help="scenario file, or the name of a built-in scenario (e.g. S1)")
