@@ -1,8 +1,12 @@
 """The default solver: the RODAS4 hybrid integrator compiled whole by numba.
 
-Compilation happens once per process on first use and is cached on disk
-(``$PNEUMO_CACHE_DIR`` or ``~/.cache/pneumo``), in a folder named after a hash of
-the kernel sources, so that an edited physics function never meets a stale cache.
+``pip install`` compiles the kernel ahead of time into the extension module
+``pneumo.solvers._kernel_aot`` (see :mod:`pneumo.solvers.aot`); it is used when
+its sources hash matches the installed sources.  Otherwise (a source checkout, an
+edited kernel, ``PNEUMO_JIT=1``) numba compiles the kernel on first use and
+caches it on disk (``$PNEUMO_CACHE_DIR`` or ``~/.cache/pneumo``), in a folder
+named after the same hash, so that an edited physics function never meets a
+stale cache.
 """
 
 from __future__ import annotations
@@ -42,20 +46,45 @@ _REASONS = {
 }
 
 
-def cache_dir() -> Path:
-    """Folder of the compiled-kernel cache for the current kernel sources."""
+def kernel_digest() -> str:
+    """SHA-256 of the kernel's source files: names its cache and its ahead-of-time build."""
     root = Path(__file__).resolve().parent.parent
     digest = hashlib.sha256()
     for rel in _KERNEL_SOURCES:
         digest.update((root / rel).read_bytes())
+    return digest.hexdigest()
+
+
+def cache_dir() -> Path:
+    """Folder of the compiled-kernel cache for the current kernel sources."""
     base = os.environ.get("PNEUMO_CACHE_DIR") or os.path.join(
         os.environ.get("XDG_CACHE_HOME") or os.path.join(Path.home(), ".cache"), "pneumo"
     )
-    return Path(base) / f"kernel-{digest.hexdigest()[:16]}"
+    return Path(base) / f"kernel-{kernel_digest()[:16]}"
+
+
+def _ahead_of_time() -> Any:
+    """The kernel compiled at install time, if it exists and matches these sources."""
+    try:
+        from pneumo.solvers import _kernel_aot  # type: ignore[attr-defined]
+    except ImportError:
+        return None
+    if _kernel_aot.kernel_id() != int(kernel_digest()[:15], 16):
+        return None
+    return _kernel_aot
+
+
+def kernel_kind() -> str:
+    """``"ahead-of-time"`` when the install-time kernel is used, else ``"jit"`` (numba)."""
+    if os.environ.get("PNEUMO_JIT"):
+        return "jit"
+    return "ahead-of-time" if _ahead_of_time() is not None else "jit"
 
 
 def compiled(name: str) -> Callable[..., Any]:
     """The numba-compiled version of ``rodas.integrate`` or ``kernel.signals_pass``."""
+    if name not in _compiled and kernel_kind() == "ahead-of-time":
+        _compiled[name] = getattr(_ahead_of_time(), name)
     if name not in _compiled:
         from pneumo._jit import compile_graph
         from pneumo.solvers import kernel

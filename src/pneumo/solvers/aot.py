@@ -1,0 +1,69 @@
+"""Ahead-of-time compilation of the kernel, run by ``pip install`` (see ``setup.py``).
+
+numba's ``pycc`` compiles ``rodas.integrate`` and ``kernel.signals_pass`` (with
+every jitable function they call) into one extension module,
+``pneumo/solvers/_kernel_aot*.so``, tagged with the hash of the kernel sources.
+A first run then loads machine code instead of compiling for about 20 s.  pycc
+is numba's only ahead-of-time path (pending deprecation upstream); when it is
+unavailable or fails, the install goes on and the kernel is compiled on first
+use instead.
+"""
+
+from __future__ import annotations
+
+import types
+import warnings
+from collections.abc import Callable
+from typing import Any
+
+MODULE = "_kernel_aot"
+
+_NET = ("float64[::1], int64[:, ::1], float64[:, ::1], int64[:, ::1], float64[:, ::1], "
+        "int64[:, ::1], float64[:, ::1], float64[::1], float64[:, :, ::1]")
+SIGNATURES = {
+    "integrate": (
+        "Tuple((int64, float64, float64[:, ::1], float64[:, ::1], int64[:, ::1], "
+        "float64[:, ::1], int64[::1]))"
+        "(float64[::1], int64[::1], float64, float64, float64[::1], float64, int64, int64, "
+        + _NET + ")"
+    ),
+    "signals": (
+        "UniTuple(float64[:, ::1], 7)(float64[::1], float64[:, ::1], int64[:, ::1], "
+        + _NET + ")"
+    ),
+}
+
+
+def _with_compiled_callees(func: Callable[..., Any]) -> Callable[..., Any]:
+    """A copy of ``func`` whose jitable callees are numba dispatchers (as the JIT path has)."""
+    from pneumo import _jit
+
+    namespace = dict(func.__globals__)
+    for name in func.__code__.co_names:
+        callee = func.__globals__.get(name)
+        if callable(callee) and id(callee) in _jit._JITABLE:
+            namespace[name] = _jit.compile_graph(callee, None, entry=False)
+    clone = types.FunctionType(func.__code__, namespace, func.__name__, func.__defaults__)
+    clone.__qualname__ = func.__qualname__
+    return clone
+
+
+def build(output_dir: str) -> str:
+    """Compile the kernel into ``output_dir``; returns the path of the extension module."""
+    from pneumo.solvers import kernel, rodas
+    from pneumo.solvers.fast import kernel_digest
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        from numba.pycc import CC
+
+        cc = CC(MODULE)
+        cc.output_dir = output_dir
+        cc.verbose = False
+        cc.export("integrate", SIGNATURES["integrate"])(_with_compiled_callees(rodas.integrate))
+        cc.export("signals", SIGNATURES["signals"])(_with_compiled_callees(kernel.signals_pass))
+        identity: dict[str, Any] = {}
+        exec(f"def kernel_id():\n    return {int(kernel_digest()[:15], 16)}\n", identity)
+        cc.export("kernel_id", "int64()")(identity["kernel_id"])
+        cc.compile()
+    return str(cc.output_file) if hasattr(cc, "output_file") else output_dir
