@@ -51,17 +51,7 @@ def compile_graph(func: Callable[..., Any], cache_dir: str | None = None,
     key = (func.__module__, func.__qualname__)
     if key in _COMPILED:
         return _COMPILED[key]
-    namespace = dict(func.__globals__)
-    for name in func.__code__.co_names:
-        callee = func.__globals__.get(name)
-        if callable(callee) and id(callee) in _JITABLE and callee is not func:
-            namespace[name] = compile_graph(callee, cache_dir, entry=False)
-    clone = types.FunctionType(
-        func.__code__, namespace, func.__name__, func.__defaults__, func.__closure__
-    )
-    clone.__module__ = func.__module__
-    clone.__qualname__ = func.__qualname__
-    clone.__doc__ = func.__doc__
+    clone = with_compiled_callees(func, cache_dir)
     config: Any = numba.config
     previous = config.CACHE_DIR
     if cache_dir is not None:
@@ -77,6 +67,26 @@ def compile_graph(func: Callable[..., Any], cache_dir: str | None = None,
     finally:
         config.CACHE_DIR = previous
     # a recursive reference to itself must resolve to the compiled version too
-    namespace[func.__name__] = dispatcher
+    clone.__globals__[func.__name__] = dispatcher
     _COMPILED[key] = dispatcher
     return dispatcher
+
+
+def with_compiled_callees(func: Callable[..., Any], cache_dir: str | None = None) -> Any:
+    """A copy of ``func`` whose global names of jitable callees are their compiled versions.
+
+    numba resolves a function's globals when it compiles it, so the copy compiles
+    against the callees' dispatchers while ``func`` itself stays plain Python.
+    """
+    namespace = dict(func.__globals__)
+    for name in func.__code__.co_names:
+        callee = func.__globals__.get(name)
+        if callable(callee) and id(callee) in _JITABLE and callee is not func:
+            namespace[name] = compile_graph(callee, cache_dir, entry=False)
+    clone = types.FunctionType(
+        func.__code__, namespace, func.__name__, func.__defaults__, func.__closure__
+    )
+    clone.__module__ = func.__module__
+    clone.__qualname__ = func.__qualname__
+    clone.__doc__ = func.__doc__
+    return clone

@@ -11,9 +11,7 @@ use instead.
 
 from __future__ import annotations
 
-import types
 import warnings
-from collections.abc import Callable
 from typing import Any
 
 MODULE = "_kernel_aot"
@@ -34,22 +32,9 @@ SIGNATURES = {
 }
 
 
-def _with_compiled_callees(func: Callable[..., Any]) -> Callable[..., Any]:
-    """A copy of ``func`` whose jitable callees are numba dispatchers (as the JIT path has)."""
-    from pneumo import _jit
-
-    namespace = dict(func.__globals__)
-    for name in func.__code__.co_names:
-        callee = func.__globals__.get(name)
-        if callable(callee) and id(callee) in _jit._JITABLE:
-            namespace[name] = _jit.compile_graph(callee, None, entry=False)
-    clone = types.FunctionType(func.__code__, namespace, func.__name__, func.__defaults__)
-    clone.__qualname__ = func.__qualname__
-    return clone
-
-
 def build(output_dir: str) -> str:
     """Compile the kernel into ``output_dir``; returns the path of the extension module."""
+    from pneumo._jit import with_compiled_callees
     from pneumo.solvers import kernel, rodas
     from pneumo.solvers.fast import kernel_digest
 
@@ -60,8 +45,8 @@ def build(output_dir: str) -> str:
         cc = CC(MODULE)
         cc.output_dir = output_dir
         cc.verbose = False
-        cc.export("integrate", SIGNATURES["integrate"])(_with_compiled_callees(rodas.integrate))
-        cc.export("signals", SIGNATURES["signals"])(_with_compiled_callees(kernel.signals_pass))
+        cc.export("integrate", SIGNATURES["integrate"])(with_compiled_callees(rodas.integrate))
+        cc.export("signals", SIGNATURES["signals"])(with_compiled_callees(kernel.signals_pass))
         identity: dict[str, Any] = {}
         exec(f"def kernel_id():\n    return {int(kernel_digest()[:15], 16)}\n", identity)
         cc.export("kernel_id", "int64()")(identity["kernel_id"])
