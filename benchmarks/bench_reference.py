@@ -203,6 +203,14 @@ def _machine() -> dict[str, Any]:
     return info
 
 
+def _table(header: list[str], rows: list[list[str]]) -> None:
+    """Print a Markdown table, the first column left-aligned and the rest right-aligned."""
+    print("| " + " | ".join(header) + " |")
+    print("| --- |" + " ---: |" * (len(header) - 1))
+    for row in rows:
+        print("| " + " | ".join(row) + " |")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Measure, print the Markdown table and the summary, optionally write JSON."""
     parser = argparse.ArgumentParser(
@@ -258,23 +266,19 @@ def main(argv: list[str] | None = None) -> int:
     print(f"Warm `.run()`: median and min of {args.runs} runs after one untimed run; reference "
           f"(scipy Radau): median of {REFERENCE_RUNS}.")
     print()
-    print("| scenario | warm median [ms] | warm min [ms] | reference median [ms] | speed-up | "
-          "steps |")
-    print("| --- | ---: | ---: | ---: | ---: | ---: |")
-    for name in SCENARIOS:
-        w = warm[name]
-        print(f"| {name} | {w['warm_median_s'] * 1e3:.3f} | {w['warm_min_s'] * 1e3:.3f} | "
-              f"{w['reference_median_s'] * 1e3:.1f} | {w['speedup']:.0f}x | {w['steps']} |")
+    _table(["scenario", "warm median [ms]", "warm min [ms]", "reference median [ms]",
+            "speed-up", "steps"],
+           [[name, f"{w['warm_median_s'] * 1e3:.3f}", f"{w['warm_min_s'] * 1e3:.3f}",
+             f"{w['reference_median_s'] * 1e3:.1f}", f"{w['speedup']:.0f}x", str(w["steps"])]
+            for name, w in ((n, warm[n]) for n in SCENARIOS)])
     print()
     print("First run in a fresh process (`pneumo.load(name)` + first `.run()`), kernel cache "
           "warm:")
     print()
-    print("| scenario | load + first run [s] | of which run [s] | import [s] | process wall [s] |")
-    print("| --- | ---: | ---: | ---: | ---: |")
-    for name in SCENARIOS:
-        f = first[name]
-        print(f"| {name} | {f['first_run_s']:.3f} | {f['run_s']:.3f} | {f['import_s']:.3f} | "
-              f"{f['process_wall_s']:.3f} |")
+    _table(["scenario", "load + first run [s]", "of which run [s]", "import [s]",
+            "process wall [s]"],
+           [[name, f"{f['first_run_s']:.3f}", f"{f['run_s']:.3f}", f"{f['import_s']:.3f}",
+             f"{f['process_wall_s']:.3f}"] for name, f in ((n, first[n]) for n in SCENARIOS)])
     print()
 
     median_warm = statistics.median(w["warm_median_s"] for w in warm.values())

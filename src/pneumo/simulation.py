@@ -25,7 +25,6 @@ from pneumo.circuit.network import (
     CHAMBER,
     CI_AUX,
     CI_STATE,
-    NF_P,
     NF_SIDE,
     NI_AUX,
     NI_CYL,
@@ -34,14 +33,25 @@ from pneumo.circuit.network import (
     RESERVOIR,
     Network,
 )
-from pneumo.components.sources import Tank
+from pneumo.components.sources import Source, Tank
 from pneumo.errors import InputError
-from pneumo.io.scenario import Scenario, apply_overrides, build_scenario, read_document
+from pneumo.io.scenario import Scenario, load_scenario
+from pneumo.params.quantities import RTOL_RANGE
 from pneumo.results.result import Event, Result, Signal
 from pneumo.solvers.base import RawSolution, Solver
-from pneumo.solvers.kernel import friction_and_stop
+from pneumo.solvers.kernel import (
+    EV_PRIMARY,
+    EV_STOP,
+    EVL_CYL,
+    EVL_KIND,
+    EVL_LOST,
+    EVL_NEW,
+    EVL_OLD,
+    EVL_T,
+    friction_and_stop,
+)
 
-_EVENT_KINDS = {0: "motion", 1: "end_stop"}
+_EVENT_KINDS = {EV_PRIMARY: "motion", EV_STOP: "end_stop"}
 
 
 def _preset_folder() -> Traversable:
@@ -84,13 +94,7 @@ def load(path: str | Path, overrides: Iterable[str] = ()) -> Simulation:
     p = Path(path)
     if not p.exists() and p.suffix == "" and "/" not in str(path):
         p = preset_path(str(path))
-    source = str(path)
-    doc, keys = apply_overrides(read_document(p), overrides)
-    try:
-        scenario = build_scenario(doc, source, keys)
-    except InputError as exc:
-        raise (exc if exc.source else exc.with_source(source)) from None
-    return Simulation(scenario)
+    return Simulation(load_scenario(p, overrides, source=str(path)))
 
 
 def load_preset(name: str, overrides: Iterable[str] = ()) -> Simulation:
@@ -116,7 +120,7 @@ class Simulation:
 
     def __init__(self, scenario: Scenario):
         self.scenario = scenario
-        self.network: Network = assemble(scenario).network
+        self.network: Network = assemble(scenario)
 
     @property
     def name(self) -> str:
@@ -128,24 +132,20 @@ class Simulation:
         settings = self.scenario.simulation
         solver_name = solver or settings.solver
         rtol = rtol if rtol is not None else settings.rtol
-        if not 1e-12 <= rtol <= 1e-2:
-            raise InputError("rtol", rtol, "a relative tolerance from 1e-12 to 1e-2")
+        if not RTOL_RANGE[0] <= rtol <= RTOL_RANGE[1]:
+            raise InputError("rtol", rtol, f"a relative tolerance from {RTOL_RANGE[0]:g} to "
+                             f"{RTOL_RANGE[1]:g}")
         max_step = settings.max_step or settings.t_end / 100.0
         started = time.perf_counter()
-        raw = get_solver(solver_name).solve(self.network, rtol, max_step, settings.max_steps)
+        chosen = get_solver(solver_name)
+        raw = chosen.solve(self.network, rtol, max_step, settings.max_steps)
         elapsed = time.perf_counter() - started
-        return _result(self, raw, solver_name, elapsed)
+        return _result(self, raw, chosen, elapsed)
 
 
-def _result(sim: Simulation, raw: RawSolution, solver: str, elapsed: float) -> Result:
+def _result(sim: Simulation, raw: RawSolution, solver: Solver, elapsed: float) -> Result:
     net = sim.network
-    if solver == "fast":
-        from pneumo.solvers.fast import compiled
-
-        signals_pass = compiled("signals")
-    else:
-        from pneumo.solvers.kernel import signals_pass
-    P, T, V, Q, F, A, OPEN = signals_pass(raw.t, raw.y, raw.mode, *net.kernel_args())
+    P, T, V, Q, F, A, OPEN = solver.signals(net, raw)
     sig: dict[str, Signal] = {}
 
     def add(name: str, unit: str, values: np.ndarray, text: str) -> None:
@@ -172,7 +172,9 @@ def _result(sim: Simulation, raw: RawSolution, solver: str, elapsed: float) -> R
         if c == 0:
             roles.update(actuator=cname, x=f"{cname}.x", v=f"{cname}.v", a=f"{cname}.a",
                          mode=f"{cname}.mode")
-    tank_names = [n for n, comp in sim.scenario.components.items() if isinstance(comp, Tank)]
+    components = sim.scenario.components
+    tank_names = [n for n, comp in components.items() if isinstance(comp, Tank)]
+    source_names = {n for n, comp in components.items() if isinstance(comp, Source)}
     air = np.zeros(raw.t.size)
     has_source = False
     for i, nname in enumerate(net.node_names):
@@ -181,7 +183,7 @@ def _result(sim: Simulation, raw: RawSolution, solver: str, elapsed: float) -> R
         if kind == RESERVOIR:
             add(f"{nname}.m_delivered", "kg", raw.y[:, aux], "air mass delivered into the circuit")
             add(f"{nname}.H_delivered", "J", raw.y[:, aux + 1], "enthalpy delivered")
-            if net.node_f[i, NF_P] > sim.scenario.ambient.p:
+            if nname in source_names:
                 air += raw.y[:, aux]
                 has_source = True
             continue
@@ -206,10 +208,10 @@ def _result(sim: Simulation, raw: RawSolution, solver: str, elapsed: float) -> R
         add("air.consumed", "kg", air, "air delivered by the sources")
         roles["air_kg"] = "air.consumed"
     events = [
-        Event(float(r[0]), net.cyl_names[int(r[1])], _EVENT_KINDS[int(r[2])], int(r[3]),
-              int(r[4]), float(r[5]))
+        Event(float(r[EVL_T]), net.cyl_names[int(r[EVL_CYL])], _EVENT_KINDS[int(r[EVL_KIND])],
+              int(r[EVL_OLD]), int(r[EVL_NEW]), float(r[EVL_LOST]))
         for r in raw.events
     ]
-    info = {"scenario": sim.name, "solver": solver, "elapsed_s": elapsed, **raw.stats}
+    info = {"scenario": sim.name, "solver": solver.name, "elapsed_s": elapsed, **raw.stats}
     return Result(t=np.ascontiguousarray(raw.t), signals=sig, events=events, roles=roles,
                   info=info)

@@ -12,7 +12,6 @@ Rules a circuit must satisfy (each broken rule is a :class:`CircuitError`):
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 from pneumo.circuit.builder import NetworkBuilder
@@ -22,14 +21,6 @@ from pneumo.components.actuators import Cylinder, Load
 from pneumo.components.base import ScenarioContext
 from pneumo.errors import CircuitError, InputError
 from pneumo.io.scenario import Scenario
-
-
-@dataclass(frozen=True)
-class Assembly:
-    """The network and how its nodes map back to components."""
-
-    network: Network
-    node_of_port: dict[tuple[str, str], int]
 
 
 def _resolve(endpoint: str, components: dict[str, Component[Any]], key: str, source: str
@@ -53,7 +44,7 @@ def _resolve(endpoint: str, components: dict[str, Component[Any]], key: str, sou
     return name, port
 
 
-def assemble(scenario: Scenario) -> Assembly:
+def assemble(scenario: Scenario) -> Network:
     """Check the connections of ``scenario`` and build its :class:`Network`."""
     comps = scenario.components
     where = scenario.source_of
@@ -111,8 +102,7 @@ def assemble(scenario: Scenario) -> Assembly:
 
     flow = scenario.flow_reference
     ctx = ScenarioContext(p_ambient=scenario.ambient.p, T_ambient=scenario.ambient.T,
-                          thermal=scenario.gas.thermal, b_laminar=flow.b_laminar,
-                          t_end=scenario.simulation.t_end)
+                          thermal=scenario.gas.thermal, b_laminar=flow.b_laminar)
     b = NetworkBuilder(R=scenario.gas.R, k=scenario.gas.gamma, rho0=flow.rho0, T0=flow.T0)
     node_of_junction: dict[int, int] = {}
     node_of_port: dict[tuple[str, str], int] = {}
@@ -134,4 +124,4 @@ def assemble(scenario: Scenario) -> Assembly:
         load = next((comps[n] for n, _ in members if isinstance(comps[n], Load)), None)
         if isinstance(cyl, Cylinder) and isinstance(load, Load):
             load.attach(b, cyl)
-    return Assembly(network=b.build(scenario.simulation.t_end), node_of_port=node_of_port)
+    return b.build(scenario.simulation.t_end)

@@ -60,7 +60,6 @@ class _Cylinder:
     static: float = 0.0
     viscous: float = 0.0
     force: float = 0.0
-    has_load: bool = False
 
 
 @dataclass
@@ -119,7 +118,6 @@ class NetworkBuilder:
         """Moving mass [kg], friction [N, N, N s/m] and external force [N] on a cylinder's rod."""
         c = self.cylinders[cyl]
         c.mass, c.coulomb, c.static, c.viscous, c.force = mass, coulomb, static, viscous, force
-        c.has_load = True
 
     def add_restriction(
         self, name: str, a: int, b: int, law: int, C: float, b_crit: float, m: float,

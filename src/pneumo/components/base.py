@@ -51,7 +51,6 @@ class ScenarioContext:
     T_ambient: float
     thermal: str
     b_laminar: float
-    t_end: float
 
 
 P = TypeVar("P", bound=Params)

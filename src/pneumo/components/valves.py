@@ -8,12 +8,11 @@ zero), the usual actuator model of Simscape's "Multiposition Valve Actuator".
 
 from __future__ import annotations
 
-from itertools import pairwise
 from typing import ClassVar, Literal
 
 from pydantic import Field, model_validator
 
-from pneumo.circuit.builder import Breakpoints, NetworkBuilder
+from pneumo.circuit.builder import Breakpoints, NetworkBuilder, opening_at
 from pneumo.components.base import Component, Params, PortKind, ScenarioContext, Schedule
 from pneumo.errors import InputError
 from pneumo.params.quantities import (
@@ -124,7 +123,7 @@ class Valve(Component[ValveParams]):
 
             bp: Breakpoints = [(0.0, is_open(schedule.initial))]
             for sw in schedule.switch:
-                current = _value_at(bp, sw.t)
+                current = opening_at(bp, sw.t, left=False)
                 bp = [pt for pt in bp if pt[0] < sw.t] + [(sw.t, current)]
                 bp.append((sw.t + tau, is_open(sw.position)))
             result[path] = bp
@@ -143,17 +142,6 @@ class Valve(Component[ValveParams]):
                 f.m if f.m is not None else 0.5, f.cracking or 0.0, f.area or 0.0,
                 f.b_laminar if f.b_laminar is not None else ctx.b_laminar, openings[path],
             )
-
-
-def _value_at(bp: Breakpoints, t: float) -> float:
-    """Opening reached at ``t`` along breakpoints (the last value once past them)."""
-    value = bp[0][1]
-    for (ta, oa), (tb, ob) in pairwise(bp):
-        if t >= tb:
-            value = ob
-        elif t > ta:
-            return oa + (ob - oa) * (t - ta) / (tb - ta)
-    return value
 
 
 _FIVE_PORTS: dict[str, PortKind] = {

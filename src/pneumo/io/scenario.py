@@ -251,9 +251,10 @@ def build_scenario(doc: dict[str, Any], source: str, set_keys: set[str] | None =
                     set_keys=frozenset(set_keys))
 
 
-def load_scenario(path: str | Path, overrides: Iterable[str] = ()) -> Scenario:
-    """Read, override and validate a scenario file."""
-    source = str(path)
+def load_scenario(path: str | Path, overrides: Iterable[str] = (),
+                  source: str | None = None) -> Scenario:
+    """Read, override and validate a scenario file; errors name ``source`` (default the path)."""
+    source = source or str(path)
     doc = read_document(path)
     doc, keys = apply_overrides(doc, overrides)
     try:

@@ -62,4 +62,8 @@ HeatConductance = Annotated[float, _converter("heat_conductance"), Field(ge=0)]
 GasConstant = Annotated[float, _converter("gas_constant"), Field(gt=0)]
 Density = Annotated[float, _converter("density"), Field(gt=0)]
 HeatCapacityRatio = Annotated[float, _converter("ratio"), Field(gt=1, le=2)]
-Tolerance = Annotated[float, _converter("ratio"), Field(ge=1e-12, le=1e-2)]
+#: the range of relative tolerances a run accepts [-]
+RTOL_RANGE = (1e-12, 1e-2)
+Tolerance = Annotated[
+    float, _converter("ratio"), Field(ge=RTOL_RANGE[0], le=RTOL_RANGE[1])
+]

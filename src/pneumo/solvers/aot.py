@@ -11,6 +11,7 @@ use instead.
 
 from __future__ import annotations
 
+import tempfile
 import warnings
 from typing import Any
 
@@ -38,15 +39,18 @@ def build(output_dir: str) -> str:
     from pneumo.solvers import kernel, rodas
     from pneumo.solvers.fast import kernel_digest
 
-    with warnings.catch_warnings():
+    # the callees' JIT caches are of no use after the build: keep them out of the sources
+    with warnings.catch_warnings(), tempfile.TemporaryDirectory() as scratch:
         warnings.simplefilter("ignore")
         from numba.pycc import CC
 
         cc = CC(MODULE)
         cc.output_dir = output_dir
         cc.verbose = False
-        cc.export("integrate", SIGNATURES["integrate"])(with_compiled_callees(rodas.integrate))
-        cc.export("signals", SIGNATURES["signals"])(with_compiled_callees(kernel.signals_pass))
+        cc.export("integrate", SIGNATURES["integrate"])(
+            with_compiled_callees(rodas.integrate, scratch))
+        cc.export("signals", SIGNATURES["signals"])(
+            with_compiled_callees(kernel.signals_pass, scratch))
         identity: dict[str, Any] = {}
         exec(f"def kernel_id():\n    return {int(kernel_digest()[:15], 16)}\n", identity)
         cc.export("kernel_id", "int64()")(identity["kernel_id"])

@@ -9,9 +9,6 @@ import numpy as np
 
 from pneumo.circuit.network import Network
 
-#: Default relative tolerance of the fast path.
-DEFAULT_RTOL = 1e-6
-
 
 @dataclass(frozen=True)
 class RawSolution:
@@ -46,6 +43,10 @@ class Solver(Protocol):
     def solve(self, net: Network, rtol: float, max_step: float,
               max_steps: int = 2_000_000) -> RawSolution:
         """Integrate ``net``; raise :class:`pneumo.errors.SolverError` if it cannot."""
+        ...
+
+    def signals(self, net: Network, raw: RawSolution) -> tuple[np.ndarray, ...]:
+        """Derived signals of every record (see :func:`pneumo.solvers.kernel.signals_pass`)."""
         ...
 
 

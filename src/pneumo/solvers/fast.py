@@ -161,6 +161,12 @@ class FastSolver:
                               failure_state(net, y[-1]))
         return RawSolution(
             t=t[:, 0].copy(), y=y, mode=mode, events=events,
-            stats={"accepted": int(stats[0]), "rejected": int(stats[1]),
-                   "rhs_evaluations": int(stats[2]), "jacobians": int(stats[3])},
+            stats={"accepted": int(stats[rodas.ST_ACCEPTED]),
+                   "rejected": int(stats[rodas.ST_REJECTED]),
+                   "rhs_evaluations": int(stats[rodas.ST_RHS]),
+                   "jacobians": int(stats[rodas.ST_JACOBIANS])},
         )
+
+    def signals(self, net: Network, raw: RawSolution) -> tuple[np.ndarray, ...]:
+        """Derived signals of every record, by the compiled signals pass."""
+        return compiled("signals")(raw.t, raw.y, raw.mode, *net.kernel_args())

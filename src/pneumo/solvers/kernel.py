@@ -77,19 +77,28 @@ from pneumo.physics.mechanics import breakaway_direction, driving_force, sliding
 EV_PRIMARY = 0  # break-away from rest, or velocity through zero
 EV_STOP = 1  # end stop reached
 
+#: columns of the event log: time [s], cylinder, kind, mode before, mode after,
+#: kinetic energy lost [J]
+EVL_T, EVL_CYL, EVL_KIND, EVL_OLD, EVL_NEW, EVL_LOST = 0, 1, 2, 3, 4, 5
+
 
 @jitable
-def segment_of(t: float, seg_t: np.ndarray) -> int:
-    """Index of the time segment that starts at or before ``t`` (right-continuous)."""
+def segment_of(t: float, seg_t: np.ndarray, start: int) -> int:
+    """Index of the time segment that starts at or before ``t`` (right-continuous).
+
+    The search starts at segment ``start`` (time only moves forward), so walking
+    through a run costs one comparison per step, however many segments it has.
+    """
     n = seg_t.size - 1
-    s = 0
+    s = start
     while s < n - 1 and t >= seg_t[s + 1]:
         s += 1
     return s
 
 
 @jitable
-def opening_at(seg: int, e: int, t: float, seg_t: np.ndarray, seg_open: np.ndarray) -> float:
+def segment_opening(seg: int, e: int, t: float, seg_t: np.ndarray, seg_open: np.ndarray
+                    ) -> float:
     """Opening of restriction ``e`` at ``t``, linear inside segment ``seg`` [-]."""
     t0 = seg_t[seg]
     t1 = seg_t[seg + 1]
@@ -183,7 +192,7 @@ def evaluate(
             T[i] = temperature_from_energy(U, m, cv)
     # flows through restrictions, accumulated into mass and enthalpy rates
     for e in range(edge_i.shape[0]):
-        opening = opening_at(seg, e, t, seg_t, seg_open)
+        opening = segment_opening(seg, e, t, seg_t, seg_open)
         if opening <= 0.0:
             q[e] = 0.0
             continue
@@ -392,9 +401,10 @@ def signals_pass(
     V = np.empty(n_nodes)
     q = np.empty(n_edges)
     Fd = np.empty(n_cyl)
+    seg = 0
     for r in range(rows):
         # a record at a segment boundary belongs to the segment it ends
-        seg = segment_of(t_out[r], seg_t)
+        seg = segment_of(t_out[r], seg_t, seg)
         if seg > 0 and t_out[r] <= seg_t[seg] and r > 0 and t_out[r - 1] < t_out[r]:
             seg -= 1
         evaluate(seg, t_out[r], y_out[r], mode_out[r], gas, node_i, node_f, edge_i, edge_f,
@@ -405,7 +415,7 @@ def signals_pass(
         Q[r] = q
         F[r] = Fd
         for e in range(n_edges):
-            OPEN[r, e] = opening_at(seg, e, t_out[r], seg_t, seg_open)
+            OPEN[r, e] = segment_opening(seg, e, t_out[r], seg_t, seg_open)
         for c in range(n_cyl):
             A[r, c] = dy[cyl_i[c, CI_STATE] + 1]
     return P, TT, VV, Q, F, A, OPEN

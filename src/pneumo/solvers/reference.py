@@ -50,7 +50,7 @@ class ReferenceSolver:
         rhs_calls = 0
         same_time = 0
         while t < net.t_end:
-            seg = kernel.segment_of(t, net.seg_t)
+            seg = kernel.segment_of(t, net.seg_t, seg)
             t_stop = min(float(net.seg_t[seg + 1]), net.t_end)
             frozen_mode = mode.copy()
 
@@ -117,3 +117,7 @@ class ReferenceSolver:
             events=np.array(events, dtype=float).reshape(-1, 6),
             stats={"rhs_evaluations": rhs_calls},
         )
+
+    def signals(self, net: Network, raw: RawSolution) -> tuple[np.ndarray, ...]:
+        """Derived signals of every record, by the plain-Python signals pass."""
+        return kernel.signals_pass(raw.t, raw.y, raw.mode, *net.kernel_args())

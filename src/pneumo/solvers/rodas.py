@@ -21,7 +21,19 @@ import numpy as np
 
 from pneumo._jit import allocating, jitable
 from pneumo.circuit.network import CI_STATE
-from pneumo.solvers.kernel import apply_event, evaluate, event_values, rest_mode, segment_of
+from pneumo.solvers.kernel import (
+    EVL_CYL,
+    EVL_KIND,
+    EVL_LOST,
+    EVL_NEW,
+    EVL_OLD,
+    EVL_T,
+    apply_event,
+    evaluate,
+    event_values,
+    rest_mode,
+    segment_of,
+)
 
 # RODAS4 coefficients (Hairer and Wanner, rodas.f, METH = 1)
 GAMMA = 0.25
@@ -48,8 +60,8 @@ MAX_STEPS = 1
 STEP_UNDERFLOW = 2
 CHATTERING = 3
 
-# columns of the event log
-EVL_T, EVL_CYL, EVL_KIND, EVL_OLD, EVL_NEW, EVL_LOST = 0, 1, 2, 3, 4, 5
+# entries of the statistics array
+ST_ACCEPTED, ST_REJECTED, ST_RHS, ST_JACOBIANS = 0, 1, 2, 3
 
 #: more events than this at one instant stop the run as chattering
 MAX_EVENTS_AT_ONE_TIME = 50
@@ -162,6 +174,9 @@ def integrate(
 ) -> tuple[int, float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Integrate from ``seg_t[0]`` to ``t_end``; returns status, time reached and the records.
 
+    ``mode0`` is every cylinder's hybrid mode at the start (0 at rest); a piston
+    at rest whose driving force already exceeds static friction starts sliding.
+
     Returns
     -------
     status : int
@@ -215,10 +230,10 @@ def integrate(
     mode = np.empty(n_cyl, dtype=np.int64)
     for c in range(n_cyl):
         mode[c] = mode0[c]
-    seg = segment_of(t, seg_t)
+    seg = segment_of(t, seg_t, 0)
     evaluate(seg, t, y, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t,
              seg_open, f0, p, T, V, q, Fd)
-    stats[2] += 1
+    stats[ST_RHS] += 1
     # a piston at rest at t0 slides at once if the force already exceeds static friction
     changed = False
     for c in range(n_cyl):
@@ -228,16 +243,12 @@ def integrate(
     if changed:
         evaluate(seg, t, y, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t,
                  seg_open, f0, p, T, V, q, Fd)
-        stats[2] += 1
+        stats[ST_RHS] += 1
     event_values(y, mode, cyl_i, cyl_f, Fd, g_old)
     nonautonomous = _moving_valves(seg, seg_open)
-    t_out[0, 0] = t
-    for i in range(n):
-        y_out[0, i] = y[i]
-    for c in range(n_cyl):
-        mode_out[0, c] = mode[c]
-    # np.int64, not the literal 1: numba would compile _record a second time for a literal
-    n_out: int = np.int64(1)  # type: ignore[assignment]
+    # np.int64, not the literal 0: numba would compile _record a second time for a literal
+    n_out: int = np.int64(0)  # type: ignore[assignment]
+    t_out, y_out, mode_out, n_out = _record(t_out, y_out, mode_out, n_out, t, y, mode)
 
     h = min(min(1e-5, h_max), t_end - t)
     status = OK
@@ -247,13 +258,13 @@ def integrate(
     while t < t_end:
         # move to the segment that contains t; openings may jump there (the event
         # functions do not: they depend on the state, whose pressures are continuous)
-        new_seg = segment_of(t, seg_t)
+        new_seg = segment_of(t, seg_t, seg)
         if new_seg != seg:
             seg = new_seg
             nonautonomous = _moving_valves(seg, seg_open)
             evaluate(seg, t, y, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f,
                      seg_t, seg_open, f0, p, T, V, q, Fd)
-            stats[2] += 1
+            stats[ST_RHS] += 1
         t_seg_end = min(seg_t[seg + 1], t_end)
         if n_steps >= max_steps:
             status = MAX_STEPS
@@ -263,25 +274,25 @@ def integrate(
                   gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t, seg_open, p, T, V,
                   q, Fd)
         h_wanted = h
-        rejected_before = stats[1]
+        rejected_before = stats[ST_REJECTED]
         status, h, err, hit_end = _accepted_step(
             t, y, h, t_seg_end, f0, fx, J, E, piv, K, ytmp, ftmp, ynew, rtol, atol, n_dyn,
             stats, seg, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t,
             seg_open, p, T, V, q, Fd)
         if status != OK:
             break
-        stats[0] += 1
+        stats[ST_ACCEPTED] += 1
         t_new = t_seg_end if hit_end else t + h
         evaluate(seg, t_new, ynew, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f,
                  seg_t, seg_open, f1, p, T, V, q, Fd)
-        stats[2] += 1
+        stats[ST_RHS] += 1
         event_values(ynew, mode, cyl_i, cyl_f, Fd, g_new)
         first, theta_first = _first_event(g_old, g_new, t, h, y, f0, ynew, f1, ytmp, seg, mode,
                                           gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f,
                                           seg_t, seg_open, ftmp, p, T, V, q, Fd, g_try,
                                           stats)
         h_next = h * min(6.0, max(0.2, 0.9 * max(err, 1e-10) ** -0.25))
-        if hit_end and stats[1] == rejected_before:
+        if hit_end and stats[ST_REJECTED] == rejected_before:
             # a step cut short to land on a segment boundary says nothing against the
             # step the controller wanted: do not let the cut shrink the next one
             h_next = max(h_next, h_wanted)
@@ -291,13 +302,13 @@ def integrate(
                 _rodas_step(t, y, h_star, f0, fx, J, E, piv, K, ytmp, ftmp, ystar, n_dyn, seg,
                             mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t,
                             seg_open, p, T, V, q, Fd)
-                stats[2] += 5
+                stats[ST_RHS] += 5
             else:
                 _copy(ystar, y)
             t_star = t + h_star
             evaluate(seg, t_star, ystar, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i,
                      cyl_f, seg_t, seg_open, f1, p, T, V, q, Fd)
-            stats[2] += 1
+            stats[ST_RHS] += 1
             c = first // 2
             kind = first % 2
             old_mode = mode[c]
@@ -307,12 +318,12 @@ def integrate(
             lost = apply_event(c, kind, ystar, mode, cyl_i, cyl_f, Fd)
             if n_ev >= events.shape[0]:
                 events = _grow_rows(events, 2 * events.shape[0])
-            events[n_ev, 0] = t_star
-            events[n_ev, 1] = c
-            events[n_ev, 2] = kind
-            events[n_ev, 3] = old_mode
-            events[n_ev, 4] = mode[c]
-            events[n_ev, 5] = lost
+            events[n_ev, EVL_T] = t_star
+            events[n_ev, EVL_CYL] = c
+            events[n_ev, EVL_KIND] = kind
+            events[n_ev, EVL_OLD] = old_mode
+            events[n_ev, EVL_NEW] = mode[c]
+            events[n_ev, EVL_LOST] = lost
             n_ev += 1
             if t_star <= t_last_event:
                 events_here += 1
@@ -328,7 +339,7 @@ def integrate(
             _copy(y, ystar)
             evaluate(seg, t, y, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f,
                      seg_t, seg_open, f0, p, T, V, q, Fd)
-            stats[2] += 1
+            stats[ST_RHS] += 1
             event_values(y, mode, cyl_i, cyl_f, Fd, g_old)
             h = min(max(max(h_star, h_next * 0.5), 1e-8), h_max)
         else:
@@ -379,13 +390,13 @@ def _jacobian(
         inv = 1.0 / delta
         for i in range(n):
             J[i, j] = (ftmp[i] - f0[i]) * inv
-    stats[2] += n_dyn
-    stats[3] += 1
+    stats[ST_RHS] += n_dyn
+    stats[ST_JACOBIANS] += 1
     if nonautonomous:
         dt = sqrt_eps * max(abs(t), 1e-3)
         evaluate(seg, t + dt, y, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i, cyl_f,
                  seg_t, seg_open, ftmp, p, T, V, q, Fd)
-        stats[2] += 1
+        stats[ST_RHS] += 1
         for i in range(n):
             fx[i] = (ftmp[i] - f0[i]) / dt
     else:
@@ -418,7 +429,7 @@ def _accepted_step(
         ok = _rodas_step(t, y, h, f0, fx, J, E, piv, K, ytmp, ftmp, ynew, n_dyn, seg, mode, gas,
                          node_i, node_f, edge_i, edge_f, cyl_i, cyl_f, seg_t, seg_open, p,
                          T, V, q, Fd)
-        stats[2] += 5
+        stats[ST_RHS] += 5
         err = 0.0
         if ok:
             for i in range(n_dyn):
@@ -430,7 +441,7 @@ def _accepted_step(
                 ok = False
         if ok and err <= 1.0:
             return OK, h, err, hit_end
-        stats[1] += 1
+        stats[ST_REJECTED] += 1
         if ok:
             h *= max(0.2, 0.9 * err ** -0.25)
         else:
@@ -572,7 +583,7 @@ def _locate(
         _hermite(theta, h, y0, f0, y1, f1, ytmp)
         evaluate(seg, t + theta * h, ytmp, mode, gas, node_i, node_f, edge_i, edge_f, cyl_i,
                  cyl_f, seg_t, seg_open, ftmp, p, T, V, q, Fd)
-        stats[2] += 1
+        stats[ST_RHS] += 1
         event_values(ytmp, mode, cyl_i, cyl_f, Fd, g)
         gt = g[idx]
         if gt > 0.0:
