@@ -39,8 +39,8 @@ def test_every_path_conforms(run: tuple[pneumo.Simulation, pneumo.Result]) -> No
     R, k, rho0, T0 = net.gas
     checked = 0
     for e, name in enumerate(net.edge_names):
-        a, b, law = (int(v) for v in net.edge_i[e])
-        C, b_crit, m, dpc, area, b_lam = net.edge_f[e]
+        a, b, law = (int(v) for v in net.edge_i[e, :3])
+        C, b_crit, m, dpc, area, b_lam = net.edge_f[e, :6]
         pa, Ta = _node_series(result, net, a)
         pb, Tb = _node_series(result, net, b)
         q = result[f"{name}.qm"]
@@ -69,7 +69,7 @@ def test_choked_limit_is_reached(run: tuple[pneumo.Simulation, pneumo.Result]) -
     _, _, rho0, T0 = net.gas
     reached = False
     for e, name in enumerate(net.edge_names):
-        a, b, _ = (int(v) for v in net.edge_i[e])
+        a, b, _ = (int(v) for v in net.edge_i[e, :3])
         C, b_crit = net.edge_f[e, 0], net.edge_f[e, 1]
         pa, Ta = _node_series(result, net, a)
         pb, Tb = _node_series(result, net, b)

@@ -123,6 +123,9 @@ CONVERSIONS = [
     # mass flow
     ("0.002 kg/s", "mass_flow", 0.002),
     ("2 g/s", "mass_flow", 0.002),
+    ("2e-6 kg/(s Pa)", "flow_gain", 2e-6),
+    ("20 g/(s bar)", "flow_gain", 2e-7),
+    ("2 kg/(s bar)", "flow_gain", 2e-5),
     # frequency
     ("10 Hz", "frequency", 10.0),
     ("10 1/s", "frequency", 10.0),

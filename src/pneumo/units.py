@@ -100,6 +100,7 @@ _TABLES: dict[str, dict[str, float]] = {
     "density": {"kg/m^3": 1.0, "kg/m3": 1.0, "g/L": 1.0},
     "gas_constant": {"J/(kg K)": 1.0, "J/kg/K": 1.0},
     "mass_flow": {"kg/s": 1.0, "g/s": 1e-3},
+    "flow_gain": {"kg/(s Pa)": 1.0, "g/(s bar)": 1e-8, "kg/(s bar)": 1e-5},
     "frequency": {"Hz": 1.0, "1/s": 1.0},
     "energy": {"J": 1.0, "kJ": 1e3},
 }
@@ -139,6 +140,7 @@ _NAMES: dict[str, str] = {
     "density": "a density",
     "gas_constant": "a specific gas constant",
     "mass_flow": "a mass flow",
+    "flow_gain": "a flow gain (mass flow per pressure difference)",
     "frequency": "a frequency",
     "energy": "an energy",
 }
@@ -162,6 +164,7 @@ _EXAMPLES: dict[str, str] = {
     "density": "'1.2 kg/m^3'",
     "gas_constant": "'287 J/(kg K)'",
     "mass_flow": "'2 g/s'",
+    "flow_gain": "'20 g/(s bar)'",
     "frequency": "'10 Hz'",
     "energy": "'3 J'",
 }

@@ -5,8 +5,12 @@ Rules a circuit must satisfy (each broken rule is a :class:`CircuitError`):
 * every endpoint names a known component and one of its ports (a component with
   a single port may be named alone);
 * every port is used exactly once, and none is left unconnected;
-* a gas junction holds exactly one gas volume (source, ambient, tank or a
-  cylinder chamber) and the valve ports that open onto it;
+* a gas junction holds at least one gas volume (source, ambient, tank, pipe
+  end, regulator outlet or cylinder chamber) and the valve ports that open onto
+  it.  Several rigid volumes at one junction are one volume (their masses and
+  energies add); joined to a chamber they add to its dead volume, joined to a
+  source they vanish into it.  Two sources, two chambers, or a source and a
+  chamber cannot share a junction;
 * a rod junction joins one cylinder's rod and one load.
 """
 
@@ -15,6 +19,7 @@ from __future__ import annotations
 from typing import Any
 
 from pneumo.circuit.builder import NetworkBuilder
+from pneumo.circuit import network as nw
 from pneumo.circuit.network import Network
 from pneumo.components import Component, PortKind
 from pneumo.components.actuators import Cylinder, Load
@@ -90,10 +95,8 @@ def assemble(scenario: Scenario) -> Network:
         volumes = kinds.count(PortKind.GAS_VOLUME)
         if volumes == 0:
             raise CircuitError(key, text, "a junction of valve ports needs a gas volume (a "
-                               "source, ambient, tank or cylinder chamber)", where(key))
-        if volumes > 1:
-            raise CircuitError(key, text, "two gas volumes joined directly; join them through "
-                               "a valve or restriction", where(key))
+                               "source, ambient, tank, pipe end, regulator outlet or "
+                               "cylinder chamber); put a pipe between them", where(key))
     for name in scenario.schedule:
         if not hasattr(comps[name], "positions"):
             raise CircuitError(f"schedule.{name}", None,
@@ -102,13 +105,19 @@ def assemble(scenario: Scenario) -> Network:
 
     flow = scenario.flow_reference
     ctx = ScenarioContext(p_ambient=scenario.ambient.p, T_ambient=scenario.ambient.T,
-                          thermal=scenario.gas.thermal, b_laminar=flow.b_laminar)
+                          thermal=scenario.gas.thermal, b_laminar=flow.b_laminar,
+                          law=flow.law)
     b = NetworkBuilder(R=scenario.gas.R, k=scenario.gas.gamma, rho0=flow.rho0, T0=flow.T0)
-    node_of_junction: dict[int, int] = {}
-    node_of_port: dict[tuple[str, str], int] = {}
+    nodes_of_junction: dict[int, list[int]] = {}
     for name, comp in comps.items():
         for port, node in comp.build_volumes(b, ctx).items():
-            node_of_junction[junction_of[(name, port)]] = node
+            nodes_of_junction.setdefault(junction_of[(name, port)], []).append(node)
+    node_of_junction = {
+        j: _join_volumes(b, nodes, f"circuit.connections[{j}]",
+                         [f"{n}.{p}" for n, p in junctions[j]], where)
+        for j, nodes in nodes_of_junction.items()
+    }
+    node_of_port: dict[tuple[str, str], int] = {}
     for (name, port), j in junction_of.items():
         if j in node_of_junction:
             node_of_port[(name, port)] = node_of_junction[j]
@@ -124,4 +133,35 @@ def assemble(scenario: Scenario) -> Network:
         load = next((comps[n] for n, _ in members if isinstance(comps[n], Load)), None)
         if isinstance(cyl, Cylinder) and isinstance(load, Load):
             load.attach(b, cyl)
+    for name, schedule in scenario.schedule.items():
+        if schedule.reverse is not None:
+            key = f"schedule.{name}.reverse.cylinder"
+            target = comps.get(schedule.reverse.cylinder)
+            if not isinstance(target, Cylinder):
+                cylinders = [n for n, c in comps.items() if isinstance(c, Cylinder)]
+                raise CircuitError(key, schedule.reverse.cylinder,
+                                   "the name of a cylinder: " + ", ".join(cylinders), where(key))
+            b.reverse_at_ends(target.index)
     return b.build(scenario.simulation.t_end)
+
+
+def _join_volumes(b: NetworkBuilder, nodes: list[int], key: str, text: list[str],
+                  where: Any) -> int:
+    """Merge the gas volumes met at one junction; returns the node that holds them."""
+    kinds = [b.nodes[n].kind for n in nodes]
+    fixed = [n for n, k in zip(nodes, kinds, strict=True) if k == nw.RESERVOIR]
+    chambers = [n for n, k in zip(nodes, kinds, strict=True) if k == nw.CHAMBER]
+    if len(fixed) > 1:
+        raise CircuitError(key, text, "two sources (or a source and the ambient) joined "
+                           "directly; join them through a valve or restriction", where(key))
+    if len(chambers) > 1:
+        raise CircuitError(key, text, "two cylinder chambers joined directly; join them "
+                           "through a valve or restriction", where(key))
+    if fixed and chambers:
+        raise CircuitError(key, text, "a cylinder chamber joined directly to a source; put a "
+                           "valve or restriction between them", where(key))
+    keep = (fixed or chambers or nodes)[0]
+    for node in nodes:
+        if node != keep:
+            b.merge(keep, node)
+    return keep

@@ -28,6 +28,7 @@ class _Node:
     thermal: int = nw.ADIABATIC
     hA: float = 0.0
     T_wall: float = 0.0
+    merged_into: int = -1
 
 
 @dataclass
@@ -43,6 +44,12 @@ class _Edge:
     area: float
     b_lam: float
     opening: Breakpoints
+    one_way: bool = False
+    driver: int = -1
+    length: float = 0.0
+    diameter: float = 0.0
+    gain: float = 0.0
+    full_lift: float = 0.0
 
 
 @dataclass
@@ -60,6 +67,16 @@ class _Cylinder:
     static: float = 0.0
     viscous: float = 0.0
     force: float = 0.0
+    kind: int = nw.PISTON
+    v_stribeck: float = 0.0
+    k_spring: float = 0.0
+    F_spring: float = 0.0
+    k_load: float = 0.0
+    s_load: float = 0.0
+    k_stop: float = 0.0
+    c_stop: float = 0.0
+    reverse: bool = False
+    diaphragm: float = 0.0
 
 
 @dataclass
@@ -113,75 +130,160 @@ class NetworkBuilder:
         return index
 
     def attach_load(
-        self, cyl: int, mass: float, coulomb: float, static: float, viscous: float, force: float
+        self, cyl: int, mass: float, coulomb: float, static: float, viscous: float, force: float,
+        v_stribeck: float = 0.0, k_load: float = 0.0, s_load: float = 0.0,
     ) -> None:
-        """Moving mass [kg], friction [N, N, N s/m] and external force [N] on a cylinder's rod."""
+        """Moving mass [kg], friction [N, N, m/s, N s/m], external force [N] and load
+        spring [N/m, m] on a cylinder's rod."""
         c = self.cylinders[cyl]
         c.mass, c.coulomb, c.static, c.viscous, c.force = mass, coulomb, static, viscous, force
+        c.v_stribeck, c.k_load, c.s_load = v_stribeck, k_load, s_load
+
+    def add_return_spring(self, cyl: int, rate: float, preload: float) -> None:
+        """A spring [N/m] pushing the piston back, with ``preload`` [N] at x = 0."""
+        c = self.cylinders[cyl]
+        c.k_spring, c.F_spring = rate, preload
+
+    def reverse_at_ends(self, cyl: int) -> None:
+        """Have the solver hand back control whenever this piston reaches an end stop."""
+        self.cylinders[cyl].reverse = True
+
+    def add_poppet(
+        self, name: str, outlet: int, inlet: int, mass: float, damping: float,
+        diaphragm: float, F_set: float, rate: float, lift_max: float, k_stop: float,
+        c_stop: float, p_ambient: float,
+    ) -> int:
+        """The closing element of a pressure reducing valve, as a moving body.
+
+        It starts closed, at rest on its seat; see
+        :func:`pneumo.physics.mechanics.poppet_force` for its parameters.
+        """
+        body = _Cylinder(name, 0.0, 0.0, lift_max, 0.0, p_ambient, node_a=outlet,
+                         node_b=inlet, mass=mass, viscous=damping, kind=nw.POPPET,
+                         k_spring=rate, F_spring=F_set, k_stop=k_stop, c_stop=c_stop,
+                         diaphragm=diaphragm)
+        self.cylinders.append(body)
+        return len(self.cylinders) - 1
+
+    def merge(self, keep: int, drop: int) -> None:
+        """Join node ``drop`` into node ``keep``: one gas volume, mass and energy added.
+
+        A rigid volume joined to a chamber adds to its dead volume; one joined to
+        a reservoir vanishes (the reservoir fixes the pressure there).
+        """
+        self.nodes[drop].merged_into = keep
 
     def add_restriction(
         self, name: str, a: int, b: int, law: int, C: float, b_crit: float, m: float,
-        dpc: float, area: float, b_lam: float, opening: Breakpoints,
+        dpc: float, area: float, b_lam: float, opening: Breakpoints, one_way: bool = False,
+        driver: int = -1, length: float = 0.0, diameter: float = 0.0, gain: float = 0.0,
+        full_lift: float = 0.0,
     ) -> int:
-        """A flow path between nodes ``a`` and ``b`` whose opening follows ``opening``."""
-        self.edges.append(_Edge(name, a, b, law, C, b_crit, m, dpc, area, b_lam, opening))
+        """A flow path between nodes ``a`` and ``b`` whose opening follows ``opening``.
+
+        ``one_way`` lets gas pass only from a to b (a check valve); ``driver`` is a
+        moving body whose lift over ``full_lift`` [m] scales the opening; ``length``,
+        ``diameter`` [m] and ``gain`` [kg/(s Pa)] belong to the pipe and linear laws.
+        """
+        self.edges.append(_Edge(name, a, b, law, C, b_crit, m, dpc, area, b_lam, opening,
+                                one_way, driver, length, diameter, gain, full_lift))
         return len(self.edges) - 1
+
+    def _root(self, i: int) -> int:
+        while self.nodes[i].merged_into >= 0:
+            i = self.nodes[i].merged_into
+        return i
 
     def build(self, t_end: float) -> nw.Network:
         """Pack everything into the arrays of a :class:`~pneumo.circuit.network.Network`."""
         cv = self.R / (self.k - 1.0)
+        kept = [i for i, n in enumerate(self.nodes) if n.merged_into < 0]
+        index = {old: new for new, old in enumerate(kept)}
+        for i in range(len(self.nodes)):
+            index[i] = index[self._root(i)]
+        nodes = [self.nodes[i] for i in kept]
         n_cyl = len(self.cylinders)
-        volumes = [i for i, n in enumerate(self.nodes) if n.kind != nw.RESERVOIR]
-        reservoirs = [i for i, n in enumerate(self.nodes) if n.kind == nw.RESERVOIR]
+        volumes = [i for i, n in enumerate(nodes) if n.kind != nw.RESERVOIR]
+        reservoirs = [i for i, n in enumerate(nodes) if n.kind == nw.RESERVOIR]
         n_dyn = 2 * n_cyl + 2 * len(volumes)
         n_state = n_dyn + 2 * len(reservoirs) + 2 * len(volumes) + 2 * n_cyl
         y0 = np.zeros(n_state)
         scale = np.ones(n_state)
         names: list[str] = [""] * n_state
-        node_i = np.full((len(self.nodes), nw.NI_COLS), -1, dtype=np.int64)
-        node_f = np.zeros((len(self.nodes), nw.NF_COLS))
+        node_i = np.full((len(nodes), nw.NI_COLS), -1, dtype=np.int64)
+        node_f = np.zeros((len(nodes), nw.NF_COLS))
         cyl_i = np.full((n_cyl, nw.CI_COLS), -1, dtype=np.int64)
         cyl_f = np.zeros((n_cyl, nw.CF_COLS))
-        p_ref = max([n.p for n in self.nodes] + [1e5])
+        p_ref = max([n.p for n in nodes] + [1e5])
         aux = n_dyn
         for c, cyl in enumerate(self.cylinders):
-            a_cap, a_ann, a_rod = piston_areas(cyl.bore, cyl.rod)
-            cyl_i[c] = (cyl.node_a, cyl.node_b, 2 * c, aux)
-            cyl_f[c] = (a_cap, a_ann, a_rod, cyl.stroke, cyl.mass, cyl.coulomb, cyl.static,
-                        cyl.viscous, cyl.force, cyl.p_ambient)
+            node_a = index[cyl.node_a] if cyl.node_a >= 0 else -1
+            node_b = index[cyl.node_b] if cyl.node_b >= 0 else -1
+            cyl_i[c] = (node_a, node_b, 2 * c, aux, cyl.kind)
+            if cyl.kind == nw.POPPET:
+                a_cap, a_ann, a_rod = cyl.diaphragm, 0.0, 0.0
+                scale[2 * c] = cyl.stroke
+                scale[2 * c + 1] = 0.1
+                labels = [f"{cyl.name}.lift", f"{cyl.name}.lift_velocity",
+                          f"{cyl.name}.W_damping", f"{cyl.name}.W_none"]
+            else:
+                a_cap, a_ann, a_rod = piston_areas(cyl.bore, cyl.rod)
+                scale[2 * c] = cyl.stroke
+                scale[2 * c + 1] = max(1.0, 10.0 * cyl.stroke)
+                labels = [f"{cyl.name}.x", f"{cyl.name}.v", f"{cyl.name}.W_friction",
+                          f"{cyl.name}.W_load"]
+            cyl_f[c, : nw.CF_P0 + 1] = (a_cap, a_ann, a_rod, cyl.stroke, cyl.mass, cyl.coulomb,
+                                        cyl.static, cyl.viscous, cyl.force, cyl.p_ambient)
+            cyl_f[c, nw.CF_VS] = cyl.v_stribeck
+            cyl_f[c, nw.CF_K_SPRING] = cyl.k_spring
+            cyl_f[c, nw.CF_F_SPRING] = cyl.F_spring
+            cyl_f[c, nw.CF_K_LOAD] = cyl.k_load
+            cyl_f[c, nw.CF_S_LOAD] = cyl.s_load
+            cyl_f[c, nw.CF_K_STOP] = cyl.k_stop
+            cyl_f[c, nw.CF_C_STOP] = cyl.c_stop
+            cyl_f[c, nw.CF_REVERSE] = 1.0 if cyl.reverse else 0.0
             y0[2 * c] = cyl.x0
-            scale[2 * c] = cyl.stroke
-            scale[2 * c + 1] = max(1.0, 10.0 * cyl.stroke)
-            scale[aux] = scale[aux + 1] = p_ref * a_cap * cyl.stroke
-            names[2 * c : 2 * c + 2] = [f"{cyl.name}.x", f"{cyl.name}.v"]
-            names[aux : aux + 2] = [f"{cyl.name}.W_friction", f"{cyl.name}.W_load"]
+            scale[aux] = scale[aux + 1] = p_ref * max(a_cap, 1e-6) * cyl.stroke
+            names[2 * c : 2 * c + 2] = labels[:2]
+            names[aux : aux + 2] = labels[2:]
             aux += 2
         state = 2 * n_cyl
-        for i, node in enumerate(self.nodes):
+        for i, node in enumerate(nodes):
             node_i[i, nw.NI_KIND] = node.kind
             node_i[i, nw.NI_THERMAL] = node.thermal
             node_i[i, nw.NI_CYL] = node.cyl
-            node_f[i] = (node.p, node.T, node.V0, node.area, node.side, node.hA, node.T_wall)
             if node.kind == nw.RESERVOIR:
+                node_f[i] = (node.p, node.T, 0.0, 0.0, 0.0, 0.0, node.T_wall)
                 node_i[i, nw.NI_AUX] = aux
                 names[aux : aux + 2] = [f"{node.name}.m_delivered", f"{node.name}.H_delivered"]
                 scale[aux] = 1e-3
                 scale[aux + 1] = 1e3
                 aux += 2
                 continue
-            V = node.V0
-            V_max = node.V0
+            V, V_max = node.V0, node.V0
             if node.kind == nw.CHAMBER:
                 cyl = self.cylinders[node.cyl]
                 travel = cyl.x0 if node.side > 0 else cyl.stroke - cyl.x0
                 V = node.V0 + node.area * travel
                 V_max = node.V0 + node.area * cyl.stroke
             m0 = gas_mass(node.p, V, node.T, self.R)
+            U0 = m0 * cv * node.T
+            V_dead, hA = node.V0, node.hA
+            for j, other in enumerate(self.nodes):
+                if other.merged_into >= 0 and self._root(j) == kept[i]:
+                    m_j = gas_mass(other.p, other.V0, other.T, self.R)
+                    m0 += m_j
+                    U0 += m_j * cv * other.T
+                    V_dead += other.V0
+                    V_max += other.V0
+                    hA += other.hA if node.thermal == nw.WALL else 0.0
+            T0 = U0 / (m0 * cv)
+            node_f[i] = (node.p, T0, V_dead, node.area, node.side, hA, node.T_wall)
             node_i[i, nw.NI_STATE] = state
             y0[state] = m0
-            y0[state + 1] = m0 * cv * node.T
-            scale[state] = gas_mass(p_ref, V_max, node.T, self.R)
-            scale[state + 1] = scale[state] * cv * node.T
+            y0[state + 1] = U0
+            scale[state] = gas_mass(p_ref, V_max, T0, self.R)
+            scale[state + 1] = scale[state] * cv * T0
             names[state : state + 2] = [f"{node.name}.m", f"{node.name}.U"]
             state += 2
             node_i[i, nw.NI_AUX] = aux
@@ -191,18 +293,26 @@ class NetworkBuilder:
         edge_i = np.zeros((len(self.edges), nw.EI_COLS), dtype=np.int64)
         edge_f = np.zeros((len(self.edges), nw.EF_COLS))
         for e, edge in enumerate(self.edges):
-            edge_i[e] = (edge.a, edge.b, edge.law)
-            edge_f[e] = (edge.C, edge.b_crit, edge.m, edge.dpc, edge.area, edge.b_lam)
+            # both ends at one junction is allowed (a plugged valve path): no pressure
+            # difference, no flow
+            a, b = index[edge.a], index[edge.b]
+            edge_i[e] = (a, b, edge.law, 1 if edge.one_way else 0, edge.driver)
+            edge_f[e] = (edge.C, edge.b_crit, edge.m, edge.dpc, edge.area, edge.b_lam,
+                         edge.length, edge.diameter, edge.gain, edge.full_lift)
         seg_t, seg_open = _segments([edge.opening for edge in self.edges], t_end)
         return nw.Network(
             gas=np.array([self.R, self.k, self.rho0, self.T0]),
             node_i=node_i, node_f=node_f, edge_i=edge_i, edge_f=edge_f, cyl_i=cyl_i,
             cyl_f=cyl_f, seg_t=seg_t, seg_open=seg_open, y0=y0, scale=scale, n_dyn=n_dyn,
-            node_names=tuple(n.name for n in self.nodes),
+            node_names=tuple(n.name for n in nodes),
             edge_names=tuple(e.name for e in self.edges),
             cyl_names=tuple(c.name for c in self.cylinders),
             state_names=tuple(names), t_end=t_end,
         )
+
+    def node_index(self, node: int) -> int:
+        """The node that ``node`` was merged into (itself if it was not)."""
+        return self._root(node)
 
 
 def opening_at(bp: Breakpoints, t: float, left: bool) -> float:

@@ -4,7 +4,13 @@ Assembly turns components into these arrays once; the kernel functions read
 them and nothing else.  Column positions are module constants so that the
 compiled kernel sees them as literals.
 
-State vector layout: for every cylinder ``x, v``; for every gas volume ``m, U``;
+The cylinder table holds every moving body: pistons (kind PISTON) and the
+closing elements of pressure reducing valves (kind POPPET, whose "stroke" is
+the lift limit, "cap area" the diaphragm, node A the working chamber and node
+B the inlet).  A single-acting cylinder has no node B (-1): its rod side
+breathes to the ambient.
+
+State vector layout: for every moving body ``x, v``; for every gas volume ``m, U``;
 then the bookkeeping integrals (nothing depends on them): for every reservoir
 the mass and enthalpy it delivered, for every volume the heat received and the
 work done by the gas, for every cylinder the friction and load work.
@@ -48,7 +54,9 @@ NF_COLS = 7
 EI_A = 0
 EI_B = 1
 EI_LAW = 2
-EI_COLS = 3
+EI_ONEWAY = 3  # 1: flow only from a to b (check valve), 0: both ways
+EI_DRIVER = 4  # moving body whose lift scales the opening (regulator poppet), -1 none
+EI_COLS = 5
 
 # edge_f columns
 EF_C = 0
@@ -57,14 +65,23 @@ EF_M = 2
 EF_DPC = 3
 EF_AREA = 4
 EF_BLAM = 5
-EF_COLS = 6
+EF_LEN = 6  # pipe length [m]
+EF_DIAM = 7  # pipe inner diameter [m]
+EF_G = 8  # gain of a linearised resistance [kg/(s Pa)]
+EF_LIFT = 9  # lift of the driving body at full opening [m]
+EF_COLS = 10
 
 # cyl_i columns
 CI_NODE_A = 0
 CI_NODE_B = 1
 CI_STATE = 2  # index of x (v follows)
 CI_AUX = 3  # friction work, then load work
-CI_COLS = 4
+CI_KIND = 4  # PISTON or POPPET
+CI_COLS = 5
+
+# kinds of moving body
+PISTON = 0  # a cylinder's piston: hybrid stick/slip, end-stop events
+POPPET = 1  # a regulator's closing element: smooth, stops are stiff contacts
 
 # cyl_f columns
 CF_ACAP = 0
@@ -77,7 +94,15 @@ CF_FS = 6
 CF_FV = 7
 CF_FEXT = 8
 CF_P0 = 9
-CF_COLS = 10
+CF_VS = 10  # Stribeck velocity [m/s], 0 for none
+CF_K_SPRING = 11  # return spring rate (piston) or poppet spring rate [N/m]
+CF_F_SPRING = 12  # return spring preload at x = 0 (piston) or set force (poppet) [N]
+CF_K_LOAD = 13  # load spring stiffness Cs [N/m]
+CF_S_LOAD = 14  # load spring engagement position s_Cs [m]
+CF_K_STOP = 15  # poppet contact stiffness [N/m]
+CF_C_STOP = 16  # poppet contact damping [N s/m]
+CF_REVERSE = 17  # 1: the solver hands back control when this piston reaches an end stop
+CF_COLS = 18
 
 # gas array
 G_R = 0

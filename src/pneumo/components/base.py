@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from enum import Enum
 from typing import ClassVar, Generic, TypeVar
 
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, PositiveInt
 
 from pneumo.circuit.builder import NetworkBuilder
 from pneumo.params.quantities import TimeOrZero
@@ -36,11 +36,27 @@ class Switch(Params):
     position: str
 
 
+class Reverse(Params):
+    """The seed's reversal at the stroke ends (continuous cycling).
+
+    Whenever ``cylinder`` reaches its extended end stop the valve is switched to
+    ``at_extended``; at the retracted stop to ``at_retracted``; ``count``
+    reversals in all (unset: until the end of the run).
+    """
+
+    cylinder: str
+    at_extended: str = "retract"
+    at_retracted: str = "extend"
+    count: PositiveInt | None = None
+
+
 class Schedule(Params):
-    """Valve positions over time: ``initial`` before the first switch, then each switch."""
+    """Valve positions over time: ``initial`` before the first switch, then each switch,
+    and optionally a reversal at every stroke end."""
 
     initial: str
     switch: list[Switch] = []
+    reverse: Reverse | None = None
 
 
 @dataclass(frozen=True)
@@ -51,6 +67,7 @@ class ScenarioContext:
     T_ambient: float
     thermal: str
     b_laminar: float
+    law: str = "iso6358"
 
 
 P = TypeVar("P", bound=Params)

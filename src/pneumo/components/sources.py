@@ -4,10 +4,12 @@ from __future__ import annotations
 
 from typing import ClassVar, Literal
 
+from pydantic import model_validator
+
 from pneumo.circuit.builder import NetworkBuilder
 from pneumo.components.base import Component, Params, PortKind, ScenarioContext
 from pneumo.components.thermal import ThermalParams, thermal_of
-from pneumo.params.quantities import Pressure, Temperature, Volume
+from pneumo.params.quantities import Mass, Pressure, Temperature, Volume
 
 
 class SourceParams(Params):
@@ -78,3 +80,37 @@ class Tank(Component[TankParams]):
         T = p.T if p.T is not None else ctx.T_ambient
         code, hA, T_wall = thermal_of(p, ctx, T)
         return {"port": b.add_volume(self.name, p.V, p.p, T, code, hA, T_wall)}
+
+
+class BottleParams(ThermalParams):
+    """Compressed-air bottle of volume ``V`` [m^3], filled to ``p`` [Pa abs] or with a mass
+    ``m`` [kg] of air (give one); ``p = m R T / V``.  Isothermal unless ``thermal``
+    says otherwise: the seed holds the bottle at the ambient temperature."""
+
+    type: Literal["bottle"]
+    V: Volume
+    p: Pressure | None = None
+    m: Mass | None = None
+    T: Temperature | None = None
+
+    @model_validator(mode="after")
+    def _one_filling(self) -> BottleParams:
+        if (self.p is None) == (self.m is None):
+            raise ValueError("give the filling as either 'p' (pressure) or 'm' (air mass)")
+        return self
+
+
+class Bottle(Component[BottleParams]):
+    """A bottle supply: a closed volume that empties as the circuit draws air."""
+
+    type_name = "bottle"
+    params_model = BottleParams
+    ports: ClassVar[dict[str, PortKind]] = {"port": PortKind.GAS_VOLUME}
+
+    def build_volumes(self, b: NetworkBuilder, ctx: ScenarioContext) -> dict[str, int]:
+        p = self.params
+        T = p.T if p.T is not None else ctx.T_ambient
+        thermal = p if p.thermal is not None else p.model_copy(update={"thermal": "isothermal"})
+        code, hA, T_wall = thermal_of(thermal, ctx, T)
+        pressure = p.p if p.p is not None else (p.m or 0.0) * b.R * T / p.V
+        return {"port": b.add_volume(self.name, p.V, pressure, T, code, hA, T_wall)}

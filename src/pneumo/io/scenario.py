@@ -75,6 +75,8 @@ class FlowReference(Params):
     rho0: Density = RHO_ANR
     T0: Temperature = T_ANR
     b_laminar: LaminarRatio = B_LAMINAR
+    #: the flow law of every restriction that names none (the seed's Eq. 9 is "seed")
+    law: Literal["iso6358", "nozzle", "seed"] = "iso6358"
 
 
 class CircuitSettings(Params):

@@ -22,6 +22,9 @@ from pneumo.physics.constants import B_LAMINAR, GAMMA_AIR, R_AIR, RHO_ANR, T_ANR
 LAW_ISO6358 = 0
 LAW_NOZZLE = 1
 LAW_SEED = 2
+#: codes of the laws in :mod:`pneumo.physics.lines`, dispatched by the kernel
+LAW_PIPE = 3
+LAW_LINEAR = 4
 
 
 @jitable

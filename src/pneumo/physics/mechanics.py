@@ -151,3 +151,141 @@ def breakaway_direction(F_drive: float, F_static: float, at_lower: bool, at_uppe
     if F_drive < -F_static and not at_lower:
         return -1
     return 0
+
+
+@jitable
+def stribeck_friction(v: float, direction: float, F_coulomb: float, F_static: float,
+                      v_stribeck: float, c_viscous: float) -> float:
+    r"""Friction while sliding, with the Stribeck effect.
+
+    :math:`F = s\,[F_c + (F_s - F_c)\,e^{-(v/v_s)^2}] + c\,v`, s the sliding
+    direction (Armstrong-Helouvry, Dupont and Canudas de Wit 1994, Eq. 8).  With
+    ``v_stribeck`` 0 it is Coulomb + viscous friction.
+
+    Parameters
+    ----------
+    v : float
+        Piston velocity [m/s]
+    direction : float
+        Sliding direction, +1 extending or -1 retracting [-]
+    F_coulomb : float
+        Coulomb (kinetic) friction force [N]
+    F_static : float
+        Static (break-away) friction force [N]
+    v_stribeck : float
+        Stribeck velocity, 0 for none [m/s]
+    c_viscous : float
+        Viscous friction coefficient [N s/m]
+
+    Returns
+    -------
+    float
+        Friction force opposing the motion, positive against extension [N]
+
+    Examples
+    --------
+    >>> stribeck_friction(0.0, 1.0, 60.0, 90.0, 0.01, 50.0)
+    90.0
+    >>> round(stribeck_friction(0.05, 1.0, 60.0, 90.0, 0.01, 50.0), 6)
+    62.5
+    """
+    if v_stribeck <= 0.0:
+        return direction * F_coulomb + c_viscous * v
+    r = v / v_stribeck
+    return direction * (F_coulomb + (F_static - F_coulomb) * math.exp(-r * r)) + c_viscous * v
+
+
+@jitable
+def spring_force(x: float, k_return: float, F_preload: float, k_load: float,
+                 s_load: float) -> float:
+    r"""Spring forces on the rod, positive against extension.
+
+    A return spring :math:`F_0 + k_r x` (single-acting cylinder) and the seed's
+    load spring :math:`C_s (x - s_{Cs})` that engages once the stroke exceeds
+    :math:`s_{Cs}` (seed, Fig. 7).
+
+    Parameters
+    ----------
+    x : float
+        Piston position from the retracted end [m]
+    k_return : float
+        Return spring rate [N/m]
+    F_preload : float
+        Return spring force at x = 0 [N]
+    k_load : float
+        Load spring stiffness Cs [N/m]
+    s_load : float
+        Position where the load spring engages s_Cs [m]
+
+    Returns
+    -------
+    float
+        Spring force [N]
+
+    Examples
+    --------
+    >>> spring_force(0.3, 0.0, 0.0, 1000.0, 0.25)
+    50.00000000000001
+    """
+    F = F_preload + k_return * x
+    if k_load > 0.0 and x > s_load:
+        F += k_load * (x - s_load)
+    return F
+
+
+@jitable
+def poppet_force(p_out: float, p0: float, A_diaphragm: float, F_set: float, k: float,
+                 y: float, w: float, y_max: float, k_stop: float, c_stop: float) -> float:
+    r"""Net opening force on a pressure reducing valve's closing element, damping excluded.
+
+    :math:`F = F_{set} - (p_{out} - p_0) A_m - k y + F_{stop}`: the set spring
+    pushes the poppet open, the outlet pressure on the diaphragm pushes it
+    closed, the poppet's own spring adds rate k (a direct-acting regulator with
+    a balanced poppet; Beater, Pneumatic Drives, sec. 6.3).  The seat (y = 0) and
+    the lift limit (y = y_max) are stiff contacts,
+    :math:`F_{stop} = k_s \delta + c_s \dot\delta \min(1, \delta/\delta_0)` for a
+    penetration :math:`\delta > 0` (the damping fades in over
+    :math:`\delta_0 = 1` µm so that the force stays continuous at contact).
+
+    Parameters
+    ----------
+    p_out : float
+        Outlet (working chamber) absolute pressure [Pa]
+    p0 : float
+        Ambient absolute pressure on the other side of the diaphragm [Pa]
+    A_diaphragm : float
+        Diaphragm effective area [m^2]
+    F_set : float
+        Set spring force at zero lift [N]
+    k : float
+        Total spring rate on the poppet [N/m]
+    y : float
+        Lift [m]
+    w : float
+        Lift velocity [m/s]
+    y_max : float
+        Lift limit [m]
+    k_stop : float
+        Contact stiffness of the seat and the lift limit [N/m]
+    c_stop : float
+        Contact damping [N s/m]
+
+    Returns
+    -------
+    float
+        Force in the opening direction [N]
+
+    Examples
+    --------
+    >>> poppet_force(7e5, 1e5, 1e-3, 600.0, 1e4, 0.0, 0.0, 2e-3, 1e7, 1e3)
+    0.0
+    """
+    F = F_set - (p_out - p0) * A_diaphragm - k * y
+    delta0 = 1e-6
+    if y < 0.0:
+        depth = -y
+        F += k_stop * depth - c_stop * w * min(1.0, depth / delta0)
+    elif y > y_max:
+        depth = y - y_max
+        F -= k_stop * depth + c_stop * w * min(1.0, depth / delta0)
+    return F

@@ -30,6 +30,7 @@ _KERNEL_SOURCES = (
     "physics/constants.py",
     "physics/flow.py",
     "physics/gas.py",
+    "physics/lines.py",
     "physics/mechanics.py",
     "solvers/kernel.py",
     "solvers/rodas.py",

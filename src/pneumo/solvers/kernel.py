@@ -23,15 +23,23 @@ from pneumo.circuit.network import (
     CF_AANN,
     CF_ACAP,
     CF_AROD,
+    CF_C_STOP,
+    CF_F_SPRING,
     CF_FC,
     CF_FEXT,
     CF_FS,
     CF_FV,
+    CF_K_LOAD,
+    CF_K_SPRING,
+    CF_K_STOP,
     CF_MASS,
     CF_P0,
+    CF_S_LOAD,
     CF_STROKE,
+    CF_VS,
     CHAMBER,
     CI_AUX,
+    CI_KIND,
     CI_NODE_A,
     CI_NODE_B,
     CI_STATE,
@@ -39,11 +47,17 @@ from pneumo.circuit.network import (
     EF_B,
     EF_BLAM,
     EF_C,
+    EF_DIAM,
     EF_DPC,
+    EF_G,
+    EF_LEN,
+    EF_LIFT,
     EF_M,
     EI_A,
     EI_B,
+    EI_DRIVER,
     EI_LAW,
+    EI_ONEWAY,
     G_K,
     G_R,
     G_RHO0,
@@ -61,17 +75,25 @@ from pneumo.circuit.network import (
     NI_KIND,
     NI_STATE,
     NI_THERMAL,
+    POPPET,
     RESERVOIR,
     WALL,
 )
-from pneumo.physics.flow import restriction_flow
+from pneumo.physics.flow import LAW_LINEAR, LAW_PIPE, restriction_flow
 from pneumo.physics.gas import (
     internal_energy_rate,
     pressure_from_energy,
     temperature_from_energy,
     wall_heat_flow,
 )
-from pneumo.physics.mechanics import breakaway_direction, driving_force, sliding_friction
+from pneumo.physics.lines import linear_mass_flow, pipe_mass_flow
+from pneumo.physics.mechanics import (
+    breakaway_direction,
+    driving_force,
+    poppet_force,
+    spring_force,
+    stribeck_friction,
+)
 
 # event kinds
 EV_PRIMARY = 0  # break-away from rest, or velocity through zero
@@ -119,6 +141,43 @@ def _deposit(node: int, q_in: float, h_in: float, node_i: np.ndarray, dy: np.nda
         s = node_i[node, NI_STATE]
         dy[s] += q_in
         dy[s + 1] += h_in
+
+
+@jitable
+def edge_opening(seg: int, e: int, t: float, y: np.ndarray, edge_i: np.ndarray,
+                 edge_f: np.ndarray, cyl_i: np.ndarray, seg_t: np.ndarray,
+                 seg_open: np.ndarray) -> float:
+    """Opening of restriction ``e`` [-]: its schedule, times its driving body's lift fraction."""
+    opening = segment_opening(seg, e, t, seg_t, seg_open)
+    body = edge_i[e, EI_DRIVER]
+    if body >= 0:
+        fraction = y[cyl_i[body, CI_STATE]] / edge_f[e, EF_LIFT]
+        opening *= min(1.0, max(0.0, fraction))
+    return opening
+
+
+@jitable
+def edge_flow(e: int, opening: float, pa: float, Ta: float, pb: float, Tb: float,
+              gas: np.ndarray, edge_i: np.ndarray, edge_f: np.ndarray) -> tuple[float, float]:
+    """Signed mass flow a to b of restriction ``e`` [kg/s] and the temperature it carries [K]."""
+    if edge_i[e, EI_ONEWAY] == 1 and pa <= pb:
+        return 0.0, Ta
+    law = edge_i[e, EI_LAW]
+    if law == LAW_PIPE or law == LAW_LINEAR:
+        up, T_up, down, T_down, sign = pa, Ta, pb, Tb, 1.0
+        if pa < pb:
+            up, T_up, down, T_down, sign = pb, Tb, pa, Ta, -1.0
+        if law == LAW_PIPE:
+            q = pipe_mass_flow(up, T_up, down, edge_f[e, EF_DIAM], edge_f[e, EF_LEN],
+                               gas[G_K], gas[G_R])
+        else:
+            q = linear_mass_flow(up, down, edge_f[e, EF_G], edge_f[e, EF_DPC])
+        return sign * opening * q, T_up
+    return restriction_flow(
+        law, pa, Ta, pb, Tb, opening * edge_f[e, EF_C], edge_f[e, EF_B], edge_f[e, EF_M],
+        edge_f[e, EF_DPC], opening * edge_f[e, EF_AREA], gas[G_RHO0], gas[G_T0],
+        edge_f[e, EF_BLAM], gas[G_K], gas[G_R],
+    )
 
 
 @jitable
@@ -192,55 +251,55 @@ def evaluate(
             T[i] = temperature_from_energy(U, m, cv)
     # flows through restrictions, accumulated into mass and enthalpy rates
     for e in range(edge_i.shape[0]):
-        opening = segment_opening(seg, e, t, seg_t, seg_open)
+        opening = edge_opening(seg, e, t, y, edge_i, edge_f, cyl_i, seg_t, seg_open)
         if opening <= 0.0:
             q[e] = 0.0
             continue
         a = edge_i[e, EI_A]
         b = edge_i[e, EI_B]
-        qe, Te = restriction_flow(
-            edge_i[e, EI_LAW],
-            p[a],
-            T[a],
-            p[b],
-            T[b],
-            opening * edge_f[e, EF_C],
-            edge_f[e, EF_B],
-            edge_f[e, EF_M],
-            edge_f[e, EF_DPC],
-            opening * edge_f[e, EF_AREA],
-            gas[G_RHO0],
-            gas[G_T0],
-            edge_f[e, EF_BLAM],
-            k,
-            R,
-        )
+        qe, Te = edge_flow(e, opening, p[a], T[a], p[b], T[b], gas, edge_i, edge_f)
         q[e] = qe
         h = cp * Te * qe
         _deposit(a, -qe, -h, node_i, dy)
         _deposit(b, qe, h, node_i, dy)
-    # mechanics: driving force and motion of every cylinder
+    # mechanics: driving force and motion of every moving body
     for c in range(cyl_i.shape[0]):
         na = cyl_i[c, CI_NODE_A]
         nb = cyl_i[c, CI_NODE_B]
-        Fd[c] = driving_force(
-            p[na],
-            p[nb],
-            cyl_f[c, CF_P0],
-            cyl_f[c, CF_ACAP],
-            cyl_f[c, CF_AANN],
-            cyl_f[c, CF_AROD],
-            cyl_f[c, CF_FEXT],
-        )
         sx = cyl_i[c, CI_STATE]
+        aux = cyl_i[c, CI_AUX]
+        p0 = cyl_f[c, CF_P0]
+        if cyl_i[c, CI_KIND] == POPPET:
+            w = y[sx + 1]
+            Fd[c] = poppet_force(p[na], p0, cyl_f[c, CF_ACAP], cyl_f[c, CF_F_SPRING],
+                                 cyl_f[c, CF_K_SPRING], y[sx], w, cyl_f[c, CF_STROKE],
+                                 cyl_f[c, CF_K_STOP], cyl_f[c, CF_C_STOP])
+            F_damp = cyl_f[c, CF_FV] * w
+            dy[sx] = w
+            dy[sx + 1] = (Fd[c] - F_damp) / cyl_f[c, CF_MASS]
+            dy[aux] = F_damp * w
+            dy[aux + 1] = 0.0
+            continue
+        # a single-acting cylinder's rod side breathes to the ambient
+        pB = p[nb] if nb >= 0 else p0
+        F_load = cyl_f[c, CF_FEXT] + spring_force(
+            y[sx], cyl_f[c, CF_K_SPRING], cyl_f[c, CF_F_SPRING], cyl_f[c, CF_K_LOAD],
+            cyl_f[c, CF_S_LOAD])
+        Fd[c] = driving_force(p[na], pB, p0, cyl_f[c, CF_ACAP], cyl_f[c, CF_AANN],
+                              cyl_f[c, CF_AROD], F_load)
         if mode[c] != 0:
             v = y[sx + 1]
-            F_fr = sliding_friction(v, float(mode[c]), cyl_f[c, CF_FC], cyl_f[c, CF_FV])
+            F_fr = stribeck_friction(v, float(mode[c]), cyl_f[c, CF_FC], cyl_f[c, CF_FS],
+                                     cyl_f[c, CF_VS], cyl_f[c, CF_FV])
             dy[sx] = v
             dy[sx + 1] = (Fd[c] - F_fr) / cyl_f[c, CF_MASS]
-            aux = cyl_i[c, CI_AUX]
             dy[aux] = F_fr * v
-            dy[aux + 1] = (cyl_f[c, CF_FEXT] + cyl_f[c, CF_P0] * cyl_f[c, CF_AROD]) * v
+            # work against the load, the springs and the atmosphere on the rod
+            # (and on the annulus of a single-acting cylinder)
+            F_atm = p0 * cyl_f[c, CF_AROD]
+            if nb < 0:
+                F_atm += p0 * cyl_f[c, CF_AANN]
+            dy[aux + 1] = (F_load + F_atm) * v
     # energy balance of every volume (needs dV/dt from the mechanics)
     for i in range(node_i.shape[0]):
         kind = node_i[i, NI_KIND]
@@ -295,6 +354,10 @@ def event_values(
     An event fires when one of them turns positive.
     """
     for c in range(cyl_i.shape[0]):
+        if cyl_i[c, CI_KIND] == POPPET:
+            g[2 * c] = -1.0
+            g[2 * c + 1] = -1.0
+            continue
         sx = cyl_i[c, CI_STATE]
         x = y[sx]
         L = cyl_f[c, CF_STROKE]
@@ -316,7 +379,12 @@ def event_values(
 
 @jitable
 def rest_mode(y: np.ndarray, c: int, cyl_i: np.ndarray, cyl_f: np.ndarray, Fd: np.ndarray) -> int:
-    """Mode a cylinder at rest takes: the break-away direction, or 0 if it sticks."""
+    """Mode a cylinder at rest takes: the break-away direction, or 0 if it sticks.
+
+    A poppet has no stick state: it always moves (mode 1).
+    """
+    if cyl_i[c, CI_KIND] == POPPET:
+        return 1
     stop = on_stop(y[cyl_i[c, CI_STATE]], cyl_f[c, CF_STROKE])
     return breakaway_direction(Fd[c], cyl_f[c, CF_FS], stop < 0, stop > 0)
 
@@ -415,7 +483,8 @@ def signals_pass(
         Q[r] = q
         F[r] = Fd
         for e in range(n_edges):
-            OPEN[r, e] = segment_opening(seg, e, t_out[r], seg_t, seg_open)
+            OPEN[r, e] = edge_opening(seg, e, t_out[r], y_out[r], edge_i, edge_f, cyl_i,
+                                      seg_t, seg_open)
         for c in range(n_cyl):
             A[r, c] = dy[cyl_i[c, CI_STATE] + 1]
     return P, TT, VV, Q, F, A, OPEN

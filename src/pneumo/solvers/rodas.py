@@ -20,8 +20,9 @@ import math
 import numpy as np
 
 from pneumo._jit import allocating, jitable
-from pneumo.circuit.network import CI_STATE
+from pneumo.circuit.network import CF_REVERSE, CI_STATE
 from pneumo.solvers.kernel import (
+    EV_STOP,
     EVL_CYL,
     EVL_KIND,
     EVL_LOST,
@@ -59,6 +60,9 @@ OK = 0
 MAX_STEPS = 1
 STEP_UNDERFLOW = 2
 CHATTERING = 3
+#: not a failure: a piston flagged CF_REVERSE reached an end stop; the caller switches
+#: its valve and integrates on from the returned state
+AT_END_STOP = 4
 
 # entries of the statistics array
 ST_ACCEPTED, ST_REJECTED, ST_RHS, ST_JACOBIANS = 0, 1, 2, 3
@@ -316,6 +320,7 @@ def integrate(
             t_out, y_out, mode_out, n_out = _record(t_out, y_out, mode_out, n_out, t_star,
                                                     ystar, mode)
             lost = apply_event(c, kind, ystar, mode, cyl_i, cyl_f, Fd)
+            hand_back = kind == EV_STOP and cyl_f[c, CF_REVERSE] > 0.0
             if n_ev >= events.shape[0]:
                 events = _grow_rows(events, 2 * events.shape[0])
             events[n_ev, EVL_T] = t_star
@@ -342,6 +347,11 @@ def integrate(
             stats[ST_RHS] += 1
             event_values(y, mode, cyl_i, cyl_f, Fd, g_old)
             h = min(max(max(h_star, h_next * 0.5), 1e-8), h_max)
+            if hand_back:
+                t_out, y_out, mode_out, n_out = _record(t_out, y_out, mode_out, n_out, t, y,
+                                                        mode)
+                status = AT_END_STOP
+                break
         else:
             t = t_new
             _copy(y, ynew)

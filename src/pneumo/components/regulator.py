@@ -1,0 +1,130 @@
+"""The pressure reducing valve (regulator) with its own dynamics, as the seed models it.
+
+A direct-acting, non-relieving regulator: a poppet opens the seat between the
+inlet and the working chamber; the set spring pushes it open, the working
+chamber's pressure on the diaphragm pushes it closed.  Its states are the gas
+in the working chamber (mass and energy, so its pressure and temperature) and
+the poppet's lift and velocity; the flow through the seat is the isentropic
+nozzle's, choked where the pressure ratio demands.  At zero flow the poppet
+closes with the outlet at the set pressure; under flow it must open, and the
+outlet droops by ``spring_rate * lift / A_diaphragm``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar, Literal
+
+from pydantic import model_validator
+
+from pneumo.circuit.builder import NetworkBuilder
+from pneumo.components.base import Component, PortKind, ScenarioContext, Schedule
+from pneumo.components.thermal import ThermalParams, thermal_of
+from pneumo.params.quantities import (
+    Fraction,
+    Length,
+    Mass,
+    Pressure,
+    Stiffness,
+    Viscous,
+    Volume,
+)
+from pneumo.physics.flow import LAW_NOZZLE
+
+
+class RegulatorParams(ThermalParams):
+    """Pressure reducing valve.
+
+    Defaults describe a 1/4" direct-acting regulator: 6 mm seat, 40 mm diaphragm,
+    20 N/mm springs (0.16 bar droop per mm of lift), a 30 g moving element and a
+    30 cm^3 working chamber; the damping makes the poppet settle without humming.
+    ``mode = "fixed"`` is the seed's ``p_set_fix`` switch: the outlet is an ideal
+    source at ``p_set`` and the dynamics are off.
+    """
+
+    type: Literal["regulator"]
+    p_set: Pressure
+    mode: Literal["dynamic", "fixed"] = "dynamic"
+    seat_diameter: Length = 6e-3
+    discharge_coefficient: Fraction = 0.8
+    lift_max: Length | None = None
+    diaphragm_diameter: Length = 40e-3
+    spring_rate: Stiffness = 20e3
+    moving_mass: Mass = 0.03
+    damping: Viscous = 60.0
+    chamber_volume: Volume = 30e-6
+    contact_stiffness: Stiffness = 1e7
+    contact_damping: Viscous = 500.0
+    p0: Pressure | None = None
+
+    @model_validator(mode="after")
+    def _seat_inside_diaphragm(self) -> RegulatorParams:
+        if self.seat_diameter >= self.diaphragm_diameter:
+            raise ValueError(
+                f"seat_diameter ({self.seat_diameter * 1e3:g} mm) must be smaller than "
+                f"diaphragm_diameter ({self.diaphragm_diameter * 1e3:g} mm)"
+            )
+        return self
+
+
+def full_lift(seat_diameter: float) -> float:
+    r"""Lift at which the curtain area :math:`\pi d y` equals the seat area :math:`\pi d^2/4`.
+
+    Parameters
+    ----------
+    seat_diameter : float
+        Seat bore [m]
+
+    Returns
+    -------
+    float
+        Lift [m]
+
+    Examples
+    --------
+    >>> full_lift(6e-3)
+    0.0015
+    """
+    return 0.25 * seat_diameter
+
+
+class Regulator(Component[RegulatorParams]):
+    """Pressure reducing valve: ``in`` from the supply, ``out`` its working chamber."""
+
+    type_name = "regulator"
+    params_model = RegulatorParams
+    ports: ClassVar[dict[str, PortKind]] = {"in": PortKind.GAS_PATH, "out": PortKind.GAS_VOLUME}
+    body: int = -1
+
+    def build_volumes(self, b: NetworkBuilder, ctx: ScenarioContext) -> dict[str, int]:
+        p = self.params
+        if p.mode == "fixed":
+            return {"out": b.add_reservoir(self.name, p.p_set, ctx.T_ambient)}
+        code, hA, T_wall = thermal_of(p, ctx, ctx.T_ambient)
+        p_start = p.p0 if p.p0 is not None else p.p_set
+        return {"out": b.add_volume(self.name, p.chamber_volume, p_start, ctx.T_ambient, code,
+                                    hA, T_wall)}
+
+    def build_paths(
+        self, b: NetworkBuilder, ctx: ScenarioContext, node_of: dict[str, int],
+        schedule: Schedule | None,
+    ) -> None:
+        p = self.params
+        if p.mode == "fixed":
+            return
+        diaphragm = 0.25 * math.pi * p.diaphragm_diameter**2
+        lift_open = full_lift(p.seat_diameter)
+        lift_max = p.lift_max if p.lift_max is not None else lift_open
+        # closed exactly at the set pressure: F_set = (p_set - p0) A_diaphragm
+        F_set = (p.p_set - ctx.p_ambient) * diaphragm
+        self.body = b.add_poppet(
+            f"{self.name}.poppet", node_of["out"], node_of["in"], p.moving_mass, p.damping,
+            diaphragm, F_set, p.spring_rate, lift_max, p.contact_stiffness, p.contact_damping,
+            ctx.p_ambient,
+        )
+        seat = 0.25 * math.pi * p.seat_diameter**2
+        b.add_restriction(
+            f"{self.name}.seat", node_of["in"], node_of["out"], LAW_NOZZLE, 0.0, 0.0, 0.5, 0.0,
+            p.discharge_coefficient * seat, ctx.b_laminar, [], driver=self.body,
+            full_lift=lift_open,
+        )
