@@ -118,7 +118,7 @@ def test_import_is_light() -> None:
 
 def test_presets_callable_after_load() -> None:
     pneumo.load("S1")
-    assert list(pneumo.presets()) == [f"S{i}" for i in range(1, 10)]
+    assert list(pneumo.presets()) == [f"S{i}" for i in range(1, 10)] + ["paper"]
 
 
 def test_friction_and_end_stop_reaction_are_told_apart() -> None:

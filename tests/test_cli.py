@@ -17,7 +17,7 @@ from pneumo import cli
 from pneumo.io import output
 
 SRC = Path(__file__).resolve().parents[1] / "src"
-PRESETS = [f"S{i}" for i in range(1, 10)]
+PRESETS = [f"S{i}" for i in range(1, 10)] + ["paper"]
 METRIC_KEYS = ("t_move", "t_stroke_end", "v_max", "x_final", "pA_final", "pB_final",
                "TA_final", "TB_final", "p_tank_final", "T_tank_final")
 SUMMARY_KEYS = ("t_move", "t_stroke_end", "v_max", "x_final", "pA_final", "pB_final")

@@ -46,4 +46,9 @@ def test_reference_examples_match_the_presets_one_to_one() -> None:
     names = sorted((p.stem for p in (EXAMPLES_DIR / "reference").glob("S*.toml")),
                    key=lambda n: int(n[1:]))
     assert names == REFERENCE
-    assert sorted(pneumo.simulation.presets(), key=lambda n: int(n[1:])) == REFERENCE
+    assert [n for n in pneumo.simulation.presets() if n.startswith("S")] == REFERENCE
+
+
+def test_paper_example_is_the_preset() -> None:
+    example = EXAMPLES_DIR / "seed" / "paper.toml"
+    assert example.read_bytes() == preset_path("paper").read_bytes()

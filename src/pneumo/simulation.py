@@ -19,39 +19,14 @@ from typing import Any
 import numpy as np
 
 from pneumo.circuit.assembly import assemble
-from pneumo.circuit.network import (
-    CF_MASS,
-    CF_STROKE,
-    CHAMBER,
-    CI_AUX,
-    CI_STATE,
-    NF_SIDE,
-    NI_AUX,
-    NI_CYL,
-    NI_KIND,
-    NI_STATE,
-    RESERVOIR,
-    Network,
-)
-from pneumo.components.sources import Source, Tank
+from pneumo.circuit.network import Network
 from pneumo.errors import InputError
 from pneumo.io.scenario import Scenario, load_scenario
 from pneumo.params.quantities import RTOL_RANGE
-from pneumo.results.result import Event, Result, Signal
-from pneumo.solvers.base import RawSolution, Solver
-from pneumo.solvers.kernel import (
-    EV_PRIMARY,
-    EV_STOP,
-    EVL_CYL,
-    EVL_KIND,
-    EVL_LOST,
-    EVL_NEW,
-    EVL_OLD,
-    EVL_T,
-    friction_and_stop,
-)
-
-_EVENT_KINDS = {EV_PRIMARY: "motion", EV_STOP: "end_stop"}
+from pneumo.recording import record
+from pneumo.results.result import Result
+from pneumo.reversal import joined, run_with_reversals
+from pneumo.solvers.base import Solver
 
 
 def _preset_folder() -> Traversable:
@@ -138,80 +113,9 @@ class Simulation:
         max_step = settings.max_step or settings.t_end / 100.0
         started = time.perf_counter()
         chosen = get_solver(solver_name)
-        raw = chosen.solve(self.network, rtol, max_step, settings.max_steps)
+        pieces, schedules = run_with_reversals(self.scenario, self.network, chosen, rtol,
+                                               max_step, settings.max_steps)
         elapsed = time.perf_counter() - started
-        return _result(self, raw, chosen, elapsed)
-
-
-def _result(sim: Simulation, raw: RawSolution, solver: Solver, elapsed: float) -> Result:
-    net = sim.network
-    P, T, V, Q, F, A, OPEN = solver.signals(net, raw)
-    sig: dict[str, Signal] = {}
-
-    def add(name: str, unit: str, values: np.ndarray, text: str) -> None:
-        sig[name] = Signal(name, unit, np.ascontiguousarray(values), text)
-
-    roles: dict[str, str] = {}
-    for c, cname in enumerate(net.cyl_names):
-        sx = int(net.cyl_i[c, CI_STATE])
-        add(f"{cname}.x", "m", raw.y[:, sx], "piston position (0 = retracted)")
-        add(f"{cname}.v", "m/s", raw.y[:, sx + 1], "piston velocity")
-        add(f"{cname}.a", "m/s^2", A[:, c], "piston acceleration")
-        add(f"{cname}.F_drive", "N", F[:, c], "pressure and load force except friction")
-        F_fr, F_stop = friction_and_stop(raw.y[:, sx], raw.mode[:, c], F[:, c], A[:, c],
-                                         float(net.cyl_f[c, CF_MASS]),
-                                         float(net.cyl_f[c, CF_STROKE]))
-        add(f"{cname}.F_friction", "N", F_fr, "friction force, positive against extension")
-        add(f"{cname}.F_stop", "N", F_stop, "end-stop reaction, positive against extension")
-        add(f"{cname}.mode", "-", raw.mode[:, c].astype(float),
-            "0 at rest, +1 extending, -1 retracting")
-        aux = int(net.cyl_i[c, CI_AUX])
-        add(f"{cname}.W_friction", "J", raw.y[:, aux], "work dissipated by friction")
-        add(f"{cname}.W_load", "J", raw.y[:, aux + 1],
-            "work against the external force and the atmosphere on the rod")
-        if c == 0:
-            roles.update(actuator=cname, x=f"{cname}.x", v=f"{cname}.v", a=f"{cname}.a",
-                         mode=f"{cname}.mode")
-    components = sim.scenario.components
-    tank_names = [n for n, comp in components.items() if isinstance(comp, Tank)]
-    source_names = {n for n, comp in components.items() if isinstance(comp, Source)}
-    air = np.zeros(raw.t.size)
-    has_source = False
-    for i, nname in enumerate(net.node_names):
-        kind = int(net.node_i[i, NI_KIND])
-        aux = int(net.node_i[i, NI_AUX])
-        if kind == RESERVOIR:
-            add(f"{nname}.m_delivered", "kg", raw.y[:, aux], "air mass delivered into the circuit")
-            add(f"{nname}.H_delivered", "J", raw.y[:, aux + 1], "enthalpy delivered")
-            if nname in source_names:
-                air += raw.y[:, aux]
-                has_source = True
-            continue
-        s = int(net.node_i[i, NI_STATE])
-        add(f"{nname}.p", "Pa", P[:, i], "absolute pressure")
-        add(f"{nname}.T", "K", T[:, i], "gas temperature")
-        add(f"{nname}.m", "kg", raw.y[:, s], "gas mass")
-        add(f"{nname}.V", "m^3", V[:, i], "volume")
-        add(f"{nname}.U", "J", raw.y[:, s + 1], "internal energy")
-        add(f"{nname}.Q_in", "J", raw.y[:, aux], "heat received from the wall")
-        add(f"{nname}.W_out", "J", raw.y[:, aux + 1], "work done by the gas (p dV)")
-        if kind == CHAMBER and int(net.node_i[i, NI_CYL]) == 0:
-            side = "A" if net.node_f[i, NF_SIDE] > 0 else "B"
-            roles[f"p{side}"] = f"{nname}.p"
-            roles[f"T{side}"] = f"{nname}.T"
-        if tank_names and nname == tank_names[0]:
-            roles.update(p_tank=f"{nname}.p", T_tank=f"{nname}.T")
-    for e, ename in enumerate(net.edge_names):
-        add(f"{ename}.qm", "kg/s", Q[:, e], "mass flow from its first to its second port")
-        add(f"{ename}.opening", "-", OPEN[:, e], "opening, 0 closed to 1 open")
-    if has_source:
-        add("air.consumed", "kg", air, "air delivered by the sources")
-        roles["air_kg"] = "air.consumed"
-    events = [
-        Event(float(r[EVL_T]), net.cyl_names[int(r[EVL_CYL])], _EVENT_KINDS[int(r[EVL_KIND])],
-              int(r[EVL_OLD]), int(r[EVL_NEW]), float(r[EVL_LOST]))
-        for r in raw.events
-    ]
-    info = {"scenario": sim.name, "solver": solver.name, "elapsed_s": elapsed, **raw.stats}
-    return Result(t=np.ascontiguousarray(raw.t), signals=sig, events=events, roles=roles,
-                  info=info)
+        raw, signals = joined(pieces, [chosen.signals(net, piece) for net, piece in pieces])
+        return record(self.scenario, self.network, raw, signals, schedules, chosen.name,
+                      elapsed)

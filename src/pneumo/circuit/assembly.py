@@ -23,7 +23,7 @@ from pneumo.circuit import network as nw
 from pneumo.circuit.network import Network
 from pneumo.components import Component, PortKind
 from pneumo.components.actuators import Cylinder, Load
-from pneumo.components.base import ScenarioContext
+from pneumo.components.base import ScenarioContext, Schedule, Switch
 from pneumo.errors import CircuitError, InputError
 from pneumo.io.scenario import Scenario
 
@@ -142,6 +142,7 @@ def assemble(scenario: Scenario) -> Network:
                 raise CircuitError(key, schedule.reverse.cylinder,
                                    "the name of a cylinder: " + ", ".join(cylinders), where(key))
             b.reverse_at_ends(target.index)
+            _check_reverse_positions(comps[name], name, schedule, where)
     return b.build(scenario.simulation.t_end)
 
 
@@ -165,3 +166,17 @@ def _join_volumes(b: NetworkBuilder, nodes: list[int], key: str, text: list[str]
         if node != keep:
             b.merge(keep, node)
     return keep
+
+
+def _check_reverse_positions(valve: Any, name: str, schedule: Schedule, where: Any) -> None:
+    """Both positions of a reversal must be positions of the valve."""
+    rev = schedule.reverse
+    assert rev is not None
+    for key, position in (("at_extended", rev.at_extended), ("at_retracted", rev.at_retracted)):
+        trial = schedule.model_copy(update={"switch": [Switch(t=0.0, position=position)],
+                                            "reverse": None})
+        try:
+            valve.openings(trial)
+        except InputError as exc:
+            full = f"schedule.{name}.reverse.{key}"
+            raise InputError(full, position, exc.allowed, where(full)) from None

@@ -157,6 +157,14 @@ class Network:
     cyl_names: tuple[str, ...] = field(default=())
     state_names: tuple[str, ...] = field(default=())
     t_end: float = 1.0
+    #: hybrid mode of every moving body at ``seg_t[0]`` (None: all at rest)
+    mode0: np.ndarray | None = None
+
+    def initial_mode(self) -> np.ndarray:
+        """Hybrid modes at the start (0 at rest), as the solvers take them."""
+        if self.mode0 is not None:
+            return self.mode0.astype(np.int64).copy()
+        return np.zeros(self.cyl_i.shape[0], dtype=np.int64)
 
     @property
     def n_state(self) -> int:

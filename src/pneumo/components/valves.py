@@ -4,16 +4,22 @@ A valve is described by its paths (pairs of ports) and, for each named
 position, the set of open paths.  A switch moves every path's opening
 linearly from its old to its new value over the switching time (instant when
 zero), the usual actuator model of Simscape's "Multiposition Valve Actuator".
+
+A *monostable* valve (solenoid against a spring) has a rest position it takes
+when the solenoid is off; its schedule may say ``on`` and ``off`` besides the
+position names, and a switch into the rest position (the spring return) may
+take its own ``switching_time_off``.  The concrete valves are in
+:mod:`pneumo.components.valve_types`.
 """
 
 from __future__ import annotations
 
-from typing import ClassVar, Literal
+from typing import TYPE_CHECKING, Any, ClassVar, Literal, TypeVar
 
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from pneumo.circuit.builder import Breakpoints, NetworkBuilder, opening_at
-from pneumo.components.base import Component, Params, PortKind, ScenarioContext, Schedule
+from pneumo.components.base import Component, Params, ScenarioContext, Schedule
 from pneumo.errors import InputError
 from pneumo.params.quantities import (
     Area,
@@ -26,7 +32,27 @@ from pneumo.params.quantities import (
 )
 from pneumo.physics.flow import LAW_ISO6358, LAW_NOZZLE, LAW_SEED
 
+if TYPE_CHECKING:
+    from pneumo.components.valve_types import VALVES as VALVES
+    from pneumo.components.valve_types import Valve52 as Valve52
+    from pneumo.components.valve_types import Valve53Closed as Valve53Closed
+
 _LAWS = {"iso6358": LAW_ISO6358, "nozzle": LAW_NOZZLE, "seed": LAW_SEED}
+
+
+def _catalogue() -> dict[str, type[Valve[Any]]]:
+    from pneumo.components.valve_types import VALVES
+
+    return VALVES
+
+
+def __getattr__(name: str) -> Any:
+    # the concrete valves and their registry, once defined here, live in valve_types
+    if name in ("VALVES", "Valve52", "Valve53Closed"):
+        from pneumo.components import valve_types
+
+        return getattr(valve_types, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 class FlowPathParams(Params):
@@ -64,16 +90,27 @@ def _check_complete(flow: FlowPathParams, where: str) -> None:
 
 
 class ValveParams(Params):
-    """A directional valve: flow of each path, switching time, and per-path overrides."""
+    """A directional valve: flow of each path, switching time [s], and per-path overrides."""
 
-    type: Literal["valve_5_2", "valve_5_3_closed"]
+    type: str
     switching_time: TimeOrZero = 0.0
     flow: FlowPathParams
     paths: dict[str, FlowPathParams] = Field(default_factory=dict)
 
+    @field_validator("type")
+    @classmethod
+    def _known_type(cls, value: str) -> str:
+        valves = _catalogue()
+        if value not in valves:
+            raise ValueError(f"a valve type: {', '.join(valves)}")
+        if valves[value].params_model is not cls:
+            raise ValueError(f"a {value} is validated by "
+                             f"{valves[value].params_model.__name__}, not {cls.__name__}")
+        return value
+
     @model_validator(mode="after")
     def _paths_known_and_complete(self) -> ValveParams:
-        valve = VALVES[self.type]
+        valve = _catalogue()[self.type]
         for name in self.paths:
             if name not in valve.paths:
                 raise ValueError(
@@ -85,12 +122,83 @@ class ValveParams(Params):
         return self
 
 
-class Valve(Component[ValveParams]):
+class TwoPositionParams(ValveParams):
+    """A 4/2 or 5/2 valve: ``actuation`` bistable (default) or monostable.
+
+    A monostable valve springs back to ``rest`` (default ``retract``) when its
+    solenoid is off; a switch into ``rest`` takes ``switching_time_off`` [s]
+    (default ``switching_time``).
+    """
+
+    actuation: Literal["bistable", "monostable"] = "bistable"
+    rest: str | None = None
+    switching_time_off: TimeOrZero | None = None
+
+    @model_validator(mode="after")
+    def _rest_of_a_monostable(self) -> TwoPositionParams:
+        if self.actuation == "bistable":
+            given = [k for k in ("rest", "switching_time_off") if k in self.model_fields_set]
+            if given:
+                raise ValueError(f"'{given[0]}' needs actuation = \"monostable\" (a bistable "
+                                 "valve has no spring)")
+        positions = _catalogue()[self.type].positions
+        if self.rest is not None and self.rest not in positions:
+            raise ValueError(f"rest = {self.rest!r}: a position of a {self.type}: "
+                             + ", ".join(positions))
+        return self
+
+
+class Valve32Params(ValveParams):
+    """A 3/2 valve, always monostable: ``normally`` closed (default) or open at rest.
+
+    A switch into the rest position takes ``switching_time_off`` [s] (default
+    ``switching_time``).
+    """
+
+    actuation: Literal["monostable"] = "monostable"
+    normally: Literal["closed", "open"] = "closed"
+    switching_time_off: TimeOrZero | None = None
+
+
+VP = TypeVar("VP", bound=ValveParams)
+
+
+class Valve(Component[VP]):
     """Base of the directional valves; subclasses list their paths and positions."""
 
-    params_model = ValveParams
+    params_model: ClassVar[type[Params]] = ValveParams
     paths: ClassVar[dict[str, tuple[str, str]]]
     positions: ClassVar[dict[str, frozenset[str]]]
+
+    def rest(self) -> str | None:
+        """The rest (spring) position of a monostable valve; None when it has none."""
+        return None
+
+    def switching_time_to(self, position: str) -> float:
+        """Duration [s] of the opening ramps of a switch into ``position``."""
+        return self.params.switching_time
+
+    def schedule_names(self) -> dict[str, str]:
+        """Every name a schedule may use, with the position it stands for.
+
+        A monostable valve adds ``on`` (solenoid energised) and ``off`` (rest).
+        """
+        names = {pos: pos for pos in self.positions}
+        rest = self.rest()
+        if rest is not None:
+            names["on"] = next(pos for pos in self.positions if pos != rest)
+            names["off"] = rest
+        return names
+
+    def _allowed(self, given: str | None = None) -> str:
+        names = self.schedule_names()
+        if self.rest() is None:
+            text = f"a position of a {self.params.type}: {', '.join(names)}"
+            if given in ("on", "off") and isinstance(self.params, TwoPositionParams):
+                text += ' (on and off need actuation = "monostable")'
+            return text
+        listed = [n if n == pos else f"{n} (= {pos})" for n, pos in names.items()]
+        return f"a position of a monostable {self.params.type}: {', '.join(listed)}"
 
     def path_flow(self, path: str) -> FlowPathParams:
         """Flow parameters of one path, the valve's ``flow`` with the path's overrides."""
@@ -99,33 +207,32 @@ class Valve(Component[ValveParams]):
 
     def openings(self, schedule: Schedule | None, source: str = "") -> dict[str, Breakpoints]:
         """Opening breakpoints of every path from the valve's schedule."""
-        p = self.params
         if schedule is None:
             raise InputError(f"schedule.{self.name}", None,
                              f"valve '{self.name}' needs a schedule (initial position and "
-                             f"switches); positions: {', '.join(self.positions)}", source)
+                             f"switches); positions: {', '.join(self.schedule_names())}",
+                             source)
+        names = self.schedule_names()
         for key, pos in [("initial", schedule.initial)] + [
             (f"switch[{i}].position", s.position) for i, s in enumerate(schedule.switch)
         ]:
-            if pos not in self.positions:
-                raise InputError(f"schedule.{self.name}.{key}", pos,
-                                 f"a position of a {p.type}: {', '.join(self.positions)}",
-                                 source)
+            if pos not in names:
+                raise InputError(f"schedule.{self.name}.{key}", pos, self._allowed(pos), source)
         times = [s.t for s in schedule.switch]
         if times != sorted(times):
             raise InputError(f"schedule.{self.name}.switch", times,
                              "switch times in increasing order", source)
-        tau = p.switching_time
         result: dict[str, Breakpoints] = {}
         for path in self.paths:
             def is_open(pos: str, path: str = path) -> float:
                 return 1.0 if path in self.positions[pos] else 0.0
 
-            bp: Breakpoints = [(0.0, is_open(schedule.initial))]
+            bp: Breakpoints = [(0.0, is_open(names[schedule.initial]))]
             for sw in schedule.switch:
+                target = names[sw.position]
                 current = opening_at(bp, sw.t, left=False)
                 bp = [pt for pt in bp if pt[0] < sw.t] + [(sw.t, current)]
-                bp.append((sw.t + tau, is_open(sw.position)))
+                bp.append((sw.t + self.switching_time_to(target), is_open(target)))
             result[path] = bp
         return result
 
@@ -144,38 +251,28 @@ class Valve(Component[ValveParams]):
             )
 
 
-_FIVE_PORTS: dict[str, PortKind] = {
-    "P": PortKind.GAS_PATH,
-    "A": PortKind.GAS_PATH,
-    "B": PortKind.GAS_PATH,
-    "RA": PortKind.GAS_PATH,
-    "RB": PortKind.GAS_PATH,
-}
-_FIVE_PATHS = {"P_A": ("P", "A"), "B_RB": ("B", "RB"), "P_B": ("P", "B"), "A_RA": ("A", "RA")}
-_EXTEND = frozenset({"P_A", "B_RB"})
-_RETRACT = frozenset({"P_B", "A_RA"})
+SP = TypeVar("SP", TwoPositionParams, Valve32Params)
 
 
-class Valve52(Valve):
-    """5/2 valve: ``extend`` connects P to A and B to RB; ``retract`` P to B and A to RA."""
+class SpringValve(Valve[SP]):
+    """A valve that may have a spring: a switch into its rest position takes
+    ``switching_time_off`` [s] when that is given."""
 
-    type_name = "valve_5_2"
-    ports = _FIVE_PORTS
-    paths = _FIVE_PATHS
-    positions: ClassVar[dict[str, frozenset[str]]] = {"extend": _EXTEND, "retract": _RETRACT}
-
-
-class Valve53Closed(Valve):
-    """5/3 closed-centre valve: as the 5/2 plus ``centre`` with all ports blocked."""
-
-    type_name = "valve_5_3_closed"
-    ports = _FIVE_PORTS
-    paths = _FIVE_PATHS
-    positions: ClassVar[dict[str, frozenset[str]]] = {
-        "extend": _EXTEND,
-        "centre": frozenset(),
-        "retract": _RETRACT,
-    }
+    def switching_time_to(self, position: str) -> float:
+        p = self.params
+        if position == self.rest() and p.switching_time_off is not None:
+            return p.switching_time_off
+        return p.switching_time
 
 
-VALVES: dict[str, type[Valve]] = {v.type_name: v for v in (Valve52, Valve53Closed)}
+class TwoPositionValve(SpringValve[TwoPositionParams]):
+    """A 4/2 or 5/2 valve, bistable or monostable (spring return to ``rest``)."""
+
+    params_model = TwoPositionParams
+
+    def rest(self) -> str | None:
+        p = self.params
+        if p.actuation == "bistable":
+            return None
+        return p.rest or "retract"
+

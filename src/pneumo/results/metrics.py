@@ -21,6 +21,16 @@ METRIC_KEYS = (
     "T_tank_final",
     "air_kg",
     "air_nl",
+    "t_extend",
+    "t_retract",
+    "strokes",
+    "cycles",
+    "air_nl_per_cycle",
+    "v_impact_extended",
+    "v_impact_retracted",
+    "pA_max",
+    "pB_max",
+    "p_regulator_min",
 )
 
 
@@ -95,4 +105,48 @@ def compute_metrics(result: Result) -> dict[str, float | None]:
     if air is not None:
         out["air_kg"] = float(air[-1])
         out["air_nl"] = float(air[-1]) / RHO_ANR * 1e3
+    for key, role in (("pA_max", "pA"), ("pB_max", "pB")):
+        values = result.role(role)
+        if values is not None:
+            out[key] = float(np.max(values))
+    p_reg = result.role("p_regulator")
+    if p_reg is not None:
+        out["p_regulator_min"] = float(np.min(p_reg))
+    if actuator is not None and v is not None:
+        out.update(stroke_figures(result, actuator, v))
+        if out["cycles"] and out["air_nl"] is not None:
+            out["air_nl_per_cycle"] = out["air_nl"] / out["cycles"]
+    return out
+
+
+def stroke_figures(result: Result, actuator: str, v: np.ndarray) -> dict[str, float | None]:
+    """Stroke times, impact speeds and the number of strokes and cycles.
+
+    A stroke ends when the piston reaches an end stop; its time runs from the
+    last valve command before the piston left rest to that arrival.  The impact
+    speed is the speed recorded just before the end-stop event.  A cycle is an
+    extension and a retraction.
+    """
+    out: dict[str, float | None] = {}
+    arrivals = {1: [], -1: []}  # type: dict[int, list[tuple[float, float]]]
+    departure = float(result.t[0])
+    commands = [c.t for c in result.commands]
+    for ev in result.events:
+        if ev.actuator != actuator:
+            continue
+        if ev.mode_before == 0 and ev.mode_after != 0:
+            departure = ev.t
+        if ev.kind == "end_stop" and ev.mode_before != 0:
+            started = max([t for t in commands if t <= departure], default=float(result.t[0]))
+            row = int(np.searchsorted(result.t, ev.t))
+            arrivals[ev.mode_before].append((ev.t - started, abs(float(v[row]))))
+            if ev.mode_after != 0:
+                departure = ev.t
+    for direction, name in ((1, "extend"), (-1, "retract")):
+        hits = arrivals[direction]
+        out[f"t_{name}"] = hits[0][0] if hits else None
+        end = "extended" if direction > 0 else "retracted"
+        out[f"v_impact_{end}"] = max(speed for _, speed in hits) if hits else None
+    out["strokes"] = float(len(arrivals[1]) + len(arrivals[-1]))
+    out["cycles"] = float(min(len(arrivals[1]), len(arrivals[-1])))
     return out

@@ -40,6 +40,15 @@ class Event:
     energy_lost: float
 
 
+@dataclass(frozen=True)
+class Command:
+    """A valve command: at ``t`` [s] ``valve`` was told to go to ``position``."""
+
+    t: float
+    valve: str
+    position: str
+
+
 @dataclass
 class Result:
     """Signals over time from one run.
@@ -56,6 +65,8 @@ class Result:
         Which signal plays which role for the metrics (``x``, ``v``, ``pA``, ...).
     info : dict
         Scenario name, solver, integration statistics.
+    commands : list of Command
+        Every valve command in time order (the initial positions at the start).
     """
 
     t: np.ndarray
@@ -63,6 +74,7 @@ class Result:
     events: list[Event] = field(default_factory=list)
     roles: dict[str, str] = field(default_factory=dict)
     info: dict[str, Any] = field(default_factory=dict)
+    commands: list[Command] = field(default_factory=list)
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name == "t":

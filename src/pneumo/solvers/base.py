@@ -26,6 +26,9 @@ class RawSolution:
         One row per event: time, cylinder, kind, old mode, new mode, kinetic energy lost.
     stats : dict
         Counters of the integration (steps, rejections, function evaluations).
+    at_end_stop : bool
+        The run stopped early, just after a piston flagged for reversal reached an
+        end stop; the last record is the state after that event.
     """
 
     t: np.ndarray
@@ -33,10 +36,12 @@ class RawSolution:
     mode: np.ndarray
     events: np.ndarray
     stats: dict[str, int] = field(default_factory=dict)
+    at_end_stop: bool = False
 
 
 class Solver(Protocol):
-    """Integrates a network from its initial state to ``net.t_end``."""
+    """Integrates a network from its initial state (``seg_t[0]``, ``y0``, ``mode0``) to
+    ``net.t_end``, or until a piston flagged for reversal reaches an end stop."""
 
     name: str
 

@@ -152,12 +152,11 @@ class FastSolver:
         """Integrate ``net`` from its initial state to ``net.t_end``."""
         integrate = compiled("integrate")
         atol = rtol * net.scale
-        mode0 = np.zeros(net.cyl_i.shape[0], dtype=np.int64)
         status, t_reached, t, y, mode, events, stats = integrate(
-            net.y0, mode0, net.t_end, rtol, atol, max_step, max_steps, net.n_dyn,
+            net.y0, net.initial_mode(), net.t_end, rtol, atol, max_step, max_steps, net.n_dyn,
             *net.kernel_args(),
         )
-        if status != rodas.OK:
+        if status not in (rodas.OK, rodas.AT_END_STOP):
             raise SolverError(_REASONS.get(status, f"status {status}"), t_reached,
                               failure_state(net, y[-1]))
         return RawSolution(
@@ -166,6 +165,7 @@ class FastSolver:
                    "rejected": int(stats[rodas.ST_REJECTED]),
                    "rhs_evaluations": int(stats[rodas.ST_RHS]),
                    "jacobians": int(stats[rodas.ST_JACOBIANS])},
+            at_end_stop=status == rodas.AT_END_STOP,
         )
 
     def signals(self, net: Network, raw: RawSolution) -> tuple[np.ndarray, ...]:

@@ -11,7 +11,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from pneumo.circuit.network import CI_STATE, Network
+from pneumo.circuit.network import CF_REVERSE, CI_STATE, Network
 from pneumo.errors import SolverError
 from pneumo.solvers import kernel
 from pneumo.solvers.base import RawSolution, failure_state
@@ -39,17 +39,19 @@ class ReferenceSolver:
         dy = np.empty(net.n_state)
         g = np.empty(2 * n_cyl)
         atol = rtol * net.scale
-        mode = np.zeros(n_cyl, dtype=np.int64)
+        mode = net.initial_mode()
         y = net.y0.copy()
-        t = 0.0
+        t = float(net.seg_t[0])
         seg = 0
         kernel.evaluate(seg, t, y, mode, *args, dy, p, T, V, q, Fd)
         for c in range(n_cyl):
-            mode[c] = kernel.rest_mode(y, c, net.cyl_i, net.cyl_f, Fd)
+            if mode[c] == 0:
+                mode[c] = kernel.rest_mode(y, c, net.cyl_i, net.cyl_f, Fd)
         ts, ys, ms, events = [t], [y.copy()], [mode.copy()], []
         rhs_calls = 0
         same_time = 0
-        while t < net.t_end:
+        at_end_stop = False
+        while t < net.t_end and not at_end_stop:
             seg = kernel.segment_of(t, net.seg_t, seg)
             t_stop = min(float(net.seg_t[seg + 1]), net.t_end)
             frozen_mode = mode.copy()
@@ -105,6 +107,7 @@ class ReferenceSolver:
                     raise SolverError(f"more than {MAX_EVENTS_AT_ONE_TIME} stick/slip events "
                                       "at one instant (chattering friction)", t_ev,
                                       failure_state(net, y_ev))
+                at_end_stop = kind == kernel.EV_STOP and net.cyl_f[c, CF_REVERSE] > 0.0
                 t, y = t_ev, y_ev
                 ts.append(t)
                 ys.append(y.copy())
@@ -115,7 +118,7 @@ class ReferenceSolver:
         return RawSolution(
             t=np.array(ts), y=np.array(ys), mode=np.array(ms, dtype=np.int64),
             events=np.array(events, dtype=float).reshape(-1, 6),
-            stats={"rhs_evaluations": rhs_calls},
+            stats={"rhs_evaluations": rhs_calls}, at_end_stop=at_end_stop,
         )
 
     def signals(self, net: Network, raw: RawSolution) -> tuple[np.ndarray, ...]:
