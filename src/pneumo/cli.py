@@ -54,13 +54,24 @@ def _parser() -> argparse.ArgumentParser:
                      help="write the figures of merit as JSON (SI units; '-' for stdout)")
     run.add_argument("--csv", metavar="PATH", help="write every signal over time as CSV")
     run.add_argument("--plot", metavar="PATH",
-                     help="plot chamber pressures [bar abs] and position [mm] (.png/.pdf/.svg)")
+                     help="plot chamber pressures [bar abs] and position [mm] to a .png/.pdf/"
+                     ".svg file; or, given a folder, write the seed's figures there as PNG "
+                     "(pressures and position, regulator, piston force, flows)")
     run.add_argument("--solver", choices=("fast", "reference"),
                      help="override the scenario's solver (default: fast)")
     run.add_argument("-q", "--quiet", action="store_true", help="print no summary")
 
     sub.add_parser("presets", help="list the built-in scenarios",
                    description="List the built-in scenarios that 'pneumo run NAME' runs.")
+
+    sig = sub.add_parser(
+        "signals", help="list the signals a scenario records, with units",
+        description="Run a scenario and list every signal it records: name, unit and "
+        "meaning (the columns of 'pneumo run --csv').")
+    sig.add_argument("scenario", metavar="FILE",
+                     help="scenario file, or the name of a built-in scenario (e.g. paper)")
+    sig.add_argument("--set", dest="overrides", metavar="KEY=VALUE", action="append",
+                     default=[], help="override a parameter, as for 'pneumo run'")
     return parser
 
 
@@ -115,16 +126,45 @@ def summary(sim_name: str, description: str, metrics: dict[str, float | None],
     if m.get("air_kg") is not None:
         rows.append(("air consumed", "air_nl", _fmt(m["air_nl"], 1.0, "NL") + " ("
                      + _fmt(m["air_kg"], 1e3, "g") + ")"))
+    if m.get("x_final") is not None:
+        rows += [
+            ("extension stroke time", "t_extend", _fmt(m.get("t_extend"), 1e3, "ms")),
+            ("retraction stroke time", "t_retract", _fmt(m.get("t_retract"), 1e3, "ms")),
+            ("impact speed, extended", "v_impact_extended",
+             _fmt(m.get("v_impact_extended"), 1.0, "m/s")),
+            ("impact speed, retracted", "v_impact_retracted",
+             _fmt(m.get("v_impact_retracted"), 1.0, "m/s")),
+            ("peak pressure A / B", "pA_max", _fmt(m.get("pA_max"), 1e-5, "bar abs") + " / "
+             + _fmt(m.get("pB_max"), 1e-5, "bar abs")),
+        ]
+        if m.get("cycles"):
+            rows.append(("cycles, air per cycle", "air_nl_per_cycle",
+                         f"{m['cycles']:g}, " + _fmt(m.get("air_nl_per_cycle"), 1.0, "NL")))
+    if m.get("p_regulator_min") is not None:
+        rows.append(("lowest regulator outlet", "p_regulator_min",
+                     _fmt(m["p_regulator_min"], 1e-5, "bar abs")))
     if not rows:
         return "\n".join(lines)
     width = max(len(r[0]) for r in rows)
-    lines += [f"  {label:<{width}}  {key:<13} {text}" for label, key, text in rows]
+    key_width = max(len(r[1]) for r in rows)
+    lines += [f"  {label:<{width}}  {key:<{key_width}}  {text}" for label, key, text in rows]
     return "\n".join(lines)
+
+
+def _is_folder(path: str) -> bool:
+    p = Path(path)
+    return p.is_dir() or path.endswith(("/", os.sep)) or not p.suffix
 
 
 def _run(args: argparse.Namespace) -> int:
     _check_output("--csv", args.csv)
-    _check_output("--plot", args.plot, _PLOT_FORMATS)
+    if args.plot and _is_folder(args.plot):
+        _check_output("--plot", str(Path(args.plot)))
+        if Path(args.plot).exists() and not Path(args.plot).is_dir():
+            raise InputError("--plot", args.plot, "a folder, or a file ending in .png, .pdf "
+                             "or .svg")
+    else:
+        _check_output("--plot", args.plot, _PLOT_FORMATS)
     _check_output("--metrics-json", args.metrics_json)
 
     from pneumo.io import output
@@ -137,10 +177,28 @@ def _run(args: argparse.Namespace) -> int:
         print(summary(sim.name, sim.scenario.info.description, metrics, result.info))
     if args.csv:
         output.write_csv(result, args.csv)
-    if args.plot:
+    if args.plot and _is_folder(args.plot):
+        for path in output.write_figures(result, args.plot):
+            if not args.quiet and args.metrics_json != "-":
+                print(f"  wrote {path}")
+    elif args.plot:
         output.write_plot(result, args.plot)
     if args.metrics_json:
         output.write_metrics(metrics, args.metrics_json)
+    return 0
+
+
+def _signals(args: argparse.Namespace) -> int:
+    from pneumo.simulation import load
+
+    result = load(args.scenario, args.overrides).run()
+    rows = [("t", "s", "time")] + [(s.name, s.unit, s.description)
+                                   for s in result.signals.values()]
+    w_name = max(len(r[0]) for r in rows)
+    w_unit = max(len(r[1]) for r in rows)
+    print(f"{len(rows) - 1} signals of {result.info.get('scenario', args.scenario)}")
+    for name, unit, text in rows:
+        print(f"{name:<{w_name}}  {unit:<{w_unit}}  {text}")
     return 0
 
 
@@ -163,6 +221,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _run(args)
         if args.command == "presets":
             return _presets()
+        if args.command == "signals":
+            return _signals(args)
         parser.print_help()
         return EXIT_INPUT
     except InputError as exc:
@@ -174,6 +234,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("pneumo: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # the reader (head, less) went away: stop quietly, as Unix tools do
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -76,6 +76,7 @@ def record(scenario: Scenario, net: Network, raw: RawSolution,
     for c in range(net.cyl_i.shape[0]):
         if net.cyl_i[c, nw.CI_KIND] == nw.POPPET:
             _poppet_signals(out, net, raw, F, A, c)
+            roles.setdefault("lift", f"{net.cyl_names[c]}.lift")
         else:
             _piston_signals(out, net, raw, P, F, A, c)
     if pistons:
@@ -95,6 +96,10 @@ def record(scenario: Scenario, net: Network, raw: RawSolution,
         kind = int(net.node_i[i, nw.NI_KIND])
         aux = int(net.node_i[i, nw.NI_AUX])
         if kind == nw.RESERVOIR:
+            add(f"{name}.p", "Pa", P[:, i], "absolute pressure (held fixed)")
+            add(f"{name}.T", "K", T[:, i], "gas temperature (held fixed)")
+            if regulators and name == regulators[0]:
+                roles["p_regulator"] = f"{name}.p"
             add(f"{name}.m_delivered", "kg", raw.y[:, aux], "air mass delivered into the circuit")
             add(f"{name}.H_delivered", "J", raw.y[:, aux + 1], "enthalpy delivered")
             if name in consumers:

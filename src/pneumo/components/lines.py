@@ -10,20 +10,9 @@ from pydantic import Field, PositiveInt, model_validator
 from pneumo.circuit.builder import NetworkBuilder
 from pneumo.components.base import Component, Params, PortKind, ScenarioContext, Schedule
 from pneumo.components.thermal import ThermalParams, thermal_of
-from pneumo.components.valves import _LAWS, FlowPathParams, _check_complete
+from pneumo.components.valves import FlowPathParams, _check_complete, add_flow_path
 from pneumo.params.quantities import FlowGain, Length, Pressure, PressureDrop, Volume
 from pneumo.physics.flow import LAW_LINEAR, LAW_PIPE
-
-
-def add_flow_path(b: NetworkBuilder, name: str, a: int, c: int, flow: FlowPathParams,
-                  ctx: ScenarioContext, one_way: bool = False) -> int:
-    """A fixed restriction from node ``a`` to node ``c`` with the flow law of ``flow``."""
-    law = flow.law or ctx.law
-    return b.add_restriction(
-        name, a, c, _LAWS[law], flow.C or 0.0, flow.b or 0.0,
-        flow.m if flow.m is not None else 0.5, flow.cracking or 0.0, flow.area or 0.0,
-        flow.b_laminar if flow.b_laminar is not None else ctx.b_laminar, [], one_way=one_way,
-    )
 
 
 class PipeParams(ThermalParams):
@@ -142,7 +131,8 @@ class CheckValve(Component[CheckValveParams]):
         schedule: Schedule | None,
     ) -> None:
         add_flow_path(b, f"{self.name}.check", node_of["in"], node_of["out"],
-                      self.params.flow, ctx, one_way=True)
+                      self.params.flow, ctx, [], one_way=True,
+                      key=f"components.{self.name}.flow")
 
 
 class FlowControlParams(Params):
@@ -178,6 +168,6 @@ class FlowControl(Component[FlowControlParams]):
     ) -> None:
         p = self.params
         add_flow_path(b, f"{self.name}.throttle", node_of["in"], node_of["out"], p.throttle,
-                      ctx)
+                      ctx, [], key=f"components.{self.name}.throttle")
         add_flow_path(b, f"{self.name}.check", node_of["in"], node_of["out"], p.check, ctx,
-                      one_way=True)
+                      [], one_way=True, key=f"components.{self.name}.check")

@@ -80,13 +80,39 @@ def _merged(default: FlowPathParams, override: FlowPathParams | None) -> FlowPat
 
 
 def _check_complete(flow: FlowPathParams, where: str) -> None:
-    law = flow.law or "iso6358"
-    if law == "iso6358":
+    """A path that names its law has that law's parameters; one that names none has
+    the parameters of at least one law (the scenario's law is checked at assembly)."""
+    if flow.law is None:
+        if flow.area is None and (flow.C is None or flow.b is None):
+            raise ValueError(f"{where}: a path needs 'C' and 'b' (iso6358) or 'area' "
+                             "(nozzle, seed)")
+        return
+    if flow.law == "iso6358":
         for key in ("C", "b"):
             if getattr(flow, key) is None:
                 raise ValueError(f"{where}: an iso6358 path needs '{key}'")
     elif flow.area is None:
-        raise ValueError(f"{where}: a {law} path needs 'area'")
+        raise ValueError(f"{where}: a {flow.law} path needs 'area'")
+
+
+def add_flow_path(b: NetworkBuilder, name: str, node_a: int, node_b: int,
+                  flow: FlowPathParams, ctx: ScenarioContext, opening: Breakpoints,
+                  one_way: bool = False, key: str = "") -> int:
+    """A restriction from ``node_a`` to ``node_b`` with the flow law of ``flow``, or the
+    scenario's (``[flow_reference].law``) when the path names none."""
+    law = flow.law or ctx.law
+    if law == "iso6358" and (flow.C is None or flow.b is None):
+        raise InputError(key, None, f"the flow law here is iso6358 ([flow_reference].law): "
+                         "give 'C' and 'b'")
+    if law != "iso6358" and flow.area is None:
+        raise InputError(key, None, f"the flow law here is {law} ([flow_reference].law): "
+                         "give 'area'")
+    return b.add_restriction(
+        name, node_a, node_b, _LAWS[law], flow.C or 0.0, flow.b or 0.0,
+        flow.m if flow.m is not None else 0.5, flow.cracking or 0.0, flow.area or 0.0,
+        flow.b_laminar if flow.b_laminar is not None else ctx.b_laminar, opening,
+        one_way=one_way,
+    )
 
 
 class ValveParams(Params):
@@ -242,13 +268,10 @@ class Valve(Component[VP]):
     ) -> None:
         openings = self.openings(schedule)
         for path, (port_a, port_b) in self.paths.items():
-            f = self.path_flow(path)
-            b.add_restriction(
-                f"{self.name}.{path}", node_of[port_a], node_of[port_b],
-                _LAWS[f.law or "iso6358"], f.C or 0.0, f.b or 0.0,
-                f.m if f.m is not None else 0.5, f.cracking or 0.0, f.area or 0.0,
-                f.b_laminar if f.b_laminar is not None else ctx.b_laminar, openings[path],
-            )
+            key = (f"components.{self.name}.paths.{path}" if path in self.params.paths
+                   else f"components.{self.name}.flow")
+            add_flow_path(b, f"{self.name}.{path}", node_of[port_a], node_of[port_b],
+                          self.path_flow(path), ctx, openings[path], key=key)
 
 
 SP = TypeVar("SP", TwoPositionParams, Valve32Params)

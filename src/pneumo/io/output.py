@@ -76,3 +76,18 @@ def write_plot(result: Result, path: str | Path) -> None:
     fig = result.plot()
     fmt = Path(path).suffix.lstrip(".").lower() or "png"
     write_atomic(path, lambda fh: fig.savefig(fh, format=fmt, dpi=120))
+
+
+def write_figures(result: Result, folder: str | Path) -> list[Path]:
+    """Write every figure of :func:`~pneumo.results.plotting.figure_set` as PNG into
+    ``folder`` (created if missing), each atomically; returns the files written."""
+    from pneumo.results.plotting import figure_set
+
+    folder = Path(folder)
+    folder.mkdir(exist_ok=True)
+    written = []
+    for name, fig in figure_set(result).items():
+        path = folder / f"{name}.png"
+        write_atomic(path, lambda fh, fig=fig: fig.savefig(fh, format="png", dpi=120))
+        written.append(path)
+    return written

@@ -253,11 +253,52 @@ def build_scenario(doc: dict[str, Any], source: str, set_keys: set[str] | None =
                     set_keys=frozenset(set_keys))
 
 
+def _merged(base: dict[str, Any], variant: dict[str, Any]) -> dict[str, Any]:
+    """``base`` with ``variant`` laid over it: tables merge key by key, values replace."""
+    out = copy.deepcopy(base)
+    for key, value in variant.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merged(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def read_with_base(path: str | Path, depth: int = 0) -> dict[str, Any]:
+    """Read a scenario file; one with ``[scenario] extends = "BASE"`` is laid over its base.
+
+    BASE is a file relative to the scenario's folder, or the name of a built-in
+    scenario; a variant then states only what it changes.
+    """
+    doc = read_document(path)
+    info = doc.get("scenario")
+    if not isinstance(info, dict) or "extends" not in info:
+        return doc
+    base_name = info.pop("extends")
+    key = "scenario.extends"
+    if not isinstance(base_name, str) or not base_name:
+        raise InputError(key, base_name, "a scenario file or the name of a built-in scenario",
+                         str(path))
+    if depth >= 5:
+        raise InputError(key, base_name, "at most 5 levels of 'extends' (is there a loop?)",
+                         str(path))
+    base = Path(path).parent / base_name
+    if not base.is_file():
+        from importlib import resources
+
+        preset = resources.files("pneumo").joinpath("presets", f"{base_name}.toml")
+        if not preset.is_file():
+            raise InputError(key, base_name, "a scenario file (relative to this one) or the "
+                             "name of a built-in scenario", str(path))
+        base = Path(str(preset))
+    return _merged(read_with_base(base, depth + 1), doc)
+
+
 def load_scenario(path: str | Path, overrides: Iterable[str] = (),
                   source: str | None = None) -> Scenario:
     """Read, override and validate a scenario file; errors name ``source`` (default the path)."""
     source = source or str(path)
-    doc = read_document(path)
+    doc = read_with_base(path)
     doc, keys = apply_overrides(doc, overrides)
     try:
         return build_scenario(doc, source, keys)
