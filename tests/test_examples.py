@@ -28,6 +28,8 @@ def test_example_runs(path: Path) -> None:
     keys = ("v_max", "x_final", "pA_final", "pB_final", "TA_final", "TB_final")
     if "actuator" not in result.roles:
         keys = ("p_tank_final", "T_tank_final")
+    elif "pB" not in result.roles:
+        keys = ("v_max", "x_final", "pA_final", "TA_final")  # single-acting: no chamber B
     for key in keys:
         assert metrics[key] is not None, key
     for key, value in metrics.items():

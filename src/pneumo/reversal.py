@@ -28,6 +28,8 @@ def run_with_reversals(scenario: Scenario, net: Network, solver: Solver, rtol: f
     """Integrate ``net``, reversing valves at the stroke ends; the pieces and final schedules."""
     schedules = dict(scenario.schedule)
     left = {name: s.reverse.count for name, s in schedules.items() if s.reverse is not None}
+    # a piston that bounces back onto the stop it just reversed at is not reversed again
+    last_end: dict[str, bool] = {}
     pieces: list[Piece] = []
     while True:
         raw = solver.solve(net, rtol, max_step, max_steps)
@@ -42,6 +44,9 @@ def run_with_reversals(scenario: Scenario, net: Network, solver: Solver, rtol: f
             rev = schedule.reverse
             if rev is None or rev.cylinder != cylinder or left[name] == 0:
                 continue
+            if last_end.get(name) == extended:
+                continue
+            last_end[name] = extended
             position = rev.at_extended if extended else rev.at_retracted
             switches = sorted([*schedule.switch, Switch(t=t_stop, position=position)],
                               key=lambda s: s.t)

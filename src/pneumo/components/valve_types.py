@@ -66,6 +66,18 @@ class Valve32(SpringValve[Valve32Params]):
         return self.params.normally
 
 
+class Valve33Closed(Valve[ValveParams]):
+    """3/3 closed-centre valve: ``charge`` connects P to A, ``hold`` blocks every port,
+    ``exhaust`` vents A to R.  One per chamber charges, locks or exhausts it (the seed's
+    X/3 locked T-joint, its Fig. 13)."""
+
+    type_name = "valve_3_3_closed"
+    ports = _THREE_PORTS
+    paths = _THREE_PATHS
+    positions: ClassVar[Positions] = {"charge": frozenset({"P_A"}), "hold": _CLOSED,
+                                      "exhaust": frozenset({"A_R"})}
+
+
 class Valve42(TwoPositionValve):
     """4/2 valve: ``extend`` connects P to A and B to R; ``retract`` P to B and A to R."""
 
@@ -170,6 +182,6 @@ class ValvePair52(Valve[ValveParams]):
 #: Every directional valve, by its scenario ``type``.
 VALVES: dict[str, type[Valve[Any]]] = {
     v.type_name: v
-    for v in (Valve32, Valve42, Valve52, Valve43Closed, Valve43Exhaust, Valve43Pressure,
+    for v in (Valve32, Valve33Closed, Valve42, Valve52, Valve43Closed, Valve43Exhaust, Valve43Pressure,
               Valve53Closed, Valve53Exhaust, Valve53Pressure, ValvePair52)
 }
