@@ -17,8 +17,8 @@ import numpy as np
 from pneumo.circuit import network as nw
 from pneumo.circuit.network import Network
 from pneumo.components.base import Schedule
-from pneumo.components.sources import Bottle, Source, Tank
 from pneumo.components.regulator import Regulator
+from pneumo.components.sources import Bottle, Source, Tank
 from pneumo.io.scenario import Scenario
 from pneumo.physics.constants import RHO_ANR
 from pneumo.physics.flow import LAW_ISO6358, LAW_LINEAR, LAW_NOZZLE, LAW_PIPE, LAW_SEED
@@ -202,6 +202,8 @@ def _poppet_signals(out: _Signals, net: Network, raw: RawSolution, F: np.ndarray
     out.add(f"{name}.acceleration", "m/s^2", A[:, c], "acceleration of the closing element")
     out.add(f"{name}.F_open", "N", F[:, c],
             "opening force: set spring minus outlet pressure on the diaphragm and spring rate")
+    aux = int(net.cyl_i[c, nw.CI_AUX])
+    out.add(f"{name}.W_damping", "J", raw.y[:, aux], "work dissipated by the poppet's damping")
 
 
 def _edge_signals(out: _Signals, net: Network, P: np.ndarray, T: np.ndarray, Q: np.ndarray,

@@ -16,8 +16,6 @@ from importlib.resources.abc import Traversable
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from pneumo.circuit.assembly import assemble
 from pneumo.circuit.network import Network
 from pneumo.errors import InputError

@@ -18,12 +18,13 @@ from __future__ import annotations
 
 from typing import Any
 
-from pneumo.circuit.builder import NetworkBuilder
 from pneumo.circuit import network as nw
+from pneumo.circuit.builder import NetworkBuilder
 from pneumo.circuit.network import Network
 from pneumo.components import Component, PortKind
-from pneumo.components.actuators import Cylinder, Load
+from pneumo.components.actuators import Load, Piston
 from pneumo.components.base import ScenarioContext, Schedule, Switch
+from pneumo.components.lines import Pipe, Tee
 from pneumo.errors import CircuitError, InputError
 from pneumo.io.scenario import Scenario
 
@@ -86,7 +87,7 @@ def assemble(scenario: Scenario) -> Network:
             if set(kinds) != {PortKind.ROD}:
                 raise CircuitError(key, text, "a rod joins only a load's rod, not a gas port",
                                    where(key))
-            cyls = [n for n, _ in members if isinstance(comps[n], Cylinder)]
+            cyls = [n for n, _ in members if isinstance(comps[n], Piston)]
             loads = [n for n, _ in members if isinstance(comps[n], Load)]
             if len(cyls) != 1 or len(loads) != 1 or len(members) != 2:
                 raise CircuitError(key, text, "a rod junction joins one cylinder.rod and one "
@@ -109,9 +110,15 @@ def assemble(scenario: Scenario) -> Network:
                           law=flow.law)
     b = NetworkBuilder(R=scenario.gas.R, k=scenario.gas.gamma, rho0=flow.rho0, T0=flow.T0)
     nodes_of_junction: dict[int, list[int]] = {}
+    owner_of: dict[int, Component[Any]] = {}
     for name, comp in comps.items():
         for port, node in comp.build_volumes(b, ctx).items():
             nodes_of_junction.setdefault(junction_of[(name, port)], []).append(node)
+            owner_of[node] = comp
+    # a junction's merged volume keeps the name of its main part (a tank, a bottle, a
+    # regulator's chamber) rather than that of a pipe end or a tee's body
+    for nodes in nodes_of_junction.values():
+        nodes.sort(key=lambda n: isinstance(owner_of.get(n), Pipe | Tee))
     node_of_junction = {
         j: _join_volumes(b, nodes, f"circuit.connections[{j}]",
                          [f"{n}.{p}" for n, p in junctions[j]], where)
@@ -129,16 +136,16 @@ def assemble(scenario: Scenario) -> Network:
         except InputError as exc:
             raise (exc if exc.source else exc.with_source(scenario.source_of(exc.key))) from None
     for members in junctions:
-        cyl = next((comps[n] for n, _ in members if isinstance(comps[n], Cylinder)), None)
+        cyl = next((comps[n] for n, _ in members if isinstance(comps[n], Piston)), None)
         load = next((comps[n] for n, _ in members if isinstance(comps[n], Load)), None)
-        if isinstance(cyl, Cylinder) and isinstance(load, Load):
+        if isinstance(cyl, Piston) and isinstance(load, Load):
             load.attach(b, cyl)
     for name, schedule in scenario.schedule.items():
         if schedule.reverse is not None:
             key = f"schedule.{name}.reverse.cylinder"
             target = comps.get(schedule.reverse.cylinder)
-            if not isinstance(target, Cylinder):
-                cylinders = [n for n, c in comps.items() if isinstance(c, Cylinder)]
+            if not isinstance(target, Piston):
+                cylinders = [n for n, c in comps.items() if isinstance(c, Piston)]
                 raise CircuitError(key, schedule.reverse.cylinder,
                                    "the name of a cylinder: " + ", ".join(cylinders), where(key))
             b.reverse_at_ends(target.index)

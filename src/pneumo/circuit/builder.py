@@ -278,7 +278,9 @@ class NetworkBuilder:
                     V_max += other.V0
                     hA += other.hA if node.thermal == nw.WALL else 0.0
             T0 = U0 / (m0 * cv)
-            node_f[i] = (node.p, T0, V_dead, node.area, node.side, hA, node.T_wall)
+            # an isothermal volume holds the temperature its gas starts at, mixed
+            T_wall = T0 if node.thermal == nw.ISOTHERMAL else node.T_wall
+            node_f[i] = (node.p, T0, V_dead, node.area, node.side, hA, T_wall)
             node_i[i, nw.NI_STATE] = state
             y0[state] = m0
             y0[state + 1] = U0

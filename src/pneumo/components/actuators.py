@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import ClassVar, Literal
+from typing import Any, ClassVar, Literal, TypeVar
 
 from pydantic import model_validator
 
@@ -60,7 +60,16 @@ def _check_geometry(bore: float, rod: float, stroke: float, x0: float) -> None:
                          f"(0 to {stroke * 1e3:g} mm)")
 
 
-class Cylinder(Component[CylinderParams]):
+CP = TypeVar("CP", bound=Params)
+
+
+class Piston(Component[CP]):
+    """Base of the cylinders: a piston whose rod carries a load; ``index`` is its body."""
+
+    index: int = -1
+
+
+class Cylinder(Piston[CylinderParams]):
     """Double-acting cylinder; chamber A on the cap side, B on the rod side."""
 
     type_name = "cylinder"
@@ -70,7 +79,6 @@ class Cylinder(Component[CylinderParams]):
         "B": PortKind.GAS_VOLUME,
         "rod": PortKind.ROD,
     }
-    index: int = -1
 
     def build_volumes(self, b: NetworkBuilder, ctx: ScenarioContext) -> dict[str, int]:
         p = self.params
@@ -114,7 +122,7 @@ class SingleActingParams(ThermalParams):
         return self
 
 
-class SingleActingCylinder(Cylinder):
+class SingleActingCylinder(Piston[SingleActingParams]):
     """Single-acting cylinder: chamber A and a return spring; no chamber B."""
 
     type_name = "cylinder_single"
@@ -123,7 +131,6 @@ class SingleActingCylinder(Cylinder):
 
     def build_volumes(self, b: NetworkBuilder, ctx: ScenarioContext) -> dict[str, int]:
         p = self.params
-        assert isinstance(p, SingleActingParams)
         self.index = b.add_cylinder(self.name, p.bore, p.rod, p.stroke, p.x0, ctx.p_ambient)
         b.add_return_spring(self.index, p.spring_rate, p.spring_preload)
         T = p.TA0 if p.TA0 is not None else ctx.T_ambient
@@ -173,7 +180,7 @@ class Load(Component[LoadParams]):
     params_model = LoadParams
     ports: ClassVar[dict[str, PortKind]] = {"rod": PortKind.ROD}
 
-    def attach(self, b: NetworkBuilder, cylinder: Cylinder) -> None:
+    def attach(self, b: NetworkBuilder, cylinder: Piston[Any]) -> None:
         """Put this load on ``cylinder``'s rod."""
         p = self.params
         mechanism = p.mechanism_friction * p.mass * G_N

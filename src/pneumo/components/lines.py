@@ -11,7 +11,7 @@ from pneumo.circuit.builder import NetworkBuilder
 from pneumo.components.base import Component, Params, PortKind, ScenarioContext, Schedule
 from pneumo.components.thermal import ThermalParams, thermal_of
 from pneumo.components.valves import FlowPathParams, _check_complete, add_flow_path
-from pneumo.params.quantities import FlowGain, Length, Pressure, PressureDrop, Volume
+from pneumo.params.quantities import FlowGain, Length, LineLength, Pressure, PressureDrop, Volume
 from pneumo.physics.flow import LAW_LINEAR, LAW_PIPE
 
 
@@ -20,15 +20,15 @@ class PipeParams(ThermalParams):
 
     Lumped in ``segments`` equal pieces: the gas volume goes to the nodes between
     them (half a piece at each end), the wall friction of each piece to a
-    restriction (:func:`pneumo.physics.lines.pipe_mass_flow`).  ``p0`` is the
+    restriction (:func:`pneumo.physics.lines.pipe_mass_flow`).  ``p_initial`` is the
     initial pressure (default: ambient).
     """
 
     type: Literal["pipe"]
     diameter: Length
-    length: Length
+    length: LineLength
     segments: PositiveInt = Field(default=1, le=50)
-    p0: Pressure | None = None
+    p_initial: Pressure | None = None
 
 
 class Pipe(Component[PipeParams]):
@@ -43,7 +43,7 @@ class Pipe(Component[PipeParams]):
         n = p.segments
         piece = 0.25 * math.pi * p.diameter**2 * p.length / n
         code, hA, T_wall = thermal_of(p, ctx, ctx.T_ambient)
-        p_start = p.p0 if p.p0 is not None else ctx.p_ambient
+        p_start = p.p_initial if p.p_initial is not None else ctx.p_ambient
         self._nodes = []
         for k in range(n + 1):
             share = 0.5 if k in (0, n) else 1.0
@@ -76,7 +76,7 @@ class TeeParams(ThermalParams):
     check: bool = True
     cracking: PressureDrop = 0.0
     volume: Volume = 2e-6
-    p0: Pressure | None = None
+    p_initial: Pressure | None = None
 
 
 class Tee(Component[TeeParams]):
@@ -91,7 +91,7 @@ class Tee(Component[TeeParams]):
     def build_volumes(self, b: NetworkBuilder, ctx: ScenarioContext) -> dict[str, int]:
         p = self.params
         code, hA, T_wall = thermal_of(p, ctx, ctx.T_ambient)
-        p_start = p.p0 if p.p0 is not None else ctx.p_ambient
+        p_start = p.p_initial if p.p_initial is not None else ctx.p_ambient
         return {"in": b.add_volume(self.name, p.volume, p_start, ctx.T_ambient, code, hA,
                                    T_wall)}
 

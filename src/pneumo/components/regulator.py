@@ -55,7 +55,7 @@ class RegulatorParams(ThermalParams):
     chamber_volume: Volume = 30e-6
     contact_stiffness: Stiffness = 1e7
     contact_damping: Viscous = 500.0
-    p0: Pressure | None = None
+    p_initial: Pressure | None = None
 
     @model_validator(mode="after")
     def _seat_inside_diaphragm(self) -> RegulatorParams:
@@ -101,7 +101,7 @@ class Regulator(Component[RegulatorParams]):
         if p.mode == "fixed":
             return {"out": b.add_reservoir(self.name, p.p_set, ctx.T_ambient)}
         code, hA, T_wall = thermal_of(p, ctx, ctx.T_ambient)
-        p_start = p.p0 if p.p0 is not None else p.p_set
+        p_start = p.p_initial if p.p_initial is not None else p.p_set
         return {"out": b.add_volume(self.name, p.chamber_volume, p_start, ctx.T_ambient, code,
                                     hA, T_wall)}
 

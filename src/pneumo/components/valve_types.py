@@ -182,6 +182,6 @@ class ValvePair52(Valve[ValveParams]):
 #: Every directional valve, by its scenario ``type``.
 VALVES: dict[str, type[Valve[Any]]] = {
     v.type_name: v
-    for v in (Valve32, Valve33Closed, Valve42, Valve52, Valve43Closed, Valve43Exhaust, Valve43Pressure,
-              Valve53Closed, Valve53Exhaust, Valve53Pressure, ValvePair52)
+    for v in (Valve32, Valve33Closed, Valve42, Valve52, Valve43Closed, Valve43Exhaust,
+              Valve43Pressure, Valve53Closed, Valve53Exhaust, Valve53Pressure, ValvePair52)
 }

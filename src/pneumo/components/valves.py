@@ -102,11 +102,14 @@ def add_flow_path(b: NetworkBuilder, name: str, node_a: int, node_b: int,
     scenario's (``[flow_reference].law``) when the path names none."""
     law = flow.law or ctx.law
     if law == "iso6358" and (flow.C is None or flow.b is None):
-        raise InputError(key, None, f"the flow law here is iso6358 ([flow_reference].law): "
+        raise InputError(key, None, "the flow law here is iso6358 ([flow_reference].law): "
                          "give 'C' and 'b'")
     if law != "iso6358" and flow.area is None:
         raise InputError(key, None, f"the flow law here is {law} ([flow_reference].law): "
                          "give 'area'")
+    if law != "iso6358" and flow.cracking:
+        raise InputError(key, flow.cracking, f"a cracking pressure belongs to the iso6358 "
+                         f"law (ISO 6358-1:2013); the {law} law has none")
     return b.add_restriction(
         name, node_a, node_b, _LAWS[law], flow.C or 0.0, flow.b or 0.0,
         flow.m if flow.m is not None else 0.5, flow.cracking or 0.0, flow.area or 0.0,

@@ -88,6 +88,10 @@ def write_figures(result: Result, folder: str | Path) -> list[Path]:
     written = []
     for name, fig in figure_set(result).items():
         path = folder / f"{name}.png"
-        write_atomic(path, lambda fh, fig=fig: fig.savefig(fh, format="png", dpi=120))
+
+        def save(fh: IO[bytes], figure: Any = fig) -> None:
+            figure.savefig(fh, format="png", dpi=120)
+
+        write_atomic(path, save)
         written.append(path)
     return written

@@ -39,6 +39,8 @@ def _converter(dimension: str, ceiling: float | None = None, example: str = "") 
 
 
 Length = Annotated[float, _converter("length", 10.0, "80 mm"), Field(gt=0)]
+#: lengths of lines, which run to tens of metres
+LineLength = Annotated[float, _converter("length", 1000.0, "5 m"), Field(gt=0)]
 LengthOrZero = Annotated[float, _converter("length", 10.0, "200 mm"), Field(ge=0)]
 Position = Annotated[float, _converter("length")]
 Area = Annotated[float, _converter("area", 1.0, "20 mm^2"), Field(gt=0)]

@@ -92,7 +92,7 @@ def pipe_mass_flow(p1: float, T1: float, p2: float, d: float, L: float, k: float
       :math:`\Delta p = f (L/d)\,q^2 / (2\bar\rho A^2)`, solved for q;
     * choking of the bore: :math:`q \le A\,p_1\sqrt{k/(RT)}\,(2/(k+1))^{(k+1)/(2(k-1))}`.
 
-    The laminar and turbulent laws meet at Re = 1196; taking the smaller flow
+    The laminar and turbulent laws meet at Re = (64/0.3164)^(4/3) = 1187; taking the smaller flow
     makes the law continuous there (sources: White, Fluid Mechanics, Eqs. 6.40
     and 6.48; Shapiro, Compressible Fluid Flow, ch. 6).
 

@@ -243,9 +243,9 @@ def poppet_force(p_out: float, p0: float, A_diaphragm: float, F_set: float, k: f
     closed, the poppet's own spring adds rate k (a direct-acting regulator with
     a balanced poppet; Beater, Pneumatic Drives, sec. 6.3).  The seat (y = 0) and
     the lift limit (y = y_max) are stiff contacts,
-    :math:`F_{stop} = k_s \delta + c_s \dot\delta \min(1, \delta/\delta_0)` for a
-    penetration :math:`\delta > 0` (the damping fades in over
-    :math:`\delta_0 = 1` µm so that the force stays continuous at contact).
+    :math:`F_{stop} = \max(0, k_s \delta + c_s \dot\delta \min(1, \delta/\delta_0))` for a
+    penetration :math:`\delta > 0` (the damping fades in over :math:`\delta_0 = 1` µm so
+    that the force stays continuous at contact; a contact only pushes).
 
     Parameters
     ----------
@@ -282,10 +282,11 @@ def poppet_force(p_out: float, p0: float, A_diaphragm: float, F_set: float, k: f
     """
     F = F_set - (p_out - p0) * A_diaphragm - k * y
     delta0 = 1e-6
+    # a contact pushes and never pulls: its damping cannot hold the poppet on a stop
     if y < 0.0:
         depth = -y
-        F += k_stop * depth - c_stop * w * min(1.0, depth / delta0)
+        F += max(0.0, k_stop * depth - c_stop * w * min(1.0, depth / delta0))
     elif y > y_max:
         depth = y - y_max
-        F -= k_stop * depth + c_stop * w * min(1.0, depth / delta0)
+        F -= max(0.0, k_stop * depth + c_stop * w * min(1.0, depth / delta0))
     return F

@@ -5,7 +5,7 @@ matplotlib is imported here only, when a plot is asked for.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -44,7 +44,7 @@ def plot_result(result: Result, title: str | None = None) -> Figure:
     return fig
 
 
-def _figure(rows: int) -> tuple[Figure, list]:  # type: ignore[type-arg]
+def _figure(rows: int) -> tuple[Figure, list[Any]]:
     import matplotlib
 
     if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.backend_inline"):
@@ -56,7 +56,7 @@ def _figure(rows: int) -> tuple[Figure, list]:  # type: ignore[type-arg]
     return fig, list(axes)
 
 
-def _finish(fig: Figure, axes: list, title: str) -> Figure:  # type: ignore[type-arg]
+def _finish(fig: Figure, axes: list[Any], title: str) -> Figure:
     axes[-1].set_xlabel("time [s]")
     for ax in axes:
         ax.grid(True, alpha=0.3)

@@ -163,10 +163,10 @@ def edge_flow(e: int, opening: float, pa: float, Ta: float, pb: float, Tb: float
     if edge_i[e, EI_ONEWAY] == 1 and pa <= pb:
         return 0.0, Ta
     law = edge_i[e, EI_LAW]
-    if law == LAW_PIPE or law == LAW_LINEAR:
-        up, T_up, down, T_down, sign = pa, Ta, pb, Tb, 1.0
+    if law in (LAW_PIPE, LAW_LINEAR):
+        up, T_up, down, sign = pa, Ta, pb, 1.0
         if pa < pb:
-            up, T_up, down, T_down, sign = pb, Tb, pa, Ta, -1.0
+            up, T_up, down, sign = pb, Tb, pa, -1.0
         if law == LAW_PIPE:
             q = pipe_mass_flow(up, T_up, down, edge_f[e, EF_DIAM], edge_f[e, EF_LEN],
                                gas[G_K], gas[G_R])
