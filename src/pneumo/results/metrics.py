@@ -122,14 +122,16 @@ def compute_metrics(result: Result) -> dict[str, float | None]:
 def stroke_figures(result: Result, actuator: str, v: np.ndarray) -> dict[str, float | None]:
     """Stroke times, impact speeds and the number of strokes and cycles.
 
-    A stroke ends when the piston reaches an end stop; its time runs from the
-    last valve command before the piston left rest to that arrival.  The impact
+    A stroke ends when the piston reaches the end stop opposite the one it last
+    reached (bouncing back onto the same stop is not a stroke); its time runs from
+    the last valve command before the piston left rest to that arrival.  The impact
     speed is the speed recorded just before the end-stop event.  A cycle is an
     extension and a retraction.
     """
     out: dict[str, float | None] = {}
     arrivals = {1: [], -1: []}  # type: dict[int, list[tuple[float, float]]]
     departure = float(result.t[0])
+    last_end = 0
     commands = [c.t for c in result.commands]
     for ev in result.events:
         if ev.actuator != actuator:
@@ -137,9 +139,12 @@ def stroke_figures(result: Result, actuator: str, v: np.ndarray) -> dict[str, fl
         if ev.mode_before == 0 and ev.mode_after != 0:
             departure = ev.t
         if ev.kind == "end_stop" and ev.mode_before != 0:
-            started = max([t for t in commands if t <= departure], default=float(result.t[0]))
-            row = int(np.searchsorted(result.t, ev.t))
-            arrivals[ev.mode_before].append((ev.t - started, abs(float(v[row]))))
+            if ev.mode_before != last_end:  # bouncing back onto the same stop is no stroke
+                last_end = ev.mode_before
+                started = max([t for t in commands if t <= departure],
+                              default=float(result.t[0]))
+                row = int(np.searchsorted(result.t, ev.t))
+                arrivals[ev.mode_before].append((ev.t - started, abs(float(v[row]))))
             if ev.mode_after != 0:
                 departure = ev.t
     for direction, name in ((1, "extend"), (-1, "retract")):
