@@ -154,7 +154,8 @@ def test_air_consumed_balances_the_mass_in_the_circuit(paper: pneumo.Result) -> 
     sim = pneumo.load("paper")
     gained = sum(paper[f"{n}.m"][-1] - paper[f"{n}.m"][0] for i, n in enumerate(
         sim.network.node_names) if sim.network.node_i[i, nw.NI_KIND] != nw.RESERVOIR)
-    exhausted = -paper["exhaust.m_delivered"][-1]
+    # to the exhaust, and to the regulator's relief vent
+    exhausted = -paper["exhaust.m_delivered"][-1] - paper["regulator.vent.m_delivered"][-1]
     assert paper["air.consumed"][-1] == pytest.approx(gained + exhausted, rel=1e-9)
     assert paper.metrics()["air_nl"] == pytest.approx(paper["air.consumed"][-1] / 1.185e-3)
 

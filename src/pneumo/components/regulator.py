@@ -8,6 +8,12 @@ the poppet's lift and velocity; the flow through the seat is the isentropic
 nozzle's, choked where the pressure ratio demands.  At zero flow the poppet
 closes with the outlet at the set pressure; under flow it must open, and the
 outlet droops by ``spring_rate * lift / A_diaphragm``.
+
+A relieving regulator (the default, and the common kind) vents its outlet when
+it rises above the set pressure: the outlet pressure presses the poppet into its
+seat, and that penetration opens a relief orifice to the atmosphere, fully once
+it reaches ``relief_travel``.  So an outlet pushed above p_set (an overshoot
+while filling, a load pushing air back) returns to p_set.
 """
 
 from __future__ import annotations
@@ -37,7 +43,9 @@ class RegulatorParams(ThermalParams):
 
     Defaults describe a 1/4" direct-acting regulator: 6 mm seat, 40 mm diaphragm,
     20 N/mm springs (0.16 bar droop per mm of lift), a 30 g moving element and a
-    30 cm^3 working chamber; the damping makes the poppet settle without humming.
+    30 cm^3 working chamber.  The damping, 300 N s/m, overdamps the poppet (time
+    constant c/k = 15 ms): at 60 N s/m the regulator hums at about 200 Hz when it
+    feeds a volume as small as its own chamber.
     ``mode = "fixed"`` is the seed's ``p_set_fix`` switch: the outlet is an ideal
     source at ``p_set`` and the dynamics are off.
     """
@@ -51,10 +59,13 @@ class RegulatorParams(ThermalParams):
     diaphragm_diameter: Length = 40e-3
     spring_rate: Stiffness = 20e3
     moving_mass: Mass = 0.03
-    damping: Viscous = 60.0
+    damping: Viscous = 300.0
     chamber_volume: Volume = 30e-6
     contact_stiffness: Stiffness = 1e7
     contact_damping: Viscous = 500.0
+    relieving: bool = True
+    relief_diameter: Length = 1.5e-3
+    relief_travel: Length = 2e-6
     p_initial: Pressure | None = None
 
     @model_validator(mode="after")
@@ -95,6 +106,7 @@ class Regulator(Component[RegulatorParams]):
     params_model = RegulatorParams
     ports: ClassVar[dict[str, PortKind]] = {"in": PortKind.GAS_PATH, "out": PortKind.GAS_VOLUME}
     body: int = -1
+    vent: int = -1
 
     def build_volumes(self, b: NetworkBuilder, ctx: ScenarioContext) -> dict[str, int]:
         p = self.params
@@ -102,6 +114,8 @@ class Regulator(Component[RegulatorParams]):
             return {"out": b.add_reservoir(self.name, p.p_set, ctx.T_ambient)}
         code, hA, T_wall = thermal_of(p, ctx, ctx.T_ambient)
         p_start = p.p_initial if p.p_initial is not None else p.p_set
+        if p.relieving:
+            self.vent = b.add_reservoir(f"{self.name}.vent", ctx.p_ambient, ctx.T_ambient)
         return {"out": b.add_volume(self.name, p.chamber_volume, p_start, ctx.T_ambient, code,
                                     hA, T_wall)}
 
@@ -128,3 +142,11 @@ class Regulator(Component[RegulatorParams]):
             p.discharge_coefficient * seat, ctx.b_laminar, [], driver=self.body,
             full_lift=lift_open,
         )
+        if p.relieving:
+            # a negative full lift: the relief opens as the poppet is pressed into its seat
+            relief = 0.25 * math.pi * p.relief_diameter**2
+            b.add_restriction(
+                f"{self.name}.relief", node_of["out"], self.vent, LAW_NOZZLE, 0.0, 0.0, 0.5,
+                0.0, p.discharge_coefficient * relief, ctx.b_laminar, [], one_way=True,
+                driver=self.body, full_lift=-p.relief_travel,
+            )

@@ -446,7 +446,8 @@ def _accepted_step(
                 sk = atol[i] + rtol * max(abs(y[i]), abs(ynew[i]))
                 r = K[5, i] / sk
                 err += r * r
-            err = math.sqrt(err / n_dyn)
+            # nothing dynamic (every volume merged into a source): nothing to estimate
+            err = math.sqrt(err / n_dyn) if n_dyn > 0 else 0.0
             if not err <= 1e300:
                 ok = False
         if ok and err <= 1.0:
