@@ -25,7 +25,7 @@ started = time.perf_counter()
 import pneumo
 from pneumo.solvers import fast
 out = {"file": pneumo.__file__, "kind": fast.kernel_kind(), "metrics": {}}
-for name in ("S1", "S4", "S8"):
+for name in ("S1", "S4", "S8", "paper"):
     out["metrics"][name] = pneumo.load(name).run().metrics()
 out["first_run_s"] = time.perf_counter() - started
 out["numba_imported"] = "numba" in sys.modules
@@ -61,3 +61,16 @@ def test_installed_kernel_is_ahead_of_time_and_agrees(tmp_path: Path) -> None:
                 assert theirs[key] is None, (name, key)
             else:
                 assert theirs[key] == pytest.approx(value, rel=1e-9, abs=1e-12), (name, key)
+
+
+def test_installed_pneumo_runs_the_paper_and_writes_its_figures(tmp_path: Path) -> None:
+    """The README's first command, on the installed copy: ``pneumo run paper --plot DIR``."""
+    _installed(tmp_path)
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PNEUMO_JIT")}
+    env["MPLBACKEND"] = "Agg"
+    proc = subprocess.run([sys.executable, "-m", "pneumo", "run", "paper", "--plot",
+                           "paper-figures"], cwd=tmp_path, env=env, capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    written = sorted(p.name for p in (tmp_path / "paper-figures").iterdir())
+    assert written == ["flows.png", "force.png", "pressures_position.png", "regulator.png"]
