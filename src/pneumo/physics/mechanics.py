@@ -224,8 +224,8 @@ def spring_force(x: float, k_return: float, F_preload: float, k_load: float,
 
     Examples
     --------
-    >>> spring_force(0.3, 0.0, 0.0, 1000.0, 0.25)
-    50.00000000000001
+    >>> round(spring_force(0.3, 0.0, 0.0, 1000.0, 0.25), 9)
+    50.0
     """
     F = F_preload + k_return * x
     if k_load > 0.0 and x > s_load:
