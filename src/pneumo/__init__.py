@@ -14,11 +14,12 @@ from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
 
-__all__ = ["Result", "Simulation", "__version__", "load", "load_preset", "presets"]
+__all__ = ["Result", "Simulation", "__version__", "load", "load_preset", "presets", "sweep"]
 
 if TYPE_CHECKING:
     from pneumo.results.result import Result
     from pneumo.simulation import Simulation, load, load_preset, presets
+    from pneumo.studies.sweep import sweep
 
 
 def __getattr__(name: str) -> Any:
@@ -26,6 +27,10 @@ def __getattr__(name: str) -> Any:
         from pneumo import simulation
 
         return getattr(simulation, name)
+    if name == "sweep":
+        from pneumo.studies.sweep import sweep
+
+        return sweep
     if name == "Result":
         from pneumo.results.result import Result
 
