@@ -61,7 +61,15 @@ def _parser() -> argparse.ArgumentParser:
 
     sub.add_parser("presets", help="list the built-in scenarios",
                    description="List the built-in scenarios that 'pneumo run NAME' runs.")
+    _add_study_commands(sub)
     return parser
+
+
+def _add_study_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """``sweep``, ``optimize`` and ``sensitivity`` (see :mod:`pneumo.studies.commands`)."""
+    from pneumo.studies.commands import add_study_commands
+
+    add_study_commands(sub)
 
 
 def _check_output(option: str, path: str | None, suffixes: Sequence[str] = ()) -> None:
@@ -163,6 +171,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _run(args)
         if args.command == "presets":
             return _presets()
+        if getattr(args, "handler", None) is not None:
+            return int(args.handler(args))
         parser.print_help()
         return EXIT_INPUT
     except InputError as exc:

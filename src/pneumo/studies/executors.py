@@ -7,8 +7,10 @@ executor ran them.
 
 ``workers`` may be
 
-* an int: 1 runs in this process, N > 1 starts N local processes (spawned, each
-  loading the study and the compiled kernel once, in its initialiser);
+* an int: 1 runs in this process, N > 1 starts N local processes (forked when
+  this process runs no other thread, else spawned: a script using spawn needs
+  the ``if __name__ == "__main__":`` guard), each loading the study and the
+  compiled kernel once, in its initialiser;
 * a ``dask.distributed.Client``, or a scheduler address string such as
   ``"tcp://10.0.0.5:8786"``;
 * a ``concurrent.futures.Executor`` (its ``submit``);
@@ -21,6 +23,7 @@ from __future__ import annotations
 import functools
 import multiprocessing
 import os
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from typing import Any
@@ -58,13 +61,22 @@ def _is_dask_client(obj: object) -> bool:
         and hasattr(obj, "gather")
 
 
+def _context() -> Any:
+    """Fork where it is safe (POSIX, no other thread), so scripts need no ``__main__`` guard and
+    workers start in milliseconds; spawn otherwise."""
+    methods = multiprocessing.get_all_start_methods()
+    if "fork" in methods and threading.active_count() == 1:
+        return multiprocessing.get_context("fork")
+    return multiprocessing.get_context("spawn")
+
+
 def _serial(study: Study, chunks: list[list[Task]]) -> Iterator[Rows]:
     for chunk in chunks:
         yield run_chunk(study, chunk)
 
 
 def _local(study: Study, chunks: list[list[Task]], n: int) -> Iterator[Rows]:
-    pool = ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn"),
+    pool = ProcessPoolExecutor(max_workers=n, mp_context=_context(),
                                initializer=init_worker, initargs=(study,))
     try:
         futures = [pool.submit(run_chunk, study, chunk) for chunk in chunks]
@@ -128,7 +140,8 @@ def execute(study: Study, tasks: Sequence[Task], workers: Any = None) -> Iterato
     if isinstance(workers, str):
         return _dask_owned(study, tasks, workers)
     if _is_dask_client(workers):
-        n = max(1, len(getattr(workers, "scheduler_info", dict)().get("workers", {})) or 1)
+        info: dict[str, Any] = workers.scheduler_info()
+        n = max(1, len(info.get("workers", {})))
         return _dask(study, chunked(tasks, chunk_size(len(tasks), n)), workers)
     if isinstance(workers, Executor):
         n = getattr(workers, "_max_workers", default_workers())

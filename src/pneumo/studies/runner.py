@@ -12,6 +12,7 @@ the row's ``error``: a sweep never stops for one design.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 from collections.abc import Mapping, Sequence
@@ -119,10 +120,9 @@ class Worker:
         if self._warm:
             return
         self._warm = True
-        try:
+        # the base scenario may fail; its designs then report why, row by row
+        with contextlib.suppress(Exception):
             self.metrics({})
-        except Exception:  # noqa: BLE001 - the base may fail; its designs report why
-            pass
 
     def metrics(self, values: Mapping[str, Any]) -> dict[str, float | None]:
         """Run the scenario with ``values`` set; raises on failure."""
@@ -147,7 +147,7 @@ class Worker:
             row[ERROR] = text
         except PneumoError as exc:
             row[ERROR] = str(exc)
-        except Exception as exc:  # noqa: BLE001 - a study never stops for one design
+        except Exception as exc:  # a study never stops for one design
             row[ERROR] = f"{type(exc).__name__}: {exc}"
         return row
 

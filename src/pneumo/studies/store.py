@@ -114,7 +114,7 @@ class Journal:
             self._rewrite(rows.values())
         else:
             self._rewrite(())
-        self._fh = open(self.path, "a", encoding="utf-8")
+        self._fh = open(self.path, "a", encoding="utf-8")  # noqa: SIM115 - kept open to append
         return rows
 
     def _rewrite(self, rows: Iterable[Mapping[str, Any]]) -> None:
@@ -153,7 +153,7 @@ def write_table(df: Any, path: str | Path, attrs: Mapping[str, Any] | None = Non
     """
     kind = table_format(path)
     if kind == "csv":
-        data = df.to_csv(index=False, float_format="%.17g").encode()
+        data = df.to_csv(index=False).encode()
         write_atomic(path, lambda fh: fh.write(data))
         return
     import pyarrow as pa

@@ -1,0 +1,253 @@
+"""The study commands of the ``pneumo`` command line: ``sweep``, ``optimize`` and ``sensitivity``.
+
+:func:`add_study_commands` adds their parsers; each parser's ``handler``
+runs it.  Importing this module is cheap (the numerical libraries are
+imported when a command runs).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from pneumo.errors import InputError
+
+_VARY_HELP = ("a parameter to vary, as --set takes it (the 'components.' prefix may be left "
+              "out): KEY=START:STOP:N (N values, ends included; units allowed: "
+              "cylinder.bore=32mm:100mm:8, supply.p=4:8:5 bar gauge), KEY=a,b,c (a list; "
+              "'32,50,63 mm' puts the unit on all) or KEY=VALUE (repeatable)")
+_SET_HELP = "override a parameter of the scenario before the study (repeatable), as for run"
+_WHERE_EPILOG = ("Runs go to --workers local processes (default: every core) or to an existing "
+                 "dask.distributed cluster with --dask tcp://HOST:8786; the results are the "
+                 "same either way. Exit codes: 0 success; 2 bad input (one line naming the "
+                 "option, the value and what is allowed); 3 the study could not finish.")
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid count {text!r}: a whole number >= 1") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"invalid count {text!r}: a whole number >= 1")
+    return value
+
+
+def _common(p: argparse.ArgumentParser, vary_help: str = _VARY_HELP) -> None:
+    p.add_argument("scenario", metavar="FILE",
+                   help="scenario file, or the name of a built-in scenario (e.g. S1)")
+    p.add_argument("--vary", metavar="KEY=SPEC", action="append", default=[], required=True,
+                   help=vary_help)
+    p.add_argument("--set", dest="overrides", metavar="KEY=VALUE", action="append", default=[],
+                   help=_SET_HELP)
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", metavar="N", type=_positive,
+                       help="local worker processes (default: every core; 1 runs in this "
+                       "process)")
+    where.add_argument("--dask", metavar="ADDRESS",
+                       help="run on the dask.distributed scheduler at ADDRESS (e.g. "
+                       "tcp://10.0.0.5:8786)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the sampled designs (default 0: the same points every time)")
+    p.add_argument("--solver", choices=("fast", "reference"),
+                   help="override the scenario's solver (default: fast)")
+    p.add_argument("-q", "--quiet", action="store_true", help="print no progress or summary")
+
+
+def add_study_commands(sub: Any) -> None:
+    """Add ``sweep``, ``optimize`` and ``sensitivity`` to the subparsers ``sub``."""
+    sweep = sub.add_parser(
+        "sweep", help="run a scenario over a design space into a table",
+        description="Run a scenario over a design space: a full grid of the --vary values, "
+        "a Latin hypercube (--lhs N) or random points (--random N). Each row holds the "
+        "design's index, the varied values (SI units) and every figure of "
+        "'pneumo run --metrics-json'; a run that fails is a row with its error. Rows are "
+        "journaled beside the output as they finish (OUT.journal), so an interrupted sweep "
+        "keeps them and --resume runs only what is missing.",
+        epilog=_WHERE_EPILOG)
+    _common(sweep)
+    design = sweep.add_mutually_exclusive_group()
+    design.add_argument("--lhs", metavar="N", type=_positive,
+                        help="N points of a Latin hypercube over the ranges (START:STOP)")
+    design.add_argument("--random", metavar="N", type=_positive,
+                        help="N uniform random points over the ranges")
+    sweep.add_argument("-o", "--output", metavar="OUT", required=True,
+                       help="table to write: OUT.parquet or OUT.csv")
+    sweep.add_argument("--resume", action="store_true",
+                       help="continue an interrupted sweep from OUT.journal")
+    sweep.add_argument("--plot", metavar="PATH",
+                       help="plot a metric against one varied key (lines) or two (heat map) "
+                       "(.png/.pdf/.svg)")
+    sweep.add_argument("--plot-metric", metavar="METRIC", default="t_stroke_end",
+                       help="metric of --plot (default t_stroke_end)")
+    sweep.add_argument("--plot-x", metavar="KEY", help="varied key on the x axis (default: the "
+                       "first --vary)")
+    sweep.add_argument("--plot-y", metavar="KEY", help="varied key of the heat map's y axis "
+                       "(default: the second --vary; 'none' draws lines)")
+    sweep.set_defaults(handler=_run_sweep)
+
+    opt = sub.add_parser(
+        "optimize", help="find the design that minimises a metric under constraints",
+        description="Minimise (or maximise) a metric over the --vary ranges subject to "
+        "constraints on other metrics, with scipy's differential evolution (global, "
+        "derivative-free, reproducible with --seed). Prints the best design and writes "
+        "its scenario file.",
+        epilog=_WHERE_EPILOG)
+    _common(opt, "a parameter to optimise over: KEY=LO:HI (a continuous range, units allowed: "
+            "cylinder.bore=32mm:100mm) or KEY=a,b,c (a choice) (repeatable)")
+    goal = opt.add_mutually_exclusive_group(required=True)
+    goal.add_argument("--minimize", metavar="METRIC", help="metric to minimise, e.g. air_nl")
+    goal.add_argument("--maximize", metavar="METRIC", help="metric to maximise")
+    opt.add_argument("--subject-to", metavar="CONSTRAINT", action="append", default=[],
+                     help="a constraint METRIC<=VALUE or METRIC>=VALUE in SI units, e.g. "
+                     "'t_stroke_end<=0.3' (repeatable)")
+    opt.add_argument("--maxiter", type=_positive, default=30,
+                     help="generations of differential evolution (default 30)")
+    opt.add_argument("--popsize", type=_positive, default=10,
+                     help="population per varied key (default 10)")
+    opt.add_argument("-o", "--output", metavar="BEST.toml",
+                     help="write the best design's scenario file here")
+    opt.set_defaults(handler=_run_optimize)
+
+    sens = sub.add_parser(
+        "sensitivity", help="global sensitivity indices (Sobol or Morris) of metrics",
+        description="Global sensitivity of metrics to the --vary ranges: Sobol indices "
+        "(first order S1 and total ST, Saltelli sampling) or Morris elementary effects "
+        "(mu*, sigma), computed with SALib.",
+        epilog=_WHERE_EPILOG)
+    _common(sens, "a parameter and its range: KEY=LO:HI (units allowed) (repeatable)")
+    sens.add_argument("--method", choices=("sobol", "morris"), default="sobol",
+                      help="Sobol indices (default) or Morris screening")
+    sens.add_argument("--metric", metavar="METRIC", action="append", default=[],
+                      help="metric to analyse (repeatable; default t_stroke_end and air_nl)")
+    sens.add_argument("-n", "--samples", metavar="N", type=_positive, default=64,
+                      help="base samples: Sobol runs N*(2D+2), Morris N*(D+1) "
+                      "(default 64; a power of two for Sobol)")
+    sens.add_argument("-o", "--output", metavar="OUT.csv",
+                      help="write the indices as CSV")
+    sens.set_defaults(handler=_run_sensitivity)
+
+
+def _workers(args: argparse.Namespace) -> Any:
+    if args.dask:
+        from pneumo.studies.executors import connect
+
+        return connect(args.dask)
+    return args.workers
+
+
+def _close(workers: Any) -> None:
+    close = getattr(workers, "close", None)
+    if callable(close):
+        close()
+
+
+def _finish(exc: Exception) -> int:
+    print(f"pneumo: {exc}", file=sys.stderr)
+    return 3
+
+
+def _check_plot(args: argparse.Namespace) -> None:
+    """Refuse bad --plot options before any run."""
+    from pneumo.studies.plotting import check_metric, check_plot_path, pick_key
+    from pneumo.studies.space import parse_space
+    from pneumo.studies.sweep import load_study
+
+    check_plot_path(args.plot)
+    check_metric(args.plot_metric)
+    study = load_study(args.scenario, args.overrides)
+    keys = [v.key for v in parse_space(args.vary, study.document, need_n=False)]
+    pick_key(args.plot_x, keys, "--plot-x")
+    if args.plot_y is not None and args.plot_y.lower() != "none":
+        pick_key(args.plot_y, keys, "--plot-y")
+
+
+def _run_sweep(args: argparse.Namespace) -> int:
+    from pneumo.studies import store
+    from pneumo.studies.sweep import StudyError, sweep
+
+    store.table_format(args.output, "-o")
+    store.check_writable(args.output, "-o")
+    if args.plot:
+        _check_plot(args)
+    design = "lhs" if args.lhs else "random" if args.random else "grid"
+    workers = _workers(args)
+    try:
+        df = sweep(args.scenario, args.vary, design=design, n=args.lhs or args.random,
+                   seed=args.seed, workers=workers, out=args.output, resume=args.resume,
+                   overrides=args.overrides, solver=args.solver,
+                   progress=None if not args.quiet else False)
+    except StudyError as exc:
+        return _finish(exc)
+    finally:
+        _close(workers)
+    if args.plot:
+        from pneumo.studies.plotting import write_plot
+
+        write_plot(df, args.plot, args.plot_metric, args.plot_x, args.plot_y)
+    if not args.quiet:
+        failed = int((df["error"] != "").sum())
+        elapsed = df.attrs.get("elapsed_s", 0.0)
+        print(f"sweep: {len(df)} designs, {failed} failed, {elapsed:.1f} s; table written to "
+              f"{args.output}" + (f", plot to {args.plot}" if args.plot else ""))
+    return 0
+
+
+def _run_optimize(args: argparse.Namespace) -> int:
+    from pneumo.studies.optimize import optimize, parse_constraint
+    from pneumo.studies.sweep import StudyError
+
+    constraints = [parse_constraint(c) for c in args.subject_to]
+    if args.output:
+        from pneumo.studies import store
+
+        store.check_writable(args.output, "-o")
+        if not args.output.endswith(".toml"):
+            raise InputError("-o", args.output, "a file name ending in .toml")
+    workers = _workers(args)
+    try:
+        best = optimize(args.scenario, args.vary, minimize=args.minimize,
+                        maximize=args.maximize, constraints=constraints,
+                        overrides=args.overrides, solver=args.solver, seed=args.seed,
+                        maxiter=args.maxiter, popsize=args.popsize, workers=workers,
+                        progress=not args.quiet)
+    except StudyError as exc:
+        return _finish(exc)
+    finally:
+        _close(workers)
+    print(best.summary())
+    if args.output:
+        best.write_scenario(args.output)
+        print(f"scenario of the best design written to {args.output}")
+    return 0 if best.feasible else 1
+
+
+def _run_sensitivity(args: argparse.Namespace) -> int:
+    from pneumo.studies.sensitivity import sensitivity
+    from pneumo.studies.sweep import StudyError
+
+    if args.output:
+        from pneumo.studies import store
+
+        store.check_writable(args.output, "-o")
+        if not args.output.endswith(".csv"):
+            raise InputError("-o", args.output, "a file name ending in .csv")
+    workers = _workers(args)
+    try:
+        table = sensitivity(args.scenario, args.vary, method=args.method,
+                            metrics=args.metric or ["t_stroke_end", "air_nl"],
+                            samples=args.samples, seed=args.seed, overrides=args.overrides,
+                            solver=args.solver, workers=workers,
+                            progress=None if not args.quiet else False)
+    except StudyError as exc:
+        return _finish(exc)
+    finally:
+        _close(workers)
+    print(table.to_string(index=False, float_format=lambda x: f"{x:.3f}"))
+    if args.output:
+        from pneumo.io.output import write_atomic
+
+        data = table.to_csv(index=False, float_format="%.6g").encode()
+        write_atomic(args.output, lambda fh: fh.write(data))
+    return 0
