@@ -65,7 +65,7 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _add_study_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def _add_study_commands(sub: argparse._SubParsersAction) -> None:
     """``sweep``, ``optimize`` and ``sensitivity`` (see :mod:`pneumo.studies.commands`)."""
     from pneumo.studies.commands import add_study_commands
 

@@ -75,7 +75,7 @@ def pick_key(key: str | None, varied: Sequence[str], option: str) -> str | None:
 
 def metric_label(metric: str) -> str:
     """Axis label of a metric, e.g. ``stroke time (end stop reached) [ms]``."""
-    factor, unit, text = METRIC_DISPLAY.get(metric, (1.0, "SI", metric))
+    _, unit, text = METRIC_DISPLAY.get(metric, (1.0, "SI", metric))
     return f"{text} [{unit}]"
 
 
