@@ -108,7 +108,7 @@ def _dask(study: Study, chunks: list[list[Task]], client: Any) -> Iterator[Rows]
         client.cancel(futures)
 
 
-def connect(address: str) -> Any:
+def connect(address: str, timeout: float = 10.0) -> Any:
     """A ``dask.distributed.Client`` of the scheduler at ``address``; InputError if it fails."""
     try:
         from distributed import Client
@@ -116,7 +116,7 @@ def connect(address: str) -> Any:
         raise InputError("--dask", address, "dask.distributed installed: pip install "
                          "'pneumo[studies]' (or 'dask[distributed]')") from None
     try:
-        return Client(address, timeout=10)
+        return Client(address, timeout=timeout)
     except (OSError, TimeoutError, ValueError) as exc:
         raise InputError("--dask", address, f"the address of a running dask scheduler, e.g. "
                          f"tcp://host:8786 ({type(exc).__name__}: {exc})") from None
