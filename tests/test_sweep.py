@@ -110,7 +110,7 @@ def test_lhs_has_one_point_per_stratum_of_every_range(n: int) -> None:
 def test_lhs_takes_list_values_in_equal_shares_and_seed_repeats() -> None:
     variables = parse_space(["cylinder.bore=40mm:100mm", "load.mass=5,10,20,40"], DOC,
                             need_n=False)
-    a, ca = build_design(variables, "lhs", 40, seed=1)
+    a, _ = build_design(variables, "lhs", 40, seed=1)
     b, _ = build_design(variables, "lhs", 40, seed=1)
     c, _ = build_design(variables, "lhs", 40, seed=2)
     assert a == b and a != c
@@ -179,7 +179,7 @@ def test_a_solver_failure_is_an_error_row() -> None:
 
 
 def test_unknown_key_is_refused_before_any_run() -> None:
-    with pytest.raises(InputError, match="unknown key; allowed keys:.*bore"):
+    with pytest.raises(InputError, match=r"unknown key; allowed keys:.*bore"):
         pneumo.sweep("S1", ["cylinder.borre=50,60 mm"], workers=1)
 
 

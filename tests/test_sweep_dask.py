@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -50,5 +51,5 @@ def test_cli_dask_option(cluster, tmp_path: Path) -> None:
 def test_unreachable_scheduler_is_an_input_error() -> None:
     from pneumo.studies.executors import connect
 
-    with pytest.raises(InputError, match="--dask = 'tcp://127.0.0.1:9'"):
+    with pytest.raises(InputError, match=re.escape("--dask = 'tcp://127.0.0.1:9'")):
         connect("tcp://127.0.0.1:9", timeout=1.0)

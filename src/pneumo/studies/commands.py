@@ -177,7 +177,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
         df = sweep(args.scenario, args.vary, design=design, n=args.lhs or args.random,
                    seed=args.seed, workers=workers, out=args.output, resume=args.resume,
                    overrides=args.overrides, solver=args.solver,
-                   progress=None if not args.quiet else False)
+                   progress=not args.quiet)
     except StudyError as exc:
         return _finish(exc)
     finally:
@@ -239,7 +239,7 @@ def _run_sensitivity(args: argparse.Namespace) -> int:
                             metrics=args.metric or ["t_stroke_end", "air_nl"],
                             samples=args.samples, seed=args.seed, overrides=args.overrides,
                             solver=args.solver, workers=workers,
-                            progress=None if not args.quiet else False)
+                            progress=not args.quiet)
     except StudyError as exc:
         return _finish(exc)
     finally:

@@ -26,6 +26,7 @@ import os
 import threading
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 from typing import Any
 
 from pneumo.errors import InputError
@@ -161,3 +162,30 @@ def _dask_owned(study: Study, tasks: Sequence[Task], address: str) -> Iterator[R
         yield from _dask(study, chunked(tasks, chunk_size(len(tasks), n)), client)
     finally:
         client.close()
+
+
+@contextmanager
+def open_workers(study: Study, workers: Any = None) -> Iterator[Any]:
+    """``workers`` kept open for many :func:`execute` calls (an optimiser's generations).
+
+    A number of processes becomes one process pool, started once (each process
+    loads the study once); an address becomes one Dask client.  Anything else
+    is passed through.
+    """
+    if workers is None:
+        workers = default_workers()
+    if isinstance(workers, int) and not isinstance(workers, bool) and workers > 1:
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=_context(),
+                                   initializer=init_worker, initargs=(study,))
+        try:
+            yield pool
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+    elif isinstance(workers, str):
+        client = connect(workers)
+        try:
+            yield client
+        finally:
+            client.close()
+    else:
+        yield workers

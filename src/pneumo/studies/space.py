@@ -100,11 +100,12 @@ class Variable:
         """The value at fraction ``u`` in [0, 1) of the range or of the list: (document, SI)."""
         if self.lo is not None and self.hi is not None:
             number = self.lo + u * (self.hi - self.lo)
-            return self._number(number)
+            return self.value_at(number)
         i = min(int(u * len(self.values)), len(self.values) - 1)
         return self.values[i], self.si[i]
 
-    def _number(self, number: float) -> tuple[Value, float]:
+    def value_at(self, number: float) -> tuple[Value, float]:
+        """The value ``number`` (in :attr:`unit`) as it goes into the document, and in SI."""
         if not self.unit:
             return number, number
         return _with_unit(number, self.unit), self.display.factor * number + self.display.offset
