@@ -131,12 +131,12 @@ class Best:
                  + (f" ({self.message})" if self.message else "")]
         if not self.feasible:
             lines.append("  no design met every constraint; the least bad one:")
-        for key, value in self.values.items():
-            lines.append(f"  {key} = {value}")
+        for key, chosen in self.values.items():
+            lines.append(f"  {key} = {chosen}")
         shown = [goal, *[c.metric for c in self.constraints if c.metric != goal]]
         for metric in dict.fromkeys(shown):
-            value = self.metrics.get(metric)
-            value = value if isinstance(value, float | int) else None
+            raw = self.metrics.get(metric)
+            value = float(raw) if isinstance(raw, float | int) else None
             factor, unit, _ = METRIC_DISPLAY.get(metric, (1.0, "", ""))
             text = "-" if value is None else f"{value * factor:.4g} {unit}".strip()
             marks = [("met" if c.violation(value) == 0 else "NOT met") + f": {c.text}"
