@@ -216,3 +216,18 @@ def test_run_chunk_loads_the_study_once_per_process() -> None:
     rows = run_chunk(study, [(1, {BORE: "61 mm"}), (2, {BORE: "62 mm"})])
     assert runner._WORKERS[study.token] is worker
     assert [r["design"] for r in rows] == [1, 2]
+
+
+def test_linked_keys_take_the_same_value_in_one_column() -> None:
+    df = pneumo.sweep("S1", ["supply.p,cylinder.pB0=5,7 bar abs"], workers=1)
+    assert list(df.columns[:2]) == ["design", SUPPLY]
+    assert "components.cylinder.pB0" not in df.columns
+    metrics = pneumo.load("S1", ["components.supply.p=5 bar abs",
+                                 "components.cylinder.pB0=5 bar abs"]).run().metrics()
+    assert df["t_stroke_end"][0] == metrics["t_stroke_end"]
+    assert df["pA_final"][0] == pytest.approx(5e5)
+    variables = parse_space(["supply.p,cylinder.pB0=5,7 bar abs"], DOC)
+    assert build_design(variables)[0][1] == {SUPPLY: "7 bar abs",
+                                             "components.cylinder.pB0": "7 bar abs"}
+    with pytest.raises(InputError, match="already varied"):
+        parse_space(["supply.p,cylinder.pB0=5,7 bar abs", "cylinder.pB0=1,2 bar abs"], DOC)

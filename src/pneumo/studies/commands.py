@@ -16,7 +16,8 @@ from pneumo.errors import InputError
 _VARY_HELP = ("a parameter to vary, as --set takes it (the 'components.' prefix may be left "
               "out): KEY=START:STOP:N (N values, ends included; units allowed: "
               "cylinder.bore=32mm:100mm:8, supply.p=4:8:5 bar gauge), KEY=a,b,c (a list; "
-              "'32,50,63 mm' puts the unit on all) or KEY=VALUE (repeatable)")
+              "'32,50,63 mm' puts the unit on all) or KEY=VALUE; KEY1,KEY2=SPEC sets several keys to "
+              "the same values, e.g. supply.p,cylinder.pB0=5,6,7 bar abs (repeatable)")
 _SET_HELP = "override a parameter of the scenario before the study (repeatable), as for run"
 _WHERE_EPILOG = ("Runs go to --workers local processes (default: every core) or to an existing "
                  "dask.distributed cluster with --dask tcp://HOST:8786; the results are the "
@@ -93,7 +94,8 @@ def add_study_commands(sub: Any) -> None:
         "constraints on other metrics, with scipy's differential evolution (global, "
         "derivative-free, reproducible with --seed). Prints the best design and writes "
         "its scenario file.",
-        epilog=_WHERE_EPILOG)
+        epilog=_WHERE_EPILOG.replace("0 success;", "0 success; 1 no design met every "
+                                     "constraint (the least bad one is printed and written);"))
     _common(opt, "a parameter to optimise over: KEY=LO:HI (a continuous range, units allowed: "
             "cylinder.bore=32mm:100mm) or KEY=a,b,c (a choice) (repeatable)")
     goal = opt.add_mutually_exclusive_group(required=True)

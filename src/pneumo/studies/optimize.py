@@ -161,9 +161,9 @@ def _decode(variables: Sequence[Variable], x: Any) -> dict[str, Value]:
     out: dict[str, Value] = {}
     for v, xi in zip(variables, x, strict=True):
         if v.is_range:
-            out[v.key] = v.value_at(float(xi))[0]
+            v.assign(out, v.value_at(float(xi))[0])
         else:
-            out[v.key] = v.values[min(max(round(float(xi)), 0), len(v.values) - 1)]
+            v.assign(out, v.values[min(max(round(float(xi)), 0), len(v.values) - 1)])
     return out
 
 
@@ -257,7 +257,7 @@ def optimize(scenario: str | Path, vary: Sequence[str], *, minimize: str | None 
     scores = [h["score"] for h in history]
     i_best = int(np.argmin(scores))
     best_row = history[i_best]
-    values = {v.key: best_row[v.key] for v in variables}
+    values = {k: best_row[k] for v in variables for k in v.keys}
     doc, _ = set_values(study.document, values)
     metrics = {k: (None if isinstance(best_row.get(k), float) and math.isnan(best_row[k])
                    else best_row.get(k)) for k in best_row

@@ -105,8 +105,12 @@ def sensitivity(scenario: str | Path, vary: Sequence[str], *, method: str = "sob
         X = sobol_sample.sample(problem, samples, calc_second_order=False, seed=seed)
     else:
         X = morris_sample.sample(problem, samples, num_levels=4, seed=seed)
-    tasks = [(i, {v.key: v.value_at(float(x))[0] for v, x in zip(variables, row, strict=True)})
-             for i, row in enumerate(X)]
+    tasks: list[tuple[int, dict[str, Any]]] = []
+    for i, row in enumerate(X):
+        point: dict[str, Any] = {}
+        for v, x in zip(variables, row, strict=True):
+            v.assign(point, v.value_at(float(x))[0])
+        tasks.append((i, point))
     show = sys.stderr.isatty() if progress is None else progress
     bar = Progress(len(tasks), enabled=bool(show))
     rows: dict[int, dict[str, Any]] = {}

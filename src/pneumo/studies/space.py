@@ -41,7 +41,7 @@ from pneumo.units import DIMENSIONS, UnitError, parse_quantity
 
 _NUMBER = re.compile(r"^\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\s*(.*?)\s*$")
 _FORMS = ("KEY=START:STOP:N (N values from START to STOP, e.g. cylinder.bore=32mm:100mm:8), "
-          "KEY=a,b,c (a list) or KEY=VALUE")
+          "KEY=a,b,c (a list) or KEY=VALUE; KEY1,KEY2=... sets several keys alike")
 
 #: one value of a variable: what goes into the scenario document
 Value = float | int | str | bool
@@ -80,6 +80,9 @@ class Variable:
         Unit the values were written in (``""`` for bare numbers or words).
     display : Display
         How the column is shown on plots.
+    also : tuple of str
+        Keys set to the same value (``supply.p,cylinder.pB0=5,6,7 bar abs``);
+        the table's column is named after :attr:`key`.
     """
 
     key: str
@@ -90,6 +93,17 @@ class Variable:
     hi: float | None
     unit: str
     display: Display
+    also: tuple[str, ...] = ()
+
+    @property
+    def keys(self) -> tuple[str, ...]:
+        """Every key this variable sets: :attr:`key`, then the keys linked to it."""
+        return (self.key, *self.also)
+
+    def assign(self, point: dict[str, Value], value: Value) -> None:
+        """Set ``value`` at every key of this variable in the design ``point``."""
+        for k in self.keys:
+            point[k] = value
 
     @property
     def is_range(self) -> bool:
@@ -261,7 +275,8 @@ def parse_vary(item: str, doc: Mapping[str, Any], option: str = "--vary",
     if "=" not in item:
         raise InputError(option, item, _FORMS)
     raw_key, _, text = item.partition("=")
-    key = resolve_key(raw_key.strip(), doc, option, item)
+    keys = [resolve_key(k.strip(), doc, option, item) for k in raw_key.split(",")]
+    key, also = keys[0], tuple(keys[1:])
     text = text.strip()
     if not text:
         raise InputError(option, item, _FORMS)
@@ -269,7 +284,7 @@ def parse_vary(item: str, doc: Mapping[str, Any], option: str = "--vary",
     if ":" in text:
         values, lo, hi, unit, display = _parse_range(text, option, item, p_amb, need_n)
         si = tuple(_column_value(v, p_amb) for v in values)
-        return Variable(key, item, values, si, lo, hi, unit, display)
+        return Variable(key, item, values, si, lo, hi, unit, display, also)
     pieces = [p.strip() for p in text.split(",")]
     if any(not p for p in pieces):
         raise InputError(option, item, f"a list without empty items; allowed: {_FORMS}")
@@ -286,7 +301,7 @@ def parse_vary(item: str, doc: Mapping[str, Any], option: str = "--vary",
     display = _display(shown, p_amb) or Display("")
     if len(set(map(repr, values))) != len(values):
         raise InputError(option, item, "a list of distinct values")
-    return Variable(key, item, values, si, None, None, shown, display)
+    return Variable(key, item, values, si, None, None, shown, display, also)
 
 
 def parse_space(items: Sequence[str], doc: Mapping[str, Any], option: str = "--vary",
@@ -297,9 +312,10 @@ def parse_space(items: Sequence[str], doc: Mapping[str, Any], option: str = "--v
     out = [parse_vary(item, doc, option, need_n) for item in items]
     seen: dict[str, str] = {}
     for v in out:
-        if v.key in seen:
-            raise InputError(option, v.text, f"{v.key} is already varied by '{seen[v.key]}'")
-        seen[v.key] = v.text
+        for k in v.keys:
+            if k in seen:
+                raise InputError(option, v.text, f"{k} is already varied by '{seen[k]}'")
+            seen[k] = v.text
     return out
 
 
@@ -309,9 +325,13 @@ Point = dict[str, Value]
 
 def grid(variables: Sequence[Variable]) -> list[Point]:
     """Every combination of the variables' values, the first variable slowest."""
-    keys = [v.key for v in variables]
-    return [dict(zip(keys, combo, strict=True))
-            for combo in itertools.product(*(v.values for v in variables))]
+    points = []
+    for combo in itertools.product(*(v.values for v in variables)):
+        point: Point = {}
+        for v, value in zip(variables, combo, strict=True):
+            v.assign(point, value)
+        points.append(point)
+    return points
 
 
 def grid_columns(variables: Sequence[Variable]) -> list[dict[str, float | str]]:
@@ -348,7 +368,8 @@ def sampled(variables: Sequence[Variable], kind: str, n: int, seed: int | None
         point: Point = {}
         column: dict[str, float | str] = {}
         for v, u in zip(variables, row, strict=True):
-            point[v.key], column[v.key] = v.at(u)
+            value, column[v.key] = v.at(u)
+            v.assign(point, value)
         points.append(point)
         columns.append(column)
     return points, columns

@@ -79,13 +79,15 @@ def check_keys(study: Study, variables: Sequence[Variable], option: str = "--var
     """An InputError for a key the scenario does not have (checked before any run)."""
     for v in variables:
         value, _ = v.at(0.0)
-        doc, keys = set_values(study.document, {v.key: value})
+        point: dict[str, Any] = {}
+        v.assign(point, value)
+        doc, keys = set_values(study.document, point)
         try:
             build_scenario(doc, study.source, keys | set(study.set_keys))
         except InputError as exc:
             unknown = exc.allowed.startswith("unknown")
-            related = exc.key == v.key or v.key.startswith(exc.key + ".") \
-                or exc.key.startswith(v.key + ".")
+            related = any(exc.key == k or k.startswith(exc.key + ".")
+                          or exc.key.startswith(k + ".") for k in v.keys)
             if unknown and related:
                 raise InputError(option, v.text, f"{exc.key}: {exc.allowed}") from None
             if not exc.key and "table" in exc.allowed:
