@@ -133,10 +133,8 @@ def test_plot_axes_in_display_units() -> None:
     ax = fig.axes[0]
     assert ax.get_xlabel() == "cylinder.bore [mm]"
     assert ax.get_ylabel() == "supply.p [bar gauge]"
-    x0, x1 = ax.get_xlim()
-    assert 30 < x0 < 50 and 100 < x1 < 120  # mm, not m
-    y0, y1 = ax.get_ylim()
-    assert 2 < y0 < 4 and 6 < y1 < 8  # bar gauge, not Pa
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["50", "75", "100"]  # mm, not m
+    assert [t.get_text() for t in ax.get_yticklabels()] == ["4", "6"]  # bar gauge, not Pa
     lines = plot_sweep(df, "t_stroke_end", y="none").axes[0]
     assert len(lines.get_lines()) == 2
     assert lines.get_ylabel() == "stroke time (end stop reached) [ms]"

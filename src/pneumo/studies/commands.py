@@ -16,8 +16,8 @@ from pneumo.errors import InputError
 _VARY_HELP = ("a parameter to vary, as --set takes it (the 'components.' prefix may be left "
               "out): KEY=START:STOP:N (N values, ends included; units allowed: "
               "cylinder.bore=32mm:100mm:8, supply.p=4:8:5 bar gauge), KEY=a,b,c (a list; "
-              "'32,50,63 mm' puts the unit on all) or KEY=VALUE; KEY1,KEY2=SPEC sets several keys to "
-              "the same values, e.g. supply.p,cylinder.pB0=5,6,7 bar abs (repeatable)")
+              "'32,50,63 mm' puts the unit on all) or KEY=VALUE; KEY1,KEY2=SPEC sets several "
+              "keys to the same values, e.g. supply.p,cylinder.pB0=5,6,7 bar abs (repeatable)")
 _SET_HELP = "override a parameter of the scenario before the study (repeatable), as for run"
 _WHERE_EPILOG = ("Runs go to --workers local processes (default: every core) or to an existing "
                  "dask.distributed cluster with --dask tcp://HOST:8786; the results are the "

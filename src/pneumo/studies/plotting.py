@@ -200,17 +200,8 @@ def _panels(df: pd.DataFrame, others: Sequence[str], grid: bool) -> int:
     return n
 
 
-def _edges(centres: Any) -> Any:
-    import numpy as np
-
-    c = np.asarray(centres, dtype=float)
-    if c.size == 1:
-        return np.array([c[0] - 0.5, c[0] + 0.5])
-    mid = (c[1:] + c[:-1]) / 2
-    return np.concatenate([[c[0] - (mid[0] - c[0])], mid, [c[-1] + (c[-1] - mid[-1])]])
-
-
 def _heat(ax: Any, xs: Any, ys: Any, values: Any, vmin: float, vmax: float) -> Any:
+    """Cells of equal size, one per grid value, ticks labelled with the values themselves."""
     import numpy as np
 
     ux = np.unique(np.asarray(xs, dtype=float))
@@ -218,15 +209,21 @@ def _heat(ax: Any, xs: Any, ys: Any, values: Any, vmin: float, vmax: float) -> A
     table = np.full((uy.size, ux.size), np.nan)
     for xv, yv, val in zip(xs, ys, values, strict=True):
         table[np.searchsorted(uy, yv), np.searchsorted(ux, xv)] = val
-    mesh = ax.pcolormesh(_edges(ux), _edges(uy), np.ma.masked_invalid(table), cmap="viridis",
-                         vmin=vmin, vmax=vmax, shading="flat")
-    if table.size <= 120:
-        for i, yv in enumerate(uy):
-            for j, xv in enumerate(ux):
-                if np.isfinite(table[i, j]):
-                    ax.text(xv, yv, f"{table[i, j]:.3g}", ha="center", va="center",
-                            fontsize=6.5, color="white" if table[i, j] < (vmin + vmax) / 2
-                            else "black")
+    mesh = ax.pcolormesh(np.arange(ux.size + 1) - 0.5, np.arange(uy.size + 1) - 0.5,
+                         np.ma.masked_invalid(table), cmap="viridis", vmin=vmin, vmax=vmax,
+                         shading="flat")
+    ax.set_xticks(range(ux.size), [f"{v:.4g}" for v in ux])
+    ax.set_yticks(range(uy.size), [f"{v:.4g}" for v in uy])
+    if table.size <= 150:
+        for i in range(uy.size):
+            for j in range(ux.size):
+                value = table[i, j]
+                if np.isfinite(value):
+                    dark = value < (vmin + vmax) / 2
+                    ax.text(j, i, f"{value:.3g}", ha="center", va="center", fontsize=7,
+                            color="white" if dark else "black")
+                else:
+                    ax.text(j, i, "none", ha="center", va="center", fontsize=6, color="0.5")
     return mesh
 
 
