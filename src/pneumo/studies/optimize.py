@@ -132,7 +132,7 @@ class Best:
         if not self.feasible:
             lines.append("  no design met every constraint; the least bad one:")
         for key, chosen in self.values.items():
-            lines.append(f"  {key} = {chosen}")
+            lines.append(f"  {key} = {_short(chosen)}")
         shown = [goal, *[c.metric for c in self.constraints if c.metric != goal]]
         for metric in dict.fromkeys(shown):
             raw = self.metrics.get(metric)
@@ -155,6 +155,23 @@ class Best:
                             *[f"  {k} = {v}" for k, v in self.values.items()]])
         text = dumps(self.document, header).encode()
         write_atomic(path, lambda fh: fh.write(text))
+
+
+def _short(value: Value) -> str:
+    """A value with 4 significant digits for display (the scenario file keeps every digit).
+
+    >>> _short("50.001923007880606 mm"), _short(2), _short("adiabatic")
+    ('50 mm', '2', 'adiabatic')
+    """
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if isinstance(value, str):
+        number, _, unit = value.partition(" ")
+        try:
+            return f"{float(number):.4g} {unit}".strip()
+        except ValueError:
+            return value
+    return str(value)
 
 
 def _decode(variables: Sequence[Variable], x: Any) -> dict[str, Value]:
