@@ -2,8 +2,8 @@
 
 Reports, on this machine:
 
-* the per-run cost broken down (override, validation, assembly, solve, result
-  and metrics), warm, in one process;
+* the per-run cost broken down (setting the values, validation, assembly,
+  solve, result and metrics), warm, in one process;
 * the first run of a fresh process (imports and the compiled kernel loaded);
 * the wall time of ``pneumo sweep`` for the whole grid with 1 and N local
   workers, each in a fresh process as a user runs it (the first run included),
@@ -36,24 +36,36 @@ print(json.dumps({"first_run_s": time.perf_counter() - t0}))
 """
 
 
+def _load() -> str:
+    try:
+        return " ".join(Path("/proc/loadavg").read_text().split()[:3])
+    except OSError:
+        return "?"
+
+
 def breakdown(n: int = 400) -> dict[str, float]:
-    """Milliseconds per run of each stage, warm, averaged over ``n`` runs."""
-    from pneumo.io.scenario import build_scenario, read_document
+    """Milliseconds per run of each stage of a sweep's run, warm, averaged over ``n`` runs."""
+    from pneumo.io.scenario import ValidatedTables, build_scenario, read_document, reusing
     from pneumo.simulation import Simulation, get_solver, preset_path
     from pneumo.studies.runner import set_values
 
     doc = read_document(preset_path("S1"))
-    Simulation(build_scenario(doc, "S1")).run().metrics()  # warm the kernel
+    tables = ValidatedTables()
+    with reusing(tables):
+        Simulation(build_scenario(doc, "S1")).run().metrics()  # warm the kernel and the tables
+    tables.learning = False
     values = [{"components.cylinder.bore": f"{50 + 0.1 * i} mm",
                "components.supply.p": f"{3 + 0.01 * i} bar gauge"} for i in range(n)]
     stages = dict.fromkeys(("set values", "validate", "assemble", "solve", "result",
                             "metrics"), 0.0)
+    every_table = 0.0
     solver = get_solver("fast")
     for v in values:
         t0 = time.perf_counter()
         d, keys = set_values(doc, v)
         t1 = time.perf_counter()
-        scenario = build_scenario(d, "S1", keys)
+        with reusing(tables):
+            scenario = build_scenario(d, "S1", keys)
         t2 = time.perf_counter()
         sim = Simulation(scenario)
         t3 = time.perf_counter()
@@ -64,14 +76,18 @@ def breakdown(n: int = 400) -> dict[str, float]:
         t5 = time.perf_counter()
         result.metrics()
         t6 = time.perf_counter()
+        build_scenario(d, "S1", keys)  # for comparison: every table validated
+        t7 = time.perf_counter()
         stages["set values"] += t1 - t0
         stages["validate"] += t2 - t1
         stages["assemble"] += t3 - t2
         stages["solve"] += t4 - t3
         stages["result"] += (t5 - t4) - (t4 - t3)
         stages["metrics"] += t6 - t5
+        every_table += t7 - t6
     out = {k: 1e3 * v / n for k, v in stages.items()}
     out["total"] = sum(out.values())
+    out["(validating every table instead)"] = 1e3 * every_table / n
     return out
 
 
@@ -96,6 +112,7 @@ def main() -> int:
     args = parser.parse_args()
     sys.path.insert(0, str(SRC))
     env = dict(os.environ, PYTHONPATH=str(SRC))
+    print("load average before (1, 5, 15 min):", _load())
     first = json.loads(subprocess.run([sys.executable, "-c", FIRST], env=env, check=True,
                                       capture_output=True, text=True).stdout)
     print(f"first run of a fresh process (imports, kernel from its cache): "
@@ -115,6 +132,7 @@ def main() -> int:
     print(f"  1 worker : {one:6.2f} s  ({n / one:.0f} runs/s)")
     print(f"  {args.workers} workers: {many:6.2f} s  ({n / many:.0f} runs/s)")
     print(f"  speed-up : {one / many:.2f}x; tables identical: {same}")
+    print("load average after (1, 5, 15 min):", _load())
     return 0
 
 

@@ -231,3 +231,32 @@ def test_linked_keys_take_the_same_value_in_one_column() -> None:
                                              "components.cylinder.pB0": "7 bar abs"}
     with pytest.raises(InputError, match="already varied"):
         parse_space(["supply.p,cylinder.pB0=5,7 bar abs", "cylinder.pB0=1,2 bar abs"], DOC)
+
+
+def test_reused_tables_follow_a_varied_ambient_pressure() -> None:
+    # the supply is given in gauge: its absolute pressure follows the varied ambient
+    sets = ["components.supply.p=6 bar gauge"]
+    df = pneumo.sweep("S1", ["ambient.p=0.9,1.1 bar abs"], overrides=sets, workers=1)
+    for i, p_amb in enumerate(("0.9 bar abs", "1.1 bar abs")):
+        metrics = pneumo.load("S1", [*sets, f"ambient.p={p_amb}"]).run().metrics()
+        assert df["pA_final"][i] == metrics["pA_final"]
+        assert df["t_stroke_end"][i] == metrics["t_stroke_end"]
+    assert df["pA_final"][0] == pytest.approx(6.9e5) and df["pA_final"][1] == pytest.approx(7.1e5)
+
+
+def test_validated_tables_are_reused_only_for_the_base_documents_own_tables() -> None:
+    from pneumo.io.scenario import ValidatedTables, build_scenario, reusing
+
+    tables = ValidatedTables()
+    with reusing(tables):
+        base = build_scenario(DOC, "S1")
+    tables.learning = False
+    doc, keys = set_values(DOC, {BORE: "63 mm"})
+    with reusing(tables):
+        changed = build_scenario(doc, "S1", keys)
+    assert changed.components["load"].params is base.components["load"].params
+    assert changed.components["cylinder"].params is not base.components["cylinder"].params
+    assert changed.components["cylinder"].params.bore == pytest.approx(0.063)
+    bad, keys = set_values(DOC, {BORE: "-1 mm"})
+    with reusing(tables), pytest.raises(InputError, match="greater than 0"):
+        build_scenario(bad, "S1", keys)

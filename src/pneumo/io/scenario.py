@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import copy
 import tomllib
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -190,14 +192,64 @@ def source_of(key: str, set_keys: set[str] | frozenset[str], source: str) -> str
     return source
 
 
+class ValidatedTables:
+    """Tables of one base document already validated, for documents made from it.
+
+    A design study validates many documents that differ from one base in a few
+    keys; each is a copy of the base in which only the tables on the way to a
+    changed key are copied, so every other table is the base's very object.
+    Within :func:`reusing`, :func:`build_scenario` takes the validated model of
+    such a table from here instead of validating it again (validated models are
+    frozen, so sharing them is safe).  Only tables seen while :attr:`learning`
+    is true are kept: the base's, so memory stays that of one document.  A copied
+    or changed table is always validated in full.
+    """
+
+    def __init__(self) -> None:
+        self.learning = True
+        self._models: dict[tuple[Any, ...], tuple[Any, Any]] = {}
+
+    def get(self, key: tuple[Any, ...], data: Any) -> Any:
+        """The model validated from this very ``data`` under ``key``, or None."""
+        hit = self._models.get(key)
+        return hit[1] if hit is not None and hit[0] is data else None
+
+    def put(self, key: tuple[Any, ...], data: Any, model: Any) -> None:
+        """Keep ``model`` validated from ``data`` (while learning)."""
+        if self.learning:
+            self._models[key] = (data, model)
+
+
+_REUSE: ContextVar[ValidatedTables | None] = ContextVar("pneumo_validated_tables", default=None)
+
+
+@contextmanager
+def reusing(tables: ValidatedTables) -> Iterator[None]:
+    """Let :func:`build_scenario` reuse (and, while learning, keep) validated ``tables``."""
+    token = _REUSE.set(tables)
+    try:
+        yield
+    finally:
+        _REUSE.reset(token)
+
+
 def _validate(model: type[BaseModel], data: Any, prefix: str, source: str, set_keys: set[str],
               context: Mapping[str, Any]) -> Any:
     if not isinstance(data, dict):
         raise InputError(prefix, data, "a table of keys", source_of(prefix, set_keys, source))
+    reuse = _REUSE.get()
+    key = (model, id(data), tuple(sorted(context.items())))
+    if reuse is not None:
+        done = reuse.get(key, data)
+        if done is not None:
+            return done
     try:
-        return model.model_validate(data, context=dict(context))
+        validated = model.model_validate(data, context=dict(context))
     except ValidationError as exc:
         raise _convert(exc, prefix, model, source, set_keys) from None
+    if reuse is not None:
+        reuse.put(key, data, validated)
+    return validated
 
 
 def build_scenario(doc: dict[str, Any], source: str, set_keys: set[str] | None = None) -> Scenario:

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from pneumo.errors import InputError, PneumoError
-from pneumo.io.scenario import build_scenario
+from pneumo.io.scenario import ValidatedTables, build_scenario, reusing
 from pneumo.results.metrics import METRIC_KEYS
 
 #: name of the column holding the design's index (0-based, the row order)
@@ -114,22 +114,26 @@ class Worker:
     def __init__(self, study: Study):
         self.study = study
         self._warm = False
+        # the base document's tables, validated once; a design revalidates what it changes
+        self.tables = ValidatedTables()
 
     def warm_up(self) -> None:
-        """Run the base scenario once so that the compiled kernel is loaded before timing starts."""
+        """Run the base scenario once: its tables are validated and the kernel is loaded."""
         if self._warm:
             return
         self._warm = True
         # the base scenario may fail; its designs then report why, row by row
         with contextlib.suppress(Exception):
             self.metrics({})
+        self.tables.learning = False
 
     def metrics(self, values: Mapping[str, Any]) -> dict[str, float | None]:
         """Run the scenario with ``values`` set; raises on failure."""
         from pneumo.simulation import Simulation
 
         doc, keys = set_values(self.study.document, values)
-        scenario = build_scenario(doc, self.study.source, keys | set(self.study.set_keys))
+        with reusing(self.tables):
+            scenario = build_scenario(doc, self.study.source, keys | set(self.study.set_keys))
         result = Simulation(scenario).run(solver=self.study.solver)
         return result.metrics()
 

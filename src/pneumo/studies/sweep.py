@@ -49,8 +49,12 @@ def scenario_path(scenario: str | Path) -> tuple[Path, str]:
 def load_study(scenario: str | Path, overrides: Iterable[str] = (),
                solver: str | None = None) -> Study:
     """Read a scenario with its ``--set`` overrides and check it, as ``pneumo run`` would."""
+    from pneumo.io import scenario as scenario_io
+
     path, source = scenario_path(scenario)
-    doc, keys = apply_overrides(read_document(path), overrides)
+    # a scenario that extends another is read with its base where the loader supports it
+    reader = getattr(scenario_io, "read_with_base", read_document)
+    doc, keys = apply_overrides(reader(path), overrides)
     try:
         build_scenario(doc, source, keys)
     except InputError as exc:
