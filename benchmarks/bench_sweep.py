@@ -7,10 +7,12 @@ Reports, on this machine:
 * the first run of a fresh process (imports and the compiled kernel loaded);
 * the wall time of ``pneumo sweep`` for the whole grid with 1 and N local
   workers, each in a fresh process as a user runs it (the first run included),
-  and the speed-up.
+  and the speed-up.  Runs are repeated, interleaved, and the fastest of each is
+  reported: on a shared machine the others are slowed by whatever else runs
+  (the load average is printed before and after).
 
     PYTHONPATH=src python benchmarks/bench_sweep.py [--bores 100] [--pressures 100]
-        [--workers 2]
+        [--workers 2] [--repeat 3]
 """
 
 from __future__ import annotations
@@ -109,6 +111,8 @@ def main() -> int:
     parser.add_argument("--bores", type=int, default=100)
     parser.add_argument("--pressures", type=int, default=100)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--repeat", type=int, default=3,
+                        help="interleaved repeats of each; the fastest is reported (default 3)")
     args = parser.parse_args()
     sys.path.insert(0, str(SRC))
     env = dict(os.environ, PYTHONPATH=str(SRC))
@@ -121,16 +125,22 @@ def main() -> int:
     print("per run, warm [ms]: " + ", ".join(f"{k} {v:.2f}" for k, v in stages.items()))
     n = args.bores * args.pressures
     with tempfile.TemporaryDirectory() as folder:
-        one = cli_sweep(1, args.bores, args.pressures, folder)
-        many = cli_sweep(args.workers, args.bores, args.pressures, folder)
+        # interleaved repeats; the fastest of each is the figure least disturbed by other load
+        ones, manys = [], []
+        for _ in range(args.repeat):
+            ones.append(cli_sweep(1, args.bores, args.pressures, folder))
+            manys.append(cli_sweep(args.workers, args.bores, args.pressures, folder))
+        one, many = min(ones), min(manys)
         import pandas as pd
 
         a = pd.read_parquet(os.path.join(folder, "sweep1.parquet"))
         b = pd.read_parquet(os.path.join(folder, f"sweep{args.workers}.parquet"))
         same = a.equals(b)
     print(f"pneumo sweep, {n} runs of S1 (bore x supply pressure), wall time of the command:")
-    print(f"  1 worker : {one:6.2f} s  ({n / one:.0f} runs/s)")
-    print(f"  {args.workers} workers: {many:6.2f} s  ({n / many:.0f} runs/s)")
+    print(f"  1 worker : {one:6.2f} s  ({n / one:.0f} runs/s); all: "
+          + ", ".join(f"{t:.2f}" for t in ones))
+    print(f"  {args.workers} workers: {many:6.2f} s  ({n / many:.0f} runs/s); all: "
+          + ", ".join(f"{t:.2f}" for t in manys))
     print(f"  speed-up : {one / many:.2f}x; tables identical: {same}")
     print("load average after (1, 5, 15 min):", _load())
     return 0
