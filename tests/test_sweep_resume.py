@@ -21,10 +21,10 @@ VARY = ["cylinder.bore=50mm:100mm:40", "supply.p=3:8:25 bar gauge"]  # 1000 desi
 N = 1000
 
 
-def _start(out: Path) -> subprocess.Popen[str]:
+def _start(out: Path, workers: int = 1) -> subprocess.Popen[str]:
     env = dict(os.environ, PYTHONPATH=str(SRC))
     args = [sys.executable, "-m", "pneumo", "sweep", "S1", *(f"--vary={v}" for v in VARY),
-            "--workers", "1", "-o", str(out)]
+            "--workers", str(workers), "-o", str(out)]
     return subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
 
@@ -54,21 +54,36 @@ def fresh() -> object:
     return pneumo.sweep("S1", VARY, workers=1)
 
 
-@pytest.mark.parametrize("how", ["kill", "interrupt"])
+def _children(pid: int) -> list[int]:
+    path = Path(f"/proc/{pid}/task/{pid}/children")
+    return [int(p) for p in path.read_text().split()] if path.exists() else []
+
+
+@pytest.mark.parametrize("how", ["kill", "interrupt", "worker"])
 def test_killed_sweep_resumes_with_every_row_exactly_once(tmp_path: Path, fresh, how: str
                                                           ) -> None:
+    if how == "worker" and not Path("/proc/self/task").exists():
+        pytest.skip("needs /proc to find the worker processes")
     out = tmp_path / "sweep.parquet"
     journal = store.journal_path(out)
-    proc = _start(out)
+    proc = _start(out, workers=2 if how == "worker" else 1)
     _wait_for_rows(proc, journal, 100)
     if how == "kill":
         proc.send_signal(signal.SIGKILL)
-    else:
+    elif how == "interrupt":
         proc.send_signal(signal.SIGINT)
+    else:  # one worker process of the sweep dies
+        workers = _children(proc.pid)
+        assert workers, "no worker process found"
+        os.kill(workers[0], signal.SIGKILL)
     _, err = proc.communicate(timeout=60)
     if how == "interrupt":
         assert proc.returncode == 130
         assert "--resume" in err and "rows kept in" in err
+    elif how == "worker":
+        assert proc.returncode == 3, err
+        assert "a worker process died" in err and "--resume" in err
+        assert "Traceback" not in err
     else:
         assert proc.returncode == -signal.SIGKILL
     assert not out.exists()  # no half-written table
