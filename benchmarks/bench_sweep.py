@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -93,17 +94,21 @@ def breakdown(n: int = 400) -> dict[str, float]:
     return out
 
 
-def cli_sweep(workers: int, bores: int, pressures: int, folder: str) -> float:
-    """Wall time of ``pneumo sweep`` in a fresh process [s]."""
+def cli_sweep(workers: int, bores: int, pressures: int, folder: str) -> tuple[float, float]:
+    """Wall time and CPU time (all its processes) of ``pneumo sweep`` in a fresh process [s]."""
     out = os.path.join(folder, f"sweep{workers}.parquet")
     env = dict(os.environ, PYTHONPATH=str(SRC))
     cmd = [sys.executable, "-m", "pneumo", "sweep", "S1",
            "--vary", f"cylinder.bore=50mm:100mm:{bores}",
            "--vary", f"supply.p=3:8:{pressures} bar gauge",
            "--workers", str(workers), "-o", out, "-q"]
+    cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True, env=env)
-    return time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (cpu1.ru_utime - cpu0.ru_utime) + (cpu1.ru_stime - cpu0.ru_stime)
+    return wall, cpu
 
 
 def main() -> int:
@@ -130,17 +135,17 @@ def main() -> int:
         for _ in range(args.repeat):
             ones.append(cli_sweep(1, args.bores, args.pressures, folder))
             manys.append(cli_sweep(args.workers, args.bores, args.pressures, folder))
-        one, many = min(ones), min(manys)
+        (one, one_cpu), (many, many_cpu) = min(ones), min(manys)
         import pandas as pd
 
         a = pd.read_parquet(os.path.join(folder, "sweep1.parquet"))
         b = pd.read_parquet(os.path.join(folder, f"sweep{args.workers}.parquet"))
         same = a.equals(b)
     print(f"pneumo sweep, {n} runs of S1 (bore x supply pressure), wall time of the command:")
-    print(f"  1 worker : {one:6.2f} s  ({n / one:.0f} runs/s); all: "
-          + ", ".join(f"{t:.2f}" for t in ones))
-    print(f"  {args.workers} workers: {many:6.2f} s  ({n / many:.0f} runs/s); all: "
-          + ", ".join(f"{t:.2f}" for t in manys))
+    print(f"  1 worker : {one:6.2f} s  ({n / one:.0f} runs/s, {one_cpu:.1f} s CPU); all: "
+          + ", ".join(f"{t:.2f}" for t, _ in ones))
+    print(f"  {args.workers} workers: {many:6.2f} s  ({n / many:.0f} runs/s, {many_cpu:.1f} s "
+          "CPU); all: " + ", ".join(f"{t:.2f}" for t, _ in manys))
     print(f"  speed-up : {one / many:.2f}x; tables identical: {same}")
     print("load average after (1, 5, 15 min):", _load())
     return 0

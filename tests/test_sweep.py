@@ -260,3 +260,19 @@ def test_validated_tables_are_reused_only_for_the_base_documents_own_tables() ->
     bad, keys = set_values(DOC, {BORE: "-1 mm"})
     with reusing(tables), pytest.raises(InputError, match="greater than 0"):
         build_scenario(bad, "S1", keys)
+
+
+def test_ctrl_c_inside_compiled_code_stops_the_study_not_a_row() -> None:
+    from pneumo.studies import runner
+
+    class Interrupted(runner.Worker):
+        def metrics(self, values):  # what numba hands back after a SIGINT inside a kernel
+            try:
+                raise KeyboardInterrupt
+            except KeyboardInterrupt:
+                raise SystemError("returned a result with an exception set") from None
+
+    worker = Interrupted(Study(DOC, "S1"))
+    with pytest.raises(KeyboardInterrupt):
+        worker.run(0, {})
+    assert runner._interrupted(ValueError("x")) is False

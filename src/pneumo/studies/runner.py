@@ -152,8 +152,27 @@ class Worker:
         except PneumoError as exc:
             row[ERROR] = str(exc)
         except Exception as exc:  # a study never stops for one design
+            if _interrupted(exc):
+                raise KeyboardInterrupt from exc
             row[ERROR] = f"{type(exc).__name__}: {exc}"
         return row
+
+
+def _interrupted(exc: BaseException) -> bool:
+    """Whether ``exc`` hides a Ctrl-C.
+
+    A SIGINT that arrives inside compiled code comes back as a ``SystemError``
+    ("returned a result with an exception set") whose context is the
+    KeyboardInterrupt: that is the user stopping the study, not a failed design.
+    """
+    seen: set[int] = set()
+    cause: BaseException | None = exc
+    while cause is not None and id(cause) not in seen:
+        if isinstance(cause, KeyboardInterrupt):
+            return True
+        seen.add(id(cause))
+        cause = cause.__cause__ or cause.__context__
+    return False
 
 
 _WORKERS: dict[str, Worker] = {}

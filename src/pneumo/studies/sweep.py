@@ -207,14 +207,18 @@ def sweep(scenario: str | Path, vary: Sequence[str] | Mapping[str, Any], *,
     bar = Progress(len(tasks), len(done), enabled=bool(show) and bool(todo))
     rows = dict(done)
     started = time.perf_counter()
+    chunks = execute(study, todo, workers)
     try:
-        for chunk in execute(study, todo, workers):
+        for chunk in chunks:
             if journal is not None:
                 journal.append(chunk)
             for row in chunk:
                 rows[row[INDEX]] = row
             bar.update(len(chunk), sum(1 for row in chunk if row.get(ERROR)))
-    except (KeyboardInterrupt, BrokenProcessPool) as exc:
+    except InputError:
+        raise
+    except (KeyboardInterrupt, Exception) as exc:
+        # Ctrl-C, a dead worker process, a cluster that went away: keep what finished
         bar.close()
         if journal is not None:
             journal.close()
@@ -225,7 +229,9 @@ def sweep(scenario: str | Path, vary: Sequence[str] | Mapping[str, Any], *,
         if isinstance(exc, KeyboardInterrupt):
             print(f"sweep: interrupted; {note}", file=sys.stderr)
             raise
-        raise StudyError(f"a worker process died; {note}") from None
+        if isinstance(exc, BrokenProcessPool):
+            raise StudyError(f"a worker process died; {note}") from None
+        raise StudyError(f"the runs stopped ({type(exc).__name__}: {exc}); {note}") from exc
     bar.close()
     df = _frame(rows, columns, variables)
     df.attrs.update(attrs)
