@@ -72,7 +72,15 @@ def _parser() -> argparse.ArgumentParser:
                      help="scenario file, or the name of a built-in scenario (e.g. paper)")
     sig.add_argument("--set", dest="overrides", metavar="KEY=VALUE", action="append",
                      default=[], help="override a parameter, as for 'pneumo run'")
+    _add_study_commands(sub)
     return parser
+
+
+def _add_study_commands(sub: argparse._SubParsersAction) -> None:
+    """``sweep``, ``optimize`` and ``sensitivity`` (see :mod:`pneumo.studies.commands`)."""
+    from pneumo.studies.commands import add_study_commands
+
+    add_study_commands(sub)
 
 
 def _check_output(option: str, path: str | None, suffixes: Sequence[str] = ()) -> None:
@@ -223,6 +231,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _presets()
         if args.command == "signals":
             return _signals(args)
+        if getattr(args, "handler", None) is not None:
+            return int(args.handler(args))
         parser.print_help()
         return EXIT_INPUT
     except InputError as exc:
