@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from pneumo.physics.constants import RHO_ANR
@@ -47,23 +49,34 @@ def peak_speed(t: np.ndarray, v: np.ndarray, a: np.ndarray) -> float:
     0.25
     """
     best = float(np.max(np.abs(v))) if v.size else 0.0
-    for i in range(t.size - 1):
-        h = t[i + 1] - t[i]
-        if h <= 0.0 or a[i] * a[i + 1] >= 0.0:
-            continue
-        # derivative of the Hermite cubic is a quadratic in s; find its roots in (0, 1)
-        v0, v1, m0, m1 = v[i], v[i + 1], a[i] * h, a[i + 1] * h
+    if t.size < 2:
+        return best
+    # only the steps where the acceleration changes sign can hide a peak
+    turns = np.nonzero((a[:-1] * a[1:] < 0.0) & (np.diff(t) > 0.0))[0]
+    for i in turns:
+        h = float(t[i + 1] - t[i])
+        # derivative of the Hermite cubic is a quadratic in s; its roots in (0, 1)
+        v0, v1 = float(v[i]), float(v[i + 1])
+        m0, m1 = float(a[i]) * h, float(a[i + 1]) * h
         c2 = 6 * v0 + 3 * m0 - 6 * v1 + 3 * m1
         c1 = -6 * v0 - 4 * m0 + 6 * v1 - 2 * m1
-        c0 = m0
-        roots = np.roots([c2, c1, c0]) if abs(c2) > 1e-300 else np.array([-c0 / c1])
-        for s in roots:
-            if abs(s.imag) < 1e-12 and 0.0 < s.real < 1.0:
-                x = s.real
-                h00, h10 = 2 * x**3 - 3 * x**2 + 1, x**3 - 2 * x**2 + x
-                h01, h11 = -2 * x**3 + 3 * x**2, x**3 - x**2
-                best = max(best, float(abs(h00 * v0 + h10 * m0 + h01 * v1 + h11 * m1)))
+        for x in _unit_roots(c2, c1, m0):
+            h00, h10 = 2 * x**3 - 3 * x**2 + 1, x**3 - 2 * x**2 + x
+            h01, h11 = -2 * x**3 + 3 * x**2, x**3 - x**2
+            best = max(best, abs(h00 * v0 + h10 * m0 + h01 * v1 + h11 * m1))
     return best
+
+
+def _unit_roots(c2: float, c1: float, c0: float) -> list[float]:
+    """Real roots in (0, 1) of c2 s^2 + c1 s + c0 (the quadratic formula, written stably)."""
+    if abs(c2) < 1e-300:
+        return [-c0 / c1] if c1 != 0.0 and 0.0 < -c0 / c1 < 1.0 else []
+    disc = c1 * c1 - 4.0 * c2 * c0
+    if disc < 0.0:
+        return []
+    q = -0.5 * (c1 + math.copysign(math.sqrt(disc), c1))
+    roots = [q / c2] + ([c0 / q] if q != 0.0 else [])
+    return [r for r in roots if 0.0 < r < 1.0]
 
 
 def compute_metrics(result: Result) -> dict[str, float | None]:
