@@ -134,7 +134,7 @@ def summary(sim_name: str, description: str, metrics: dict[str, float | None],
     if m.get("air_kg") is not None:
         rows.append(("air consumed", "air_nl", _fmt(m["air_nl"], 1.0, "NL") + " ("
                      + _fmt(m["air_kg"], 1e3, "g") + ")"))
-    if m.get("x_final") is not None:
+    if m.get("x_final") is not None and m.get("strokes"):
         rows += [
             ("extension stroke time", "t_extend", _fmt(m.get("t_extend"), 1e3, "ms")),
             ("retraction stroke time", "t_retract", _fmt(m.get("t_retract"), 1e3, "ms")),
@@ -148,6 +148,17 @@ def summary(sim_name: str, description: str, metrics: dict[str, float | None],
         if m.get("cycles"):
             rows.append(("cycles, air per cycle", "air_nl_per_cycle",
                          f"{m['cycles']:g}, " + _fmt(m.get("air_nl_per_cycle"), 1.0, "NL")))
+    if m.get("valve_switches") is not None:
+        rows += [(label, key, _fmt(m.get(key), scale, unit)) for label, key, scale, unit in (
+            ("steady-state error", "sse_mm", 1.0, "mm"),
+            ("overshoot", "overshoot_mm", 1.0, "mm"),
+            ("settled to +-0.5 mm after", "settling_s", 1.0, "s"),
+            ("rise time 10-90 %", "rise_s", 1.0, "s"),
+            ("largest following error", "max_following_error_mm", 1.0, "mm"),
+            ("worst speed deviation", "speed_error_pct", 1.0, "%"),
+            ("worst force deviation", "force_error_pct", 1.0, "%"),
+            ("valve switches", "valve_switches", 1.0, ""),
+        ) if m.get(key) is not None]
     if m.get("p_regulator_min") is not None:
         rows.append(("lowest regulator outlet", "p_regulator_min",
                      _fmt(m["p_regulator_min"], 1e-5, "bar abs")))

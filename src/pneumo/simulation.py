@@ -18,11 +18,14 @@ from typing import Any
 
 from pneumo.circuit.assembly import assemble
 from pneumo.circuit.network import Network
+from pneumo.control.config import read_control
+from pneumo.control.loop import ControlledRun
+from pneumo.control.signals import add_control_signals
 from pneumo.errors import InputError
 from pneumo.io.scenario import Scenario, load_scenario
 from pneumo.params.quantities import RTOL_RANGE
 from pneumo.recording import record
-from pneumo.results.result import Result
+from pneumo.results.result import Command, Result
 from pneumo.reversal import joined, run_with_reversals
 from pneumo.solvers.base import Solver
 
@@ -94,6 +97,9 @@ class Simulation:
     def __init__(self, scenario: Scenario):
         self.scenario = scenario
         self.network: Network = assemble(scenario)
+        settings = read_control(scenario.document, scenario.source_of)
+        self.control = (ControlledRun(scenario, self.network, settings)
+                        if settings is not None else None)
 
     @property
     def name(self) -> str:
@@ -111,9 +117,28 @@ class Simulation:
         max_step = settings.max_step or settings.t_end / 100.0
         started = time.perf_counter()
         chosen = get_solver(solver_name)
+        if self.control is not None:
+            return self._run_controlled(chosen, rtol, max_step, started)
         pieces, schedules = run_with_reversals(self.scenario, self.network, chosen, rtol,
                                                max_step, settings.max_steps)
         elapsed = time.perf_counter() - started
         raw, signals = joined(pieces, [chosen.signals(net, piece) for net, piece in pieces])
         return record(self.scenario, self.network, raw, signals, schedules, chosen.name,
                       elapsed)
+
+    def _run_controlled(self, solver: Solver, rtol: float, max_step: float,
+                        started: float) -> Result:
+        control = self.control
+        assert control is not None
+        pieces, log = control.run(solver, rtol, max_step, self.scenario.simulation.max_steps)
+        elapsed = time.perf_counter() - started
+        raw, signals = joined(pieces, [solver.signals(net, piece) for net, piece in pieces])
+        controlled = {d.valve.name for d in control.drivers}
+        schedules = {n: s for n, s in self.scenario.schedule.items() if n not in controlled}
+        result = record(self.scenario, self.network, raw, signals, schedules, solver.name,
+                        elapsed)
+        commands = [Command(t, d.valve.name, position) for d in control.drivers
+                    for t, position in [(0.0, d.initial), *d.log]]
+        add_control_signals(result, log, control.spec.name, control.spec.setpoint, commands,
+                            control.stroke)
+        return result

@@ -35,7 +35,7 @@ from pneumo.params.quantities import (
 from pneumo.physics.constants import B_LAMINAR, GAMMA_AIR, P_ANR, R_AIR, RHO_ANR, T_ANR
 
 SECTIONS = ("scenario", "simulation", "gas", "ambient", "flow_reference", "components",
-            "circuit", "schedule")
+            "circuit", "schedule", "control")
 
 
 class ScenarioInfo(Params):

@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from pneumo.physics.constants import RHO_ANR
+from pneumo.results.control_metrics import CONTROL_KEYS, control_metrics
 from pneumo.results.result import Result
 
 #: keys of the metrics dictionary, in output order
@@ -33,6 +34,7 @@ METRIC_KEYS = (
     "pA_max",
     "pB_max",
     "p_regulator_min",
+    *CONTROL_KEYS,
 )
 
 
@@ -129,6 +131,7 @@ def compute_metrics(result: Result) -> dict[str, float | None]:
         out.update(stroke_figures(result, actuator, v))
         if out["cycles"] and out["air_nl"] is not None:
             out["air_nl_per_cycle"] = out["air_nl"] / out["cycles"]
+    out.update(control_metrics(result))
     return out
 
 

@@ -1,0 +1,109 @@
+"""From controller commands to valve openings: solenoid delay, spool travel, minimum
+on-time and PWM, and the openings of one scan interval as kernel segments."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from pneumo.circuit.builder import Breakpoints, opening_at
+from pneumo.components.valves import Valve
+from pneumo.errors import InputError
+
+
+def command_positions(valve: Valve[Any], key: str, source: str) -> dict[int, str]:
+    """The valve position each command code (+1, 0, -1) selects.
+
+    A two-position valve has no 0: a command 0 keeps its position (code 0 maps to
+    None and the driver ignores it).
+    """
+    names = set(valve.positions)
+    for plus, zero, minus in (("extend", "centre", "retract"), ("charge", "hold", "exhaust"),
+                              ("open", None, "closed")):
+        if plus in names and minus in names:
+            out = {1: plus, -1: minus}
+            if zero is not None and zero in names:
+                out[0] = zero
+            return out
+    raise InputError(key, valve.name, f"a valve a controller can command (a {valve.type_name} "
+                     f"has positions {', '.join(valve.positions)}); use a 5/2, 5/3 or 4/3 "
+                     "valve, or one 3/2 or 3/3 valve per chamber", source)
+
+
+class ValveDriver:
+    """One solenoid valve under control: its paths' opening breakpoints as commanded."""
+
+    def __init__(self, valve: Valve[Any], edges: list[int], initial: str, delay: float,
+                 min_on: float):
+        self.valve = valve
+        self.edges = edges
+        self.paths = list(valve.paths)
+        self.delay = delay
+        self.min_on = min_on
+        self.position = initial
+        self.initial = initial
+        self.since = -np.inf
+        self.switches = 0
+        self.log: list[tuple[float, str]] = []
+        self.codes: dict[int, str] = {}
+        self.bp: list[Breakpoints] = [[(0.0, self._open(path, initial))] for path in self.paths]
+
+    def _open(self, path: str, position: str) -> float:
+        return 1.0 if path in self.valve.positions[position] else 0.0
+
+    def command(self, t: float, position: str | None, force: bool = False) -> None:
+        """Tell the valve at ``t`` to go to ``position``; the spool starts after the delay."""
+        if position is None or position == self.position:
+            return
+        if not force and t - self.since < self.min_on:
+            return
+        self.position = position
+        self.since = t
+        self.switches += 1
+        self.log.append((t, position))
+        start = t + self.delay
+        tau = self.valve.switching_time_to(position)
+        for k, path in enumerate(self.paths):
+            bp = self.bp[k]
+            current = opening_at(bp, start, left=False)
+            kept = [pt for pt in bp if pt[0] < start]
+            # forget what lies far behind: the breakpoints of one interval are all we need
+            while len(kept) > 2 and kept[1][0] < start - 1.0:
+                kept.pop(0)
+            self.bp[k] = [*kept, (start, current), (start + tau, self._open(path, position))]
+
+
+def interval_segments(t0: float, t1: float, seg_t: np.ndarray, seg_open: np.ndarray,
+                      drivers: list[ValveDriver]) -> tuple[np.ndarray, np.ndarray]:
+    """Kernel segments of ``[t0, t1]``: the scheduled openings of ``seg_t``/``seg_open``
+    with the commanded paths' openings laid over them."""
+    times = {t0, t1}
+    times.update(float(t) for t in seg_t if t0 < t < t1)
+    for driver in drivers:
+        for bp in driver.bp:
+            times.update(t for t, _ in bp if t0 < t < t1)
+    bounds = np.array(sorted(times))
+    n_seg = bounds.size - 1
+    out = np.empty((n_seg, seg_open.shape[1], 2))
+    for j in range(n_seg):
+        for side, t in ((0, bounds[j]), (1, bounds[j + 1])):
+            out[j, :, side] = _scheduled(seg_t, seg_open, float(t), left=side == 1)
+    for driver in drivers:
+        for k, e in enumerate(driver.edges):
+            bp = driver.bp[k]
+            for j in range(n_seg):
+                out[j, e, 0] = opening_at(bp, float(bounds[j]), left=False)
+                out[j, e, 1] = opening_at(bp, float(bounds[j + 1]), left=True)
+    return bounds, out
+
+
+def _scheduled(seg_t: np.ndarray, seg_open: np.ndarray, t: float, left: bool) -> np.ndarray:
+    """Openings of the schedule at ``t`` (the limit from before ``t`` when ``left``)."""
+    idx = int(np.searchsorted(seg_t, t, side="left" if left else "right")) - 1
+    idx = min(max(idx, 0), seg_open.shape[0] - 1)
+    ta, tb = seg_t[idx], seg_t[idx + 1]
+    o0, o1 = seg_open[idx, :, 0], seg_open[idx, :, 1]
+    if tb <= ta:
+        return o0.copy()
+    return o0 + (o1 - o0) * (min(max(t, ta), tb) - ta) / (tb - ta)

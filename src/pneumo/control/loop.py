@@ -1,0 +1,324 @@
+"""The sampled loop: sensors, controller step and zero-order hold, scan after scan.
+
+The plant is the simulator, unchanged: between two sample instants it is
+integrated with the valve openings the commands produced; only at the sample
+instants do the controller's inputs and outputs change.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+
+from pneumo.circuit import network as nw
+from pneumo.circuit.network import Network
+from pneumo.components.actuators import Piston
+from pneumo.components.valves import Valve
+from pneumo.control.actuation import ValveDriver, command_positions, interval_segments
+from pneumo.control.config import ControlSettings
+from pneumo.control.controllers import CONTROLLERS
+from pneumo.control.interface import (
+    I_DT,
+    I_LIM_EXT,
+    I_LIM_RET,
+    I_PA,
+    I_PB,
+    I_PS,
+    I_SP,
+    I_T,
+    I_X,
+    N_INPUTS,
+    N_OUTPUTS,
+    O_A,
+    O_B,
+    O_DUTY,
+    ControllerSpec,
+)
+from pneumo.errors import InputError
+from pneumo.io.scenario import Scenario
+from pneumo.solvers.base import RawSolution, Solver
+from pneumo.units import UnitError, parse_quantity
+
+_DIMENSION_EXAMPLE = {"length": "'150 mm'", "velocity": "'0.3 m/s'", "force": "'500 N'"}
+
+
+@dataclasses.dataclass
+class SampleLog:
+    """What the controller saw and did at every sample instant."""
+
+    t: np.ndarray
+    inputs: np.ndarray
+    outputs: np.ndarray
+    switches: int
+
+
+class ControlledRun:
+    """A scenario's ``[control]`` table bound to its assembled network."""
+
+    def __init__(self, scenario: Scenario, net: Network, settings: ControlSettings):
+        self.scenario, self.net, self.settings = scenario, net, settings
+        where = scenario.source_of
+        if settings.controller not in CONTROLLERS:
+            raise InputError("control.controller", settings.controller,
+                             "one of " + ", ".join(CONTROLLERS), where("control.controller"))
+        self.spec: ControllerSpec = CONTROLLERS[settings.controller]
+        comps = scenario.components
+        cyl = comps.get(settings.cylinder)
+        if not isinstance(cyl, Piston):
+            names = [n for n, c in comps.items() if isinstance(c, Piston)]
+            raise InputError("control.cylinder", settings.cylinder,
+                             "the name of a cylinder: " + ", ".join(names),
+                             where("control.cylinder"))
+        self.body = cyl.index
+        self.stroke = float(net.cyl_f[self.body, nw.CF_STROKE])
+        self.params = self._params(where)
+        self.setpoints = self._setpoints(where)
+        self.drivers = self._drivers(where)
+        self.supply_node = self._supply_node()
+        self.disturbance = [(s.t, _force(s.value, "control.disturbance", where))
+                            for s in settings.disturbance]
+
+    # ------------------------------------------------------------------ set-up
+    def _params(self, where: Any) -> np.ndarray:
+        spec, gains = self.spec, self.settings.gains
+        unknown = sorted(set(gains) - set(spec.params))
+        if unknown:
+            raise InputError(f"control.gains.{unknown[0]}", gains[unknown[0]],
+                             f"a parameter of {spec.name}: " + ", ".join(spec.params),
+                             where("control.gains"))
+        f = self.net.cyl_f[self.body]
+        plant = {"A_cap": f[nw.CF_ACAP], "A_ann": f[nw.CF_AANN], "A_rod": f[nw.CF_AROD],
+                 "p0": f[nw.CF_P0]}
+        values = []
+        for name in spec.params:
+            raw = gains.get(name, spec.defaults.get(name))
+            if raw is None:
+                raw = plant[name]
+            try:
+                value = float(raw) if not isinstance(raw, str) else float(raw.split()[0])
+            except ValueError:
+                raise InputError(f"control.gains.{name}", raw, "a number (SI units)",
+                                 where(f"control.gains.{name}")) from None
+            if not math.isfinite(value) or (name in spec.positive and value <= 0.0) or value < 0:
+                need = "> 0" if name in spec.positive else ">= 0"
+                raise InputError(f"control.gains.{name}", raw, f"a finite number {need}",
+                                 where(f"control.gains.{name}"))
+            values.append(value)
+        return np.array(values)
+
+    def _setpoints(self, where: Any) -> list[tuple[float, float]]:
+        if self.spec.setpoint == "none":
+            if self.settings.setpoint:
+                raise InputError("control.setpoint", None, f"{self.spec.name} takes no "
+                                 "set-point", where("control.setpoint"))
+            return [(0.0, 0.0)]
+        if not self.settings.setpoint:
+            raise InputError("control.setpoint", None, f"{self.spec.name} needs set-points: "
+                             f"setpoint = [{{ t = \"0 s\", value = "
+                             f"{_DIMENSION_EXAMPLE[self.spec.setpoint]} }}]",
+                             where("control"))
+        out = []
+        for k, sp in enumerate(self.settings.setpoint):
+            key = f"control.setpoint[{k}].value"
+            try:
+                value = parse_quantity(sp.value, self.spec.setpoint)
+            except UnitError as exc:
+                raise InputError(key, sp.value, f"{exc} (e.g. "
+                                 f"{_DIMENSION_EXAMPLE[self.spec.setpoint]})", where(key)) from None
+            if self.spec.setpoint == "length" and not 0.0 <= value <= self.stroke:
+                raise InputError(key, sp.value, f"a position within the stroke, 0 to "
+                                 f"{self.stroke * 1e3:g} mm", where(key))
+            out.append((sp.t, value))
+        return out
+
+    def _drivers(self, where: Any) -> list[ValveDriver]:
+        s, comps = self.settings, self.scenario.components
+        names = {"A": s.valve} if s.valve is not None else dict(s.valves or {})
+        if self.spec.arrangement == "pair" and set(names) != {"A", "B"}:
+            raise InputError("control.valves", s.valve, f"{self.spec.name} commands one valve "
+                             "per chamber: valves = { A = NAME, B = NAME }", where("control"))
+        if self.spec.arrangement == "single" and set(names) != {"A"}:
+            raise InputError("control.valves", s.valves, f"{self.spec.name} commands one "
+                             "valve: valve = NAME", where("control"))
+        drivers = []
+        for chamber, name in sorted(names.items()):
+            key = "control.valve" if s.valve is not None else f"control.valves.{chamber}"
+            valve = comps.get(name)
+            if not isinstance(valve, Valve):
+                raise InputError(key, name, "the name of a valve: " + ", ".join(
+                    n for n, c in comps.items() if isinstance(c, Valve)), where(key))
+            schedule = self.scenario.schedule.get(name)
+            if schedule is not None and schedule.switch:
+                raise InputError(f"schedule.{name}.switch", None, "a valve the controller "
+                                 "commands takes only an initial position",
+                                 where(f"schedule.{name}"))
+            positions = command_positions(valve, key, where(key))
+            if self.spec.pwm and 0 not in positions:
+                raise InputError(key, name, f"{self.spec.name} pulses the valve between a "
+                                 "position and its closed centre: a 5/3 or 4/3 closed-centre "
+                                 "valve", where(key))
+            tau = max(valve.switching_time_to(p) for p in positions.values())
+            period = s.actuation.pwm_period
+            if self.spec.pwm and period < 2.0 * (tau + s.actuation.switching_delay):
+                raise InputError("control.actuation.pwm_period", period,
+                                 f"at least twice the valve's switching delay and time "
+                                 f"({2e3 * (tau + s.actuation.switching_delay):g} ms): a "
+                                 "shorter pulse never opens the valve", where("control"))
+            initial = valve.schedule_names()[schedule.initial] if schedule else positions[-1]
+            edges = [self.net.edge_names.index(f"{name}.{path}") for path in valve.paths]
+            drivers.append(ValveDriver(valve, edges, initial, s.actuation.switching_delay,
+                                       s.actuation.min_on_time))
+            drivers[-1].codes = positions
+        return drivers
+
+    def _supply_node(self) -> int:
+        """The node at the first commanded valve's P port: where the supply is measured."""
+        driver = self.drivers[0]
+        for k, path in enumerate(driver.paths):
+            if path.startswith("P_"):
+                return int(self.net.edge_i[driver.edges[k], nw.EI_A])
+        return -1
+
+    # ------------------------------------------------------------------ running
+    def run(self, solver: Solver, rtol: float, max_step: float, max_steps: int
+            ) -> tuple[list[tuple[Network, RawSolution]], SampleLog]:
+        """Integrate scan by scan; the pieces of the solution and the sample log."""
+        s, net = self.settings, self.net
+        self.drivers = self._drivers(self.scenario.source_of)  # fresh valves for every run
+        scan = s.scan
+        n = math.floor(net.t_end / scan + 1e-9)
+        rng = np.random.default_rng(s.seed)
+        y = net.y0.copy()
+        mode = net.initial_mode()
+        state = np.zeros(len(self.spec.states))
+        inputs = np.zeros(N_INPUTS)
+        outputs = np.zeros(N_OUTPUTS)
+        log_t = np.empty(n)
+        log_in = np.empty((n, N_INPUTS))
+        log_out = np.empty((n, N_OUTPUTS))
+        history: list[np.ndarray] = []
+        delay_x = round(s.sensors.position.delay / scan)
+        delay_p = round(s.sensors.pressure.delay / scan)
+        cyl_f = net.cyl_f.copy()
+        pieces: list[tuple[Network, RawSolution]] = []
+        period = s.actuation.pwm_period
+        for k in range(n):
+            t0 = k * scan
+            t1 = net.t_end if k == n - 1 else (k + 1) * scan
+            truth = self._measure(y, cyl_f)
+            history.append(truth)
+            x_true = history[max(0, k - delay_x)][0]
+            p_true = history[max(0, k - delay_p)][1:]
+            inputs[I_T] = t0
+            inputs[I_DT] = scan
+            inputs[I_X] = self._position(x_true, rng)
+            inputs[I_PA], inputs[I_PB], inputs[I_PS] = (self._pressure(v, rng) for v in p_true)
+            inputs[I_SP] = _held(self.setpoints, t0)
+            band = s.sensors.limits.band
+            inputs[I_LIM_RET] = 1.0 if truth[0] <= band else 0.0
+            inputs[I_LIM_EXT] = 1.0 if truth[0] >= self.stroke - band else 0.0
+            self.spec.step(self.params, state, inputs, outputs)
+            if not self.spec.pwm or _period_starts(t0, period, scan):
+                self._apply(t0, outputs, period)
+            log_t[k], log_in[k], log_out[k] = t0, inputs, outputs
+            for t_dist, force in self.disturbance:
+                if t0 >= t_dist:
+                    cyl_f[self.body, nw.CF_FEXT] = force
+            seg_t, seg_open = interval_segments(t0, t1, net.seg_t, net.seg_open, self.drivers)
+            piece = dataclasses.replace(net, seg_t=seg_t, seg_open=seg_open, y0=y,
+                                        mode0=mode, cyl_f=cyl_f.copy(), t_end=t1)
+            raw = solver.solve(piece, rtol, min(max_step, scan), max_steps)
+            pieces.append((piece, raw))
+            y, mode = raw.y[-1].copy(), raw.mode[-1].copy()
+        switches = sum(d.switches for d in self.drivers)
+        return pieces, SampleLog(log_t, log_in, log_out, switches)
+
+    def _apply(self, t: float, outputs: np.ndarray, period: float) -> None:
+        codes = [outputs[O_A], outputs[O_B]]
+        for driver, code in zip(self.drivers, codes, strict=False):
+            target = driver.codes.get(round(code))
+            if not self.spec.pwm:
+                driver.command(t, target)
+                continue
+            # PWM: the command for duty * period, then the closed centre for the rest
+            res = self.settings.actuation.pwm_resolution
+            on = round(min(1.0, max(0.0, outputs[O_DUTY])) * period / res) * res
+            centre = driver.codes[0]
+            if target is None or target == centre or on < max(res, driver.min_on):
+                driver.command(t, centre, force=True)
+                continue
+            driver.command(t, target, force=True)
+            if on < period:
+                driver.command(t + on, centre, force=True)
+
+    def _measure(self, y: np.ndarray, cyl_f: np.ndarray) -> np.ndarray:
+        """True position [m] and pressures of chamber A, chamber B and the supply [Pa]."""
+        net = self.net
+        c = self.body
+        x = float(y[net.cyl_i[c, nw.CI_STATE]])
+        out = [x]
+        for node in (int(net.cyl_i[c, nw.CI_NODE_A]), int(net.cyl_i[c, nw.CI_NODE_B]),
+                     self.supply_node):
+            out.append(node_pressure(net, node, y) if node >= 0 else float(cyl_f[c, nw.CF_P0]))
+        return np.array(out)
+
+    def _position(self, x: float, rng: np.random.Generator) -> float:
+        sensor = self.settings.sensors.position
+        if sensor.noise > 0.0:
+            x += rng.normal(0.0, sensor.noise)
+        return quantise(x, sensor.resolution)
+
+    def _pressure(self, p: float, rng: np.random.Generator) -> float:
+        sensor = self.settings.sensors.pressure
+        p0 = float(self.net.cyl_f[self.body, nw.CF_P0])
+        if sensor.noise > 0.0:
+            p += rng.normal(0.0, sensor.noise)
+        step = sensor.full_scale / (2**sensor.bits - 1)
+        gauge = min(sensor.full_scale, max(0.0, p - p0))
+        return p0 + quantise(gauge, step)
+
+
+def quantise(value: float, step: float) -> float:
+    """``value`` rounded to a multiple of ``step`` (no rounding when ``step`` is 0)."""
+    return value if step <= 0.0 else round(value / step) * step
+
+
+def node_pressure(net: Network, i: int, y: np.ndarray) -> float:
+    """Pressure of node ``i`` in state ``y`` [Pa], as the kernel computes it."""
+    if net.node_i[i, nw.NI_KIND] == nw.RESERVOIR:
+        return float(net.node_f[i, nw.NF_P])
+    V = float(net.node_f[i, nw.NF_V0])
+    if net.node_i[i, nw.NI_KIND] == nw.CHAMBER:
+        c = int(net.node_i[i, nw.NI_CYL])
+        x = float(y[net.cyl_i[c, nw.CI_STATE]])
+        travel = x if net.node_f[i, nw.NF_SIDE] > 0 else net.cyl_f[c, nw.CF_STROKE] - x
+        V += float(net.node_f[i, nw.NF_AREA]) * travel
+    s = int(net.node_i[i, nw.NI_STATE])
+    R, k = float(net.gas[nw.G_R]), float(net.gas[nw.G_K])
+    if net.node_i[i, nw.NI_THERMAL] == nw.ISOTHERMAL:
+        return float(y[s]) * R * float(net.node_f[i, nw.NF_TWALL]) / V
+    return (k - 1.0) * float(y[s + 1]) / V
+
+
+def _held(points: list[tuple[float, float]], t: float) -> float:
+    value = points[0][1]
+    for t_k, v in points:
+        if t_k <= t + 1e-12:
+            value = v
+    return value
+
+
+def _period_starts(t: float, period: float, scan: float) -> bool:
+    """Whether a PWM period starts at the sample instant ``t``."""
+    phase = t / period
+    return abs(phase - round(phase)) * period < 0.5 * scan
+
+
+def _force(value: float | str, key: str, where: Any) -> float:
+    try:
+        return parse_quantity(value, "force")
+    except UnitError as exc:
+        raise InputError(key, value, str(exc), where(key)) from None
