@@ -141,4 +141,5 @@ class Simulation:
                     for t, position in [(0.0, d.initial), *d.log]]
         add_control_signals(result, log, control.spec.name, control.spec.setpoint, commands,
                             control.stroke)
+        control.record_disturbance(result)
         return result

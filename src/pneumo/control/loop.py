@@ -236,6 +236,19 @@ class ControlledRun:
         switches = sum(d.switches for d in self.drivers)
         return pieces, SampleLog(log_t, log_in, log_out, switches)
 
+    def record_disturbance(self, result: Any) -> None:
+        """Put the load force the disturbance set into the result's ``F_load`` signal."""
+        if not self.disturbance:
+            return
+        name = f"{self.net.cyl_names[self.body]}.F_load"
+        signal = result.signals[name]
+        values = signal.values.copy()
+        # applied from the first sample at or after its time
+        for t_dist, force in self.disturbance:
+            t_on = math.ceil(t_dist / self.settings.scan - 1e-9) * self.settings.scan
+            values[result.t >= t_on - 1e-12] = force
+        result.signals[name] = dataclasses.replace(signal, values=values)
+
     def _apply(self, t: float, outputs: np.ndarray, period: float) -> None:
         codes = [outputs[O_A], outputs[O_B]]
         for driver, code in zip(self.drivers, codes, strict=False):
