@@ -52,6 +52,12 @@ class ValveDriver:
     def _open(self, path: str, position: str) -> float:
         return 1.0 if path in self.valve.positions[position] else 0.0
 
+    def forget_before(self, t: float) -> None:
+        """Drop breakpoints that no longer shape the openings from ``t`` on."""
+        for bp in self.bp:
+            while len(bp) > 1 and bp[1][0] <= t:
+                bp.pop(0)
+
     def command(self, t: float, position: str | None, force: bool = False) -> None:
         """Tell the valve at ``t`` to go to ``position``; the spool starts after the delay."""
         if position is None or position == self.position:
@@ -68,9 +74,6 @@ class ValveDriver:
             bp = self.bp[k]
             current = opening_at(bp, start, left=False)
             kept = [pt for pt in bp if pt[0] < start]
-            # forget what lies far behind: the breakpoints of one interval are all we need
-            while len(kept) > 2 and kept[1][0] < start - 1.0:
-                kept.pop(0)
             self.bp[k] = [*kept, (start, current), (start + tau, self._open(path, position))]
 
 
@@ -79,8 +82,10 @@ def interval_segments(t0: float, t1: float, seg_t: np.ndarray, seg_open: np.ndar
     """Kernel segments of ``[t0, t1]``: the scheduled openings of ``seg_t``/``seg_open``
     with the commanded paths' openings laid over them."""
     times = {t0, t1}
-    times.update(float(t) for t in seg_t if t0 < t < t1)
+    lo, hi = np.searchsorted(seg_t, [t0, t1], side="right")
+    times.update(float(t) for t in seg_t[lo:hi] if t0 < t < t1)
     for driver in drivers:
+        driver.forget_before(t0)
         for bp in driver.bp:
             times.update(t for t, _ in bp if t0 < t < t1)
     bounds = np.array(sorted(times))

@@ -88,41 +88,53 @@ def speed_pwm_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray) -
 
 def position_bang_bang_step(p: np.ndarray, s: np.ndarray, i: np.ndarray,
                             o: np.ndarray) -> None:
-    """Bang-bang position control with adaptive braking, for a closed-centre valve.
+    """Bang-bang position control for a closed-centre valve: full flow, active braking,
+    then adaptive correction pulses.
 
-    Drives towards the set-point at full flow and closes the valve when the
-    estimated stopping distance ``v^2 / (2 a_brake) + v t_lead`` reaches the
-    remaining distance; ``a_brake`` adapts after every stop from where it stopped
-    (short: brake later; past the target: brake earlier).  Once stopped outside
-    the tolerance it corrects with a pulse of ``pulse_min + k_pulse |e|`` seconds,
-    waits ``t_settle``, and holds inside the tolerance.
+    Move: drive towards the set-point at full flow until the estimated stopping
+    distance ``v^2 / (2 a_brake) + |v| t_lead`` reaches the remaining distance.
+    Brake: reverse the valve (counter-pressure) until the speed falls below
+    ``v_rev``, then close it; ``a_brake`` adapts after every stop from where it
+    stopped (short: brake later; past the target: brake earlier).  Correct: once
+    stopped (``|v| < v_stop`` for ``t_settle``) outside ``tol``, a pulse of
+    ``pulse_min + k |e|`` seconds (at most ``pulse_max``) towards the set-point;
+    the pulse gain ``k`` adapts from the displacement each pulse gave.
 
-    States: filter (x, v, init), phase (0 moving, 1 braking, 2 settling), a_brake,
-    time the phase began, the target of the move, end of the current pulse.
+    States: filter (x, v, init), phase (0 moving, 1 braking, 2 correcting), a_brake,
+    time the phase began, target of the move, end of the current pulse, its
+    direction, pulse gain k, position and error where the pulse began.
     """
-    tol, t_lead, a0, v_stop, t_settle, k_pulse, pulse_min, tau = (
-        p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7])
+    tol, t_lead, a0, v_stop, t_settle, k0, pulse_min, tau, v_rev, pulse_max = (
+        p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9])
     t = i[I_T]
-    v = _speed_estimate(tau, s, 0, 1, 2, i[I_X], i[I_DT])
-    e = i[I_SP] - i[I_X]
+    x = i[I_X]
+    v = _speed_estimate(tau, s, 0, 1, 2, x, i[I_DT])
+    e = i[I_SP] - x
     d = 1.0 if e > 0.0 else -1.0
     if s[4] == 0.0:
         s[4] = a0
+        s[10] = k0
     if s[6] != i[I_SP]:  # a new set-point: move
         s[6] = i[I_SP]
         s[3] = 0.0
         s[5] = t
+        s[7] = 0.0
     command = 0.0
     if s[3] == 0.0:
         stopping = v * v / (2.0 * s[4]) + abs(v) * t_lead
         if abs(e) <= tol or (v * d > 0.0 and abs(e) <= stopping):
             s[3] = 1.0
             s[5] = t
+            s[9] = d
+            if v * d > v_rev:
+                command = -d
         else:
             command = d
     elif s[3] == 1.0:
-        if abs(v) < v_stop and t - s[5] >= t_settle:
-            if abs(e) > tol and e * d < 0.0:
+        if s[9] * v > v_rev and t - s[5] < 0.2:
+            command = -s[9]  # counter-pressure while still fast
+        elif abs(v) < v_stop and t - s[5] >= t_settle:
+            if abs(e) > tol and e * s[9] < 0.0:
                 s[4] = s[4] * 0.8  # it went past: brake earlier next time
             elif abs(e) > tol:
                 s[4] = s[4] * 1.25  # it stopped short: brake later
@@ -130,11 +142,22 @@ def position_bang_bang_step(p: np.ndarray, s: np.ndarray, i: np.ndarray,
             s[5] = t
     elif t < s[7]:
         command = s[8]  # a correction pulse is running
-    elif abs(e) > tol and abs(v) < v_stop and t - s[5] >= t_settle:
-        s[7] = t + pulse_min + k_pulse * abs(e)
-        s[8] = d
-        s[5] = s[7]
-        command = d
+    elif abs(v) < v_stop and t - s[5] >= t_settle:
+        if s[7] > 0.0:  # adapt the pulse gain from what the last pulse did
+            moved = (x - s[11]) * s[8]
+            wanted = s[12]
+            if moved < 0.3 * wanted:
+                s[10] = min(s[10] * 1.3, 50.0 * k0)
+            elif moved > 1.5 * wanted:
+                s[10] = max(s[10] * 0.7, 0.02 * k0)
+            s[7] = 0.0
+        if abs(e) > tol:
+            s[7] = t + min(pulse_max, pulse_min + s[10] * abs(e))
+            s[8] = d
+            s[11] = x
+            s[12] = abs(e)
+            s[5] = s[7]
+            command = d
     o[O_A] = command
     o[O_B] = 0.0
     o[O_DUTY] = 1.0
@@ -230,11 +253,14 @@ CONTROLLERS: dict[str, ControllerSpec] = {
         ControllerSpec(
             "position_bang_bang", "bang-bang position control with adaptive braking",
             position_bang_bang_step,
-            ("tol", "t_lead", "a_brake", "v_stop", "t_settle", "k_pulse", "pulse_min", "tau"),
-            {"tol": 0.05e-3, "t_lead": 0.01, "a_brake": 30.0, "v_stop": 0.005,
-             "t_settle": 0.03, "k_pulse": 2.0, "pulse_min": 0.006, "tau": 3e-3},
+            ("tol", "t_lead", "a_brake", "v_stop", "t_settle", "k_pulse", "pulse_min", "tau",
+             "v_rev", "pulse_max"),
+            {"tol": 0.05e-3, "t_lead": 0.006, "a_brake": 20.0, "v_stop": 0.005,
+             "t_settle": 0.03, "k_pulse": 2.0, "pulse_min": 0.001, "tau": 3e-3,
+             "v_rev": 0.1, "pulse_max": 0.02},
             ("x_prev", "v", "init", "phase", "a_brake", "t_phase", "target", "t_pulse_end",
-             "pulse_direction"), "length", "single", False, ("a_brake", "tau", "v_stop")),
+             "pulse_direction", "move_direction", "k_pulse", "x_pulse", "e_pulse"),
+            "length", "single", False, ("a_brake", "tau", "v_stop")),
         ControllerSpec(
             "position_pid", "PWM + PID position control with friction compensation",
             position_pid_step, ("kp", "ki", "kd", "d_fric", "band", "tau", "i_max"),

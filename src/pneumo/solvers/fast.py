@@ -110,9 +110,12 @@ class _AtOptLevel2:
 
     def __init__(self, dispatcher: Any):
         self.dispatcher = dispatcher
+        self.compiled = False
 
     def __call__(self, *args: Any) -> Any:
-        if self.dispatcher.signatures or "NUMBA_OPT" in os.environ:
+        # asking numba for its signatures costs more than a short run: ask once
+        if self.compiled or self.dispatcher.signatures or "NUMBA_OPT" in os.environ:
+            self.compiled = True
             return self.dispatcher(*args)
         from numba.core import config as numba_config
 
