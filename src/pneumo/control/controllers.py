@@ -8,6 +8,8 @@ first-order filtered difference, as a PLC would.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from pneumo.control.interface import (
@@ -70,117 +72,171 @@ def _speed_estimate(p_tau: float, s: np.ndarray, k_x: int, k_v: int, k_init: int
 
 
 def speed_pwm_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray) -> None:
-    """Speed control with a closed-centre valve by PWM: feed-forward duty plus PI on speed.
+    """Speed control with a closed-centre valve by pulses: a PI on speed asks for a
+    force, a bang-bang loop on the measured pressure force makes the pulses.
 
-    Extends at the set speed ``i[I_SP]`` [m/s]; the duty of the extend pulses is
-    ``v_set / v_free + kp e + ki integral(e)``, clamped to [0, 1].
+    The set speed passes a ramp of ``a_ref`` [m/s^2] (``v_ref``), then
+    ``F* = f_fric + b_visc v_ref + kv (v_ref - v) + I`` with ``dI/dt = ki (v_set -
+    v)`` while the force loop is not saturated (clamped to ``i_max``), the Coulomb and
+    viscous friction fed forward.  Every scan the valve goes
+    towards the sign of ``F* - F`` (extend, or retract so that it also brakes), where
+    ``F = pA A_cap - pB A_ann - p0 A_rod + t_lag dF/dt`` is the measured pressure
+    force led by the valve's lag; it holds when ``|F* - F| < f_band``.  The result
+    is a pulse train whose width the loop modulates scan by scan (1 ms steps); the
+    period-based PWM of the loop (``pwm_period`` >= 12 ms for this valve) was too
+    slow for the force loop.  A set-point of 0 holds the valve closed; once the limit
+    switch at the end of the stroke closes, the valve is held open towards it.
+
+    States: filter (x, v, init), integral I [N], force filter (F, init, dF/dt).
     """
-    v_free, kp, ki, tau = p[0], p[1], p[2], p[3]
+    kv, ki, tau, f_fric, i_max, f_band, t_lag, f_scale, b_visc, v_free, a_ref = (
+        p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10])
+    A_cap, A_ann, A_rod, p0 = p[11], p[12], p[13], p[14]
     v = _speed_estimate(tau, s, 0, 1, 2, i[I_X], i[I_DT])
-    e = i[I_SP] - v
-    duty = i[I_SP] / v_free + kp * e + ki * s[3]
-    if 0.0 < duty < 1.0:
-        s[3] = s[3] + e * i[I_DT]  # integrate only while not saturated (anti-windup)
-    o[O_A] = 1.0
+    # the set speed through a ramp of a_ref (a reference prefilter: no overshoot)
+    step = a_ref * i[I_DT]
+    s[9] = s[9] + min(step, max(-step, i[I_SP] - s[9]))
+    v_ref = s[9]
+    err = v_ref - v
+    if s[8] < 0.5 and v * v_ref > 0.25 * v_ref * v_ref:
+        # integrate once moving and while the force loop is not saturated (no wind-up)
+        s[3] = min(i_max, max(-i_max, s[3] + ki * err * i[I_DT]))
+    f_ff = f_fric if i[I_SP] > 0.0 else -f_fric
+    f_target = f_ff + b_visc * v_ref + kv * err + s[3]
+    f_p = i[I_PA] * A_cap - i[I_PB] * A_ann - p0 * A_rod
+    if s[5] == 0.0:
+        s[5] = 1.0
+        s[4] = f_p
+    s[6] = s[6] + i[I_DT] / (tau + i[I_DT]) * ((f_p - s[4]) / i[I_DT] - s[6])
+    s[4] = f_p
+    df = f_target - (f_p + t_lag * s[6])
+    o[O_A] = 0.0
+    if abs(df) < f_band:
+        df = 0.0
+    at_end = (i[I_SP] > 0.0 and i[I_LIM_EXT] > 0.5) or (i[I_SP] < 0.0 and i[I_LIM_RET] > 0.5)
+    # signed duty: the flow the set speed needs, plus the force correction
+    u = v_ref / v_free + df / f_scale
+    s[8] = 1.0 if abs(u) > 1.0 else 0.0
+    if at_end:  # the stroke is done: hold the valve open towards the end stop
+        o[O_A] = 1.0 if i[I_SP] > 0.0 else -1.0
+    elif i[I_SP] != 0.0:
+        # pulse-density modulation: a one-scan pulse whenever the accumulated duty
+        # reaches one (duty 1: the valve held open)
+        s[7] = s[7] + min(1.0, abs(u))
+        if s[7] >= 1.0:
+            s[7] = s[7] - 1.0
+            o[O_A] = 1.0 if u > 0.0 else -1.0
+    o[O_DUTY] = 1.0
     o[O_B] = 0.0
-    o[O_DUTY] = min(1.0, max(0.0, duty))
 
 
 def position_bang_bang_step(p: np.ndarray, s: np.ndarray, i: np.ndarray,
                             o: np.ndarray) -> None:
-    """Bang-bang position control for a closed-centre valve: full flow, active braking,
-    then adaptive correction pulses.
+    """Cascade position control for a closed-centre valve: position -> speed -> force,
+    the innermost loop bang-bang on the force of the measured chamber pressures.
 
-    Move: drive towards the set-point at full flow until the estimated stopping
-    distance ``v^2 / (2 a_brake) + |v| t_lead`` reaches the remaining distance.
-    Brake: reverse the valve (counter-pressure) until the speed falls below
-    ``v_rev``, then close it; ``a_brake`` adapts after every stop from where it
-    stopped (short: brake later; past the target: brake earlier).  Correct: once
-    stopped (``|v| < v_stop`` for ``t_settle``) outside ``tol``, a pulse of
-    ``pulse_min + k |e|`` seconds (at most ``pulse_max``) towards the set-point;
-    the pulse gain ``k`` adapts from the displacement each pulse gave.
+    Position loop: the speed wanted is ``v* = sign(e) min(kx |e|, sqrt(2 a_brake |e|))``
+    (linear near the target, the braking parabola far from it).  Speed loop:
+    ``F* = kv (v* - v) + I`` clamped to ``f_max``, with ``dI/dt = ki e`` (clamped to
+    ``i_max``, frozen inside ``tol``): the integral of the position error supplies
+    the force that friction and the load need at standstill.  Force loop, every
+    scan: the pneumatic force from the measured pressures,
+    ``F = pA A_cap - pB A_ann - p0 A_rod`` (seed Eq. 5), is driven towards ``F*``:
+    extend (+1) when ``F* - F > f_band``, retract (-1) when below ``-f_band``, the
+    closed centre in between.  Inside ``tol`` and slower than ``v_stop`` the valve
+    holds (in-position lock).  A one-scan command opens the spool only partly (its
+    ramp), so near the target the loop meters small amounts of air.
 
-    States: filter (x, v, init), phase (0 moving, 1 braking, 2 correcting), a_brake,
-    time the phase began, target of the move, end of the current pulse, its
-    direction, pulse gain k, position and error where the pulse began.
+    States: filter (x, v, init), integral term I [N], force target [N].
     """
-    tol, t_lead, a0, v_stop, t_settle, k0, pulse_min, tau, v_rev, pulse_max = (
-        p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9])
-    t = i[I_T]
-    x = i[I_X]
-    v = _speed_estimate(tau, s, 0, 1, 2, x, i[I_DT])
-    e = i[I_SP] - x
-    d = 1.0 if e > 0.0 else -1.0
-    if s[4] == 0.0:
-        s[4] = a0
-        s[10] = k0
-    if s[6] != i[I_SP]:  # a new set-point: move
-        s[6] = i[I_SP]
-        s[3] = 0.0
-        s[5] = t
-        s[7] = 0.0
+    kx, a_brake, kv, ki, f_band, tol, tau, i_max, f_max, v_stop, t_lag, e_int, f_fric = (
+        p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12])
+    A_cap, A_ann, A_rod, p0 = p[13], p[14], p[15], p[16]
+    v = _speed_estimate(tau, s, 0, 1, 2, i[I_X], i[I_DT])
+    e = i[I_SP] - i[I_X]
+    ae = abs(e)
+    v_want = min(kx * ae, math.sqrt(2.0 * a_brake * ae))
+    if e < 0.0:
+        v_want = -v_want
+    if ae > e_int:
+        s[3] = 0.0  # far from the target: no integral (no wind-up during the travel)
+    elif ae > tol:
+        s[3] = min(i_max, max(-i_max, s[3] + ki * e * i[I_DT]))
+    f_ff = 0.0
+    if ae > tol:
+        f_ff = f_fric if e > 0.0 else -f_fric
+    f_target = min(f_max, max(-f_max, kv * (v_want - v) + f_ff + s[3]))
+    s[4] = f_target
+    f_p = i[I_PA] * A_cap - i[I_PB] * A_ann - p0 * A_rod
+    if s[6] == 0.0:
+        s[6] = 1.0
+        s[5] = f_p
+    # the force the valve in flight will have made: measured force + t_lag * its rate
+    s[7] = s[7] + i[I_DT] / (tau + i[I_DT]) * ((f_p - s[5]) / i[I_DT] - s[7])
+    s[5] = f_p
+    f_p = f_p + t_lag * s[7]
+    # in-position lock with hysteresis: set at rest inside tol, released beyond 2 tol
+    if ae <= tol and abs(v) < v_stop:
+        s[8] = 1.0
+    elif ae > 2.0 * tol:
+        s[8] = 0.0
     command = 0.0
-    if s[3] == 0.0:
-        stopping = v * v / (2.0 * s[4]) + abs(v) * t_lead
-        if abs(e) <= tol or (v * d > 0.0 and abs(e) <= stopping):
-            s[3] = 1.0
-            s[5] = t
-            s[9] = d
-            if v * d > v_rev:
-                command = -d
-        else:
-            command = d
-    elif s[3] == 1.0:
-        if s[9] * v > v_rev and t - s[5] < 0.2:
-            command = -s[9]  # counter-pressure while still fast
-        elif abs(v) < v_stop and t - s[5] >= t_settle:
-            if abs(e) > tol and e * s[9] < 0.0:
-                s[4] = s[4] * 0.8  # it went past: brake earlier next time
-            elif abs(e) > tol:
-                s[4] = s[4] * 1.25  # it stopped short: brake later
-            s[3] = 2.0
-            s[5] = t
-    elif t < s[7]:
-        command = s[8]  # a correction pulse is running
-    elif abs(v) < v_stop and t - s[5] >= t_settle:
-        if s[7] > 0.0:  # adapt the pulse gain from what the last pulse did
-            moved = (x - s[11]) * s[8]
-            wanted = s[12]
-            if moved < 0.3 * wanted:
-                s[10] = min(s[10] * 1.3, 50.0 * k0)
-            elif moved > 1.5 * wanted:
-                s[10] = max(s[10] * 0.7, 0.02 * k0)
-            s[7] = 0.0
-        if abs(e) > tol:
-            s[7] = t + min(pulse_max, pulse_min + s[10] * abs(e))
-            s[8] = d
-            s[11] = x
-            s[12] = abs(e)
-            s[5] = s[7]
-            command = d
+    if s[8] == 0.0:
+        if f_target - f_p > f_band:
+            command = 1.0
+        elif f_target - f_p < -f_band:
+            command = -1.0
     o[O_A] = command
     o[O_B] = 0.0
     o[O_DUTY] = 1.0
 
 
 def position_pid_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray) -> None:
-    """PWM + PID position control with friction compensation (van Varseveld and Bone 1997).
+    """PWM + PID position control with friction compensation (after van Varseveld and
+    Bone 1997), the duty set from the error of the measured pressure force.
 
-    ``u = kp e + ki integral(e) - kd v``; outside the dead band the duty is
-    ``d_fric + |u|`` (the friction-compensating offset the valve needs to move the
-    piston at all), in the direction of ``u``; inside it the valve holds.
+    The PID asks for a force ``F* = kp e + I - kd v + f_fric sign(e)`` (``dI/dt =
+    ki e`` inside ``e_int``, clamped to ``i_max``; the friction-compensating term
+    outside the dead band ``band``), clamped to ``f_max``.  The valve goes towards
+    the sign of ``F* - F`` with the duty ``d_min + |F* - F| / f_scale`` (at most 1),
+    where ``F = pA A_cap - pB A_ann - p0 A_rod + t_lag dF/dt`` is the measured
+    pressure force, led by the valve's lag; it holds (closed centre) when
+    ``|F* - F| < f_band`` or inside the dead band at rest.  The duty is taken at
+    the start of every PWM period.
+
+    States: filter (x, v, init), integral I [N], force filter (F, init, dF/dt).
     """
-    kp, ki, kd, d_fric, band, tau, i_max = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
+    kp, ki, kd, f_fric, band, tau, i_max, f_max, e_int, d_min, f_scale, f_band, t_lag = (
+        p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12])
+    v_stop, A_cap, A_ann, A_rod, p0 = p[13], p[14], p[15], p[16], p[17]
     v = _speed_estimate(tau, s, 0, 1, 2, i[I_X], i[I_DT])
     e = i[I_SP] - i[I_X]
-    if abs(e) > band:
-        s[3] = min(i_max, max(-i_max, s[3] + e * i[I_DT]))
-        u = kp * e + ki * s[3] - kd * v
-        o[O_A] = 1.0 if u > 0.0 else -1.0
-        o[O_DUTY] = min(1.0, d_fric + abs(u))
-    else:
+    ae = abs(e)
+    if ae > e_int:
+        s[3] = 0.0
+    elif ae > band:
+        s[3] = min(i_max, max(-i_max, s[3] + ki * e * i[I_DT]))
+    f_ff = 0.0
+    if ae > band:
+        f_ff = f_fric if e > 0.0 else -f_fric
+    f_target = min(f_max, max(-f_max, kp * e + s[3] - kd * v + f_ff))
+    f_p = i[I_PA] * A_cap - i[I_PB] * A_ann - p0 * A_rod
+    if s[5] == 0.0:
+        s[5] = 1.0
+        s[4] = f_p
+    s[6] = s[6] + i[I_DT] / (tau + i[I_DT]) * ((f_p - s[4]) / i[I_DT] - s[6])
+    s[4] = f_p
+    df = f_target - (f_p + t_lag * s[6])
+    if ae <= band and abs(v) < v_stop:  # in-position lock, released beyond 2 band
+        s[7] = 1.0
+    elif ae > 2.0 * band:
+        s[7] = 0.0
+    if s[7] > 0.5 or abs(df) < f_band:
         o[O_A] = 0.0
-        o[O_DUTY] = 1.0
+        o[O_DUTY] = 0.0
+    else:
+        o[O_A] = 1.0 if df > 0.0 else -1.0
+        o[O_DUTY] = min(1.0, d_min + abs(df) / f_scale)
     o[O_B] = 0.0
 
 
@@ -198,41 +254,93 @@ def force_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray) -> No
 
     The pneumatic force is ``pA A_D - pB A_d - p0 A_rod`` (seed Eq. 5); chamber B
     is vented, so the force set-point ``i[I_SP]`` [N] becomes a target for pA,
-    held within ``band`` [Pa] by charging, holding or exhausting chamber A.
+    held within ``band`` [Pa] by charging, holding or exhausting chamber A.  The
+    pressure compared is the measured pA led by the valve's lag,
+    ``pA + t_lag dpA/dt`` (the rate filtered with ``tau``), so that the valve closes
+    before the target is passed.
+
+    States: p_target, pA of the last scan, init, filtered dpA/dt.
     """
-    band, A_cap, A_ann, A_rod, p0 = p[0], p[1], p[2], p[3], p[4]
+    band, t_lag, tau, A_cap, A_ann, A_rod, p0 = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
     p_target = (i[I_SP] + i[I_PB] * A_ann + p0 * A_rod) / A_cap
-    o[O_A] = _pressure_command(i[I_PA], p_target, band)
+    if s[2] == 0.0:
+        s[2] = 1.0
+        s[1] = i[I_PA]
+    s[3] = s[3] + i[I_DT] / (tau + i[I_DT]) * ((i[I_PA] - s[1]) / i[I_DT] - s[3])
+    s[1] = i[I_PA]
+    o[O_A] = _pressure_command(i[I_PA] + t_lag * s[3], p_target, band)
     o[O_B] = -1.0
     o[O_DUTY] = 1.0
     s[0] = p_target
 
 
 def dual_pressure_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray) -> None:
-    """The seed's recommendation: chamber B held near the supply pressure and the
-    pressure difference controlled for position.
+    """The seed's recommendation: chamber B held near the supply pressure, the pressure
+    difference controlled for position, one 3/3 valve per chamber.
 
-    A PID on position gives the force the piston needs; with pB measured the
-    target for pA follows from the force balance (seed Eq. 5), held within
-    ``band`` by chamber A's valve; chamber B's valve keeps pB within ``band`` of
-    ``p_supply - margin``.  With ``single`` = 1 chamber B is vented instead: the
-    usual single-chamber control, for comparison of stiffness.
+    The force wanted comes from the cascade of ``position_bang_bang`` (position ->
+    speed -> force: ``v* = sign(e) min(kx |e|, sqrt(2 a_brake |e|))``, ``F* = kv (v* -
+    v) + f_fric sign(e) + I``).  Chamber B's valve keeps pB within ``band_B`` of
+    ``p_supply - margin`` (charge below, exhaust above, hold inside), so both
+    chambers stay dense and stiff; chamber A's valve drives the measured force
+    ``pA A_cap - pB A_ann - p0 A_rod`` (seed Eq. 5, led by ``t_lag`` times its rate)
+    to ``F*``: charge above ``f_band``, exhaust below ``-f_band``, hold between and
+    when in position.  When the force error exceeds ``f_assist`` chamber B helps:
+    it exhausts when more force is wanted (near the supply pressure chamber A fills
+    slowly, while B empties at choked flow) and charges when less is wanted.  With
+    ``single`` = 1 chamber B is vented instead: the usual single-chamber control, for
+    the comparison of stiffness.
+
+    States: filter (x, v, init), integral I [N], force target [N], force filter
+    (F, init, dF/dt).
     """
-    kp, ki, kd, band, margin, single, A_cap, A_ann, A_rod, p0, tau, i_max = (
-        p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11])
+    kx, a_brake, kv, ki, f_band, tol, tau, i_max, f_max, v_stop, t_lag, e_int, f_fric = (
+        p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12])
+    band_B, margin, single, f_assist, A_cap, A_ann, A_rod, p0 = (
+        p[13], p[14], p[15], p[16], p[17], p[18], p[19], p[20])
     v = _speed_estimate(tau, s, 0, 1, 2, i[I_X], i[I_DT])
     e = i[I_SP] - i[I_X]
-    s[3] = min(i_max, max(-i_max, s[3] + e * i[I_DT]))
-    force = kp * e + ki * s[3] - kd * v
+    ae = abs(e)
+    v_want = min(kx * ae, math.sqrt(2.0 * a_brake * ae))
+    if e < 0.0:
+        v_want = -v_want
+    if ae > e_int:
+        s[3] = 0.0
+    elif ae > tol:
+        s[3] = min(i_max, max(-i_max, s[3] + ki * e * i[I_DT]))
+    f_ff = 0.0
+    if ae > tol:
+        f_ff = f_fric if e > 0.0 else -f_fric
+    f_target = min(f_max, max(-f_max, kv * (v_want - v) + f_ff + s[3]))
+    s[4] = f_target
     if single > 0.5:
         o[O_B] = -1.0
     else:
-        o[O_B] = _pressure_command(i[I_PB], i[I_PS] - margin, band)
-    p_target = (force + i[I_PB] * A_ann + p0 * A_rod) / A_cap
-    p_target = min(i[I_PS], max(p0, p_target))
-    o[O_A] = _pressure_command(i[I_PA], p_target, band)
+        o[O_B] = _pressure_command(i[I_PB], i[I_PS] - margin, band_B)
+    f_p = i[I_PA] * A_cap - i[I_PB] * A_ann - p0 * A_rod
+    if s[6] == 0.0:
+        s[6] = 1.0
+        s[5] = f_p
+    s[7] = s[7] + i[I_DT] / (tau + i[I_DT]) * ((f_p - s[5]) / i[I_DT] - s[7])
+    s[5] = f_p
+    f_p = f_p + t_lag * s[7]
+    # in-position lock with hysteresis: set at rest inside tol, released beyond 2 tol
+    if ae <= tol and abs(v) < v_stop:
+        s[8] = 1.0
+    elif ae > 2.0 * tol:
+        s[8] = 0.0
+    command = 0.0
+    if s[8] == 0.0:
+        if f_target - f_p > f_band:
+            command = 1.0
+        elif f_target - f_p < -f_band:
+            command = -1.0
+    o[O_A] = command
+    if single < 0.5 and s[8] == 0.0 and abs(f_target - f_p) > f_assist:
+        # a large force error: chamber B helps (exhausting B raises the force fast,
+        # charging it lowers it); its pressure hold resumes once the error is small
+        o[O_B] = -1.0 if f_target > f_p else 1.0
     o[O_DUTY] = 1.0
-    s[4] = p_target
 
 
 _PLANT = {"A_cap": None, "A_ann": None, "A_rod": None, "p0": None}
@@ -245,42 +353,55 @@ CONTROLLERS: dict[str, ControllerSpec] = {
             sequencer_step, ("dwell", "cycles"), {"dwell": 0.2, "cycles": 3.0},
             ("phase", "t_phase", "count"), "none", "single", False, ("cycles",)),
         ControllerSpec(
-            "speed_pwm", "speed control by PWM of a closed-centre valve",
-            speed_pwm_step, ("v_free", "kp", "ki", "tau"),
-            {"v_free": 1.0, "kp": 0.5, "ki": 5.0, "tau": 5e-3},
-            ("x_prev", "v", "init", "integral"), "velocity", "single", True,
-            ("v_free", "tau")),
+            "speed_pwm", "speed control by pulses of a closed-centre valve, force inner loop",
+            speed_pwm_step,
+            ("kv", "ki", "tau", "f_fric", "i_max", "f_band", "t_lag", "f_scale", "b_visc",
+             "v_free", "a_ref", "A_cap", "A_ann", "A_rod", "p0"),
+            {"kv": 1000.0, "ki": 2e4, "tau": 5e-3, "f_fric": 40.0, "i_max": 500.0,
+             "f_band": 10.0, "t_lag": 7e-3, "f_scale": 400.0, "b_visc": 100.0,
+             "v_free": 1.5, "a_ref": 15.0, **_PLANT},
+            ("x_prev", "v", "init", "integral", "f_prev", "f_init", "f_rate", "pulse_sum",
+             "saturated", "v_ref"), "velocity", "single", False,
+            ("tau", "f_scale", "v_free", "a_ref")),
         ControllerSpec(
-            "position_bang_bang", "bang-bang position control with adaptive braking",
+            "position_bang_bang",
+            "cascade position -> speed -> force, bang-bang on the pressure force",
             position_bang_bang_step,
-            ("tol", "t_lead", "a_brake", "v_stop", "t_settle", "k_pulse", "pulse_min", "tau",
-             "v_rev", "pulse_max"),
-            {"tol": 0.05e-3, "t_lead": 0.006, "a_brake": 20.0, "v_stop": 0.005,
-             "t_settle": 0.03, "k_pulse": 2.0, "pulse_min": 0.001, "tau": 3e-3,
-             "v_rev": 0.1, "pulse_max": 0.02},
-            ("x_prev", "v", "init", "phase", "a_brake", "t_phase", "target", "t_pulse_end",
-             "pulse_direction", "move_direction", "k_pulse", "x_pulse", "e_pulse"),
-            "length", "single", False, ("a_brake", "tau", "v_stop")),
+            ("kx", "a_brake", "kv", "ki", "f_band", "tol", "tau", "i_max", "f_max", "v_stop",
+             "t_lag", "e_int", "f_fric", "A_cap", "A_ann", "A_rod", "p0"),
+            {"kx": 20.0, "a_brake": 8.0, "kv": 1500.0, "ki": 5e5, "f_band": 10.0,
+             "tol": 0.03e-3, "tau": 3e-3, "i_max": 300.0, "f_max": 2000.0, "v_stop": 0.002,
+             "t_lag": 7e-3, "e_int": 1e-3, "f_fric": 40.0, **_PLANT},
+            ("x_prev", "v", "init", "integral", "f_target", "f_prev", "f_init", "f_rate",
+             "locked"), "length", "single", False, ("tau", "f_band", "kx", "a_brake")),
         ControllerSpec(
             "position_pid", "PWM + PID position control with friction compensation",
-            position_pid_step, ("kp", "ki", "kd", "d_fric", "band", "tau", "i_max"),
-            {"kp": 40.0, "ki": 20.0, "kd": 1.0, "d_fric": 0.25, "band": 0.05e-3,
-             "tau": 3e-3, "i_max": 0.01},
-            ("x_prev", "v", "init", "integral"), "length", "single", True,
-            ("kp", "tau", "i_max")),
+            position_pid_step,
+            ("kp", "ki", "kd", "f_fric", "band", "tau", "i_max", "f_max", "e_int", "d_min",
+             "f_scale", "f_band", "t_lag", "v_stop", "A_cap", "A_ann", "A_rod", "p0"),
+            {"kp": 3e4, "ki": 5e5, "kd": 800.0, "f_fric": 40.0, "band": 0.03e-3,
+             "tau": 3e-3, "i_max": 300.0, "f_max": 2000.0, "e_int": 1e-3, "d_min": 0.1,
+             "f_scale": 800.0, "f_band": 10.0, "t_lag": 7e-3, "v_stop": 0.002, **_PLANT},
+            ("x_prev", "v", "init", "integral", "f_prev", "f_init", "f_rate", "locked"),
+            "length", "single", True, ("kp", "tau", "f_scale")),
         ControllerSpec(
             "force", "force control through the chamber pressure difference",
-            force_step, ("band", "A_cap", "A_ann", "A_rod", "p0"),
-            {"band": 0.01e5, **_PLANT}, ("p_target",), "force", "pair", False, ("band",)),
+            force_step, ("band", "t_lag", "tau", "A_cap", "A_ann", "A_rod", "p0"),
+            {"band": 0.01e5, "t_lag": 0.0, "tau": 10e-3, **_PLANT},
+            ("p_target", "pA_prev", "init", "pA_rate"), "force", "pair", False,
+            ("band", "tau")),
         ControllerSpec(
             "dual_pressure", "the seed's dual-pressure position control (B held high)",
             dual_pressure_step,
-            ("kp", "ki", "kd", "band", "margin", "single", "A_cap", "A_ann", "A_rod", "p0",
-             "tau", "i_max"),
-            {"kp": 2e5, "ki": 2e5, "kd": 2e3, "band": 0.02e5, "margin": 0.3e5,
-             "single": 0.0, **_PLANT, "tau": 3e-3, "i_max": 0.01},
-            ("x_prev", "v", "init", "integral", "p_target"), "length", "pair", False,
-            ("band", "tau")),
+            ("kx", "a_brake", "kv", "ki", "f_band", "tol", "tau", "i_max", "f_max", "v_stop",
+             "t_lag", "e_int", "f_fric", "band_B", "margin", "single", "f_assist", "A_cap",
+             "A_ann", "A_rod", "p0"),
+            {"kx": 20.0, "a_brake": 8.0, "kv": 1500.0, "ki": 5e5, "f_band": 10.0,
+             "tol": 0.03e-3, "tau": 3e-3, "i_max": 2000.0, "f_max": 2000.0, "v_stop": 0.002,
+             "t_lag": 7e-3, "e_int": 10e-3, "f_fric": 40.0, "band_B": 0.05e5,
+             "margin": 0.3e5, "single": 0.0, "f_assist": 50.0, **_PLANT},
+            ("x_prev", "v", "init", "integral", "f_target", "f_prev", "f_init", "f_rate",
+             "locked"), "length", "pair", False, ("tau", "f_band", "kx", "a_brake", "band_B")),
     )
 }
 

@@ -226,7 +226,8 @@ class ControlledRun:
             log_t[k], log_in[k], log_out[k] = t0, inputs, outputs
             for t_dist, force in self.disturbance:
                 if t0 >= t_dist:
-                    cyl_f[self.body, nw.CF_FEXT] = force
+                    # a disturbance adds to the load's own force
+                    cyl_f[self.body, nw.CF_FEXT] = net.cyl_f[self.body, nw.CF_FEXT] + force
             seg_t, seg_open = interval_segments(t0, t1, net.seg_t, net.seg_open, self.drivers)
             piece = dataclasses.replace(net, seg_t=seg_t, seg_open=seg_open, y0=y,
                                         mode0=mode, cyl_f=cyl_f.copy(), t_end=t1)
@@ -244,9 +245,10 @@ class ControlledRun:
         signal = result.signals[name]
         values = signal.values.copy()
         # applied from the first sample at or after its time
+        base = float(self.net.cyl_f[self.body, nw.CF_FEXT])
         for t_dist, force in self.disturbance:
             t_on = math.ceil(t_dist / self.settings.scan - 1e-9) * self.settings.scan
-            values[result.t >= t_on - 1e-12] = force
+            values[result.t >= t_on - 1e-12] = base + force
         result.signals[name] = dataclasses.replace(signal, values=values)
 
     def _apply(self, t: float, outputs: np.ndarray, period: float) -> None:
