@@ -145,10 +145,21 @@ def test_force_control_holds_its_set_point() -> None:
     assert m["force_error_pct"] is not None and m["force_error_pct"] <= 2.0
 
 
-def test_position_control_reaches_its_set_point(bang_bang: pneumo.Result) -> None:
-    m = bang_bang.metrics()
-    assert m["sse_mm"] is not None and m["sse_mm"] <= 2.0
-    assert bang_bang["cylinder.x"].max() > 0.09
+#: each example closes its loop within these bounds (docs/control.md has the issue's
+#: targets over whole grids of steps, loads and supplies)
+BOUNDS = [
+    ("position_bang_bang", "sse_mm", 0.1),
+    ("position_bang_bang", "overshoot_mm", 1.0),
+    ("position_pid", "sse_mm", 0.5),
+    ("dual_pressure", "sse_mm", 0.1),
+    ("speed_pwm", "speed_error_pct", 10.0),
+]
+
+
+@pytest.mark.parametrize(("name", "key", "bound"), BOUNDS, ids=[f"{b[0]}-{b[1]}" for b in BOUNDS])
+def test_each_example_closes_its_loop(name: str, key: str, bound: float) -> None:
+    value = _run(name).metrics()[key]
+    assert value is not None and value <= bound, (name, key, value)
 
 
 BAD = [
