@@ -1,0 +1,125 @@
+"""Print a flattened step (see :mod:`pneumo.export.flatten`) as C99 or as Structured Text.
+
+C keeps Python's evaluation exactly: the same operations in the same order on
+IEEE doubles (compiled without contraction into fused multiply-adds), ``min``
+and ``max`` as Python defines them, so a C step is bit for bit the Python step.
+"""
+
+from __future__ import annotations
+
+import ast
+
+_C_OPS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/"}
+_CMP = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">=", ast.Eq: "==", ast.NotEq: "!="}
+_ST_CMP = {**_CMP, ast.Eq: "=", ast.NotEq: "<>"}
+
+
+def number(value: float | int) -> str:
+    """A literal that reads back as exactly ``value`` (shortest round-trip repr)."""
+    text = repr(float(value))
+    if "e" in text or "E" in text:
+        mantissa, exponent = text.lower().split("e")
+        if "." not in mantissa:
+            mantissa += ".0"
+        return f"{mantissa}e{int(exponent)}"
+    return text
+
+
+class CEmitter:
+    """C99 statements; arrays are ``p``, ``s``, ``i``, ``o`` (``pn_real`` elements)."""
+
+    def statements(self, body: list[ast.stmt], indent: str) -> list[str]:
+        lines: list[str] = []
+        for stmt in body:
+            if isinstance(stmt, ast.Assign):
+                lines.append(f"{indent}{self.expr(stmt.targets[0])} = {self.expr(stmt.value)};")
+            elif isinstance(stmt, ast.If):
+                lines.append(f"{indent}if ({self.expr(stmt.test)}) {{")
+                lines += self.statements(stmt.body, indent + "    ")
+                if stmt.orelse:
+                    lines.append(f"{indent}}} else {{")
+                    lines += self.statements(stmt.orelse, indent + "    ")
+                lines.append(f"{indent}}}")
+            else:  # pragma: no cover - flatten admits nothing else
+                raise TypeError(type(stmt).__name__)
+        return lines
+
+    def expr(self, node: ast.expr) -> str:
+        if isinstance(node, ast.Constant):
+            return str(node.value) if isinstance(node.value, int) else number(node.value)
+        if isinstance(node, ast.Name):
+            return node.id
+        if isinstance(node, ast.Subscript):
+            assert isinstance(node.value, ast.Name) and isinstance(node.slice, ast.Constant)
+            return f"{node.value.id}[{node.slice.value}]"
+        if isinstance(node, ast.BinOp):
+            return f"({self.expr(node.left)} {_C_OPS[type(node.op)]} {self.expr(node.right)})"
+        if isinstance(node, ast.UnaryOp):
+            op = "-" if isinstance(node.op, ast.USub) else "!"
+            return f"({op}{self.expr(node.operand)})"
+        if isinstance(node, ast.Compare):
+            return (f"({self.expr(node.left)} {_CMP[type(node.ops[0])]} "
+                    f"{self.expr(node.comparators[0])})")
+        if isinstance(node, ast.BoolOp):
+            op = " && " if isinstance(node.op, ast.And) else " || "
+            return "(" + op.join(self.expr(v) for v in node.values) + ")"
+        if isinstance(node, ast.IfExp):
+            return (f"({self.expr(node.test)} ? {self.expr(node.body)} : "
+                    f"{self.expr(node.orelse)})")
+        if isinstance(node, ast.Call):
+            assert isinstance(node.func, ast.Name)
+            name = {"abs": "fabs", "min": "pn_min", "max": "pn_max"}.get(node.func.id,
+                                                                       node.func.id)
+            return f"{name}({', '.join(self.expr(a) for a in node.args)})"
+        raise TypeError(ast.dump(node))  # pragma: no cover
+
+
+class STEmitter:
+    """IEC 61131-3 Structured Text statements over ``LREAL`` arrays ``p``, ``s``, ``i``, ``o``."""
+
+    def statements(self, body: list[ast.stmt], indent: str) -> list[str]:
+        lines: list[str] = []
+        for stmt in body:
+            if isinstance(stmt, ast.Assign):
+                lines.append(f"{indent}{self.expr(stmt.targets[0])} := "
+                             f"{self.expr(stmt.value)};")
+            elif isinstance(stmt, ast.If):
+                lines.append(f"{indent}IF {self.expr(stmt.test)} THEN")
+                lines += self.statements(stmt.body, indent + "    ")
+                if stmt.orelse:
+                    lines.append(f"{indent}ELSE")
+                    lines += self.statements(stmt.orelse, indent + "    ")
+                lines.append(f"{indent}END_IF;")
+            else:  # pragma: no cover
+                raise TypeError(type(stmt).__name__)
+        return lines
+
+    def expr(self, node: ast.expr) -> str:
+        if isinstance(node, ast.Constant):
+            return str(node.value) if isinstance(node.value, int) else number(node.value)
+        if isinstance(node, ast.Name):
+            return node.id
+        if isinstance(node, ast.Subscript):
+            assert isinstance(node.value, ast.Name) and isinstance(node.slice, ast.Constant)
+            return f"{node.value.id}[{node.slice.value}]"
+        if isinstance(node, ast.BinOp):
+            return f"({self.expr(node.left)} {_C_OPS[type(node.op)]} {self.expr(node.right)})"
+        if isinstance(node, ast.UnaryOp):
+            if isinstance(node.op, ast.USub):
+                return f"(-{self.expr(node.operand)})"
+            return f"(NOT {self.expr(node.operand)})"
+        if isinstance(node, ast.Compare):
+            return (f"({self.expr(node.left)} {_ST_CMP[type(node.ops[0])]} "
+                    f"{self.expr(node.comparators[0])})")
+        if isinstance(node, ast.BoolOp):
+            op = " AND " if isinstance(node.op, ast.And) else " OR "
+            return "(" + op.join(self.expr(v) for v in node.values) + ")"
+        if isinstance(node, ast.IfExp):
+            # SEL(G, IN0, IN1) gives IN1 when G is TRUE (IEC 61131-3, selection functions)
+            return (f"SEL({self.expr(node.test)}, {self.expr(node.orelse)}, "
+                    f"{self.expr(node.body)})")
+        if isinstance(node, ast.Call):
+            assert isinstance(node.func, ast.Name)
+            name = node.func.id.upper()
+            return f"{name}({', '.join(self.expr(a) for a in node.args)})"
+        raise TypeError(ast.dump(node))  # pragma: no cover
