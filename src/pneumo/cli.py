@@ -73,6 +73,9 @@ def _parser() -> argparse.ArgumentParser:
     sig.add_argument("--set", dest="overrides", metavar="KEY=VALUE", action="append",
                      default=[], help="override a parameter, as for 'pneumo run'")
     _add_study_commands(sub)
+    from pneumo.export.commands import add_commands
+
+    add_commands(sub)
     return parser
 
 

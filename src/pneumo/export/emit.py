@@ -25,6 +25,12 @@ def number(value: float | int) -> str:
     return text
 
 
+def _literal(value: object) -> str:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise TypeError(f"not a number: {value!r}")
+    return str(value) if isinstance(value, int) else number(value)
+
+
 class CEmitter:
     """C99 statements; arrays are ``p``, ``s``, ``i``, ``o`` (``pn_real`` elements)."""
 
@@ -46,12 +52,12 @@ class CEmitter:
 
     def expr(self, node: ast.expr) -> str:
         if isinstance(node, ast.Constant):
-            return str(node.value) if isinstance(node.value, int) else number(node.value)
+            return _literal(node.value)
         if isinstance(node, ast.Name):
             return node.id
         if isinstance(node, ast.Subscript):
             assert isinstance(node.value, ast.Name) and isinstance(node.slice, ast.Constant)
-            return f"{node.value.id}[{node.slice.value}]"
+            return f"{node.value.id}[{_literal(node.slice.value)}]"
         if isinstance(node, ast.BinOp):
             return f"({self.expr(node.left)} {_C_OPS[type(node.op)]} {self.expr(node.right)})"
         if isinstance(node, ast.UnaryOp):
@@ -96,12 +102,12 @@ class STEmitter:
 
     def expr(self, node: ast.expr) -> str:
         if isinstance(node, ast.Constant):
-            return str(node.value) if isinstance(node.value, int) else number(node.value)
+            return _literal(node.value)
         if isinstance(node, ast.Name):
             return node.id
         if isinstance(node, ast.Subscript):
             assert isinstance(node.value, ast.Name) and isinstance(node.slice, ast.Constant)
-            return f"{node.value.id}[{node.slice.value}]"
+            return f"{node.value.id}[{_literal(node.slice.value)}]"
         if isinstance(node, ast.BinOp):
             return f"({self.expr(node.left)} {_C_OPS[type(node.op)]} {self.expr(node.right)})"
         if isinstance(node, ast.UnaryOp):

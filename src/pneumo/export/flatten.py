@@ -157,7 +157,7 @@ class _Inliner:
         out: list[ast.stmt] = []
         for name, arg in zip(params, call.args, strict=True):
             value = self.expr(arg, env) if not _is_array(arg, env) else self.array(arg, env)
-            if isinstance(value, ast.Name) and value.id in ARRAYS or isinstance(value,
+            if (isinstance(value, ast.Name) and value.id in ARRAYS) or isinstance(value,
                                                                                 ast.Constant):
                 inner[name] = value
             else:
@@ -177,8 +177,8 @@ class _Inliner:
     # -- expressions ------------------------------------------------------------
     def array(self, node: ast.expr, env: dict[str, ast.expr]) -> ast.Name:
         if isinstance(node, ast.Name):
-            name = env[node.id].id if node.id in env and isinstance(env[node.id],
-                                                                     ast.Name) else node.id
+            bound = env.get(node.id, node)
+            name = bound.id if isinstance(bound, ast.Name) else node.id
             if name in ARRAYS:
                 return ast.Name(name, ast.Load())
         raise ExportError(f"only the arrays p, s, i, o can be indexed, not {ast.unparse(node)}")
@@ -214,8 +214,8 @@ class _Inliner:
             return ast.UnaryOp(node.op, self.expr(node.operand, env))
         if isinstance(node, ast.Compare):
             pairs = zip([node.left, *node.comparators[:-1]], node.comparators, strict=True)
-            parts = [ast.Compare(self.expr(a, env), [op], [self.expr(b, env)])
-                     for (a, b), op in zip(pairs, node.ops, strict=True)]
+            parts: list[ast.expr] = [ast.Compare(self.expr(a, env), [op], [self.expr(b, env)])
+                                     for (a, b), op in zip(pairs, node.ops, strict=True)]
             return parts[0] if len(parts) == 1 else ast.BoolOp(ast.And(), parts)
         if isinstance(node, ast.BoolOp):
             return ast.BoolOp(node.op, [self.expr(v, env) for v in node.values])
