@@ -222,8 +222,14 @@ def _pil(args: argparse.Namespace) -> int:
     worst = int(run.cycles.max())
     print(f"processor in the loop: {ctl.name} on an ATmega328P at {F_CPU / 1e6:g} MHz "
           f"(simavr), {inputs.shape[0]} scans of a recorded trace")
-    print(f"  controller: {flash} bytes of flash ({100 * flash / FLASH_BYTES:.1f} % of "
-          f"32 KB), {ram} bytes of static RAM ({100 * ram / RAM_BYTES:.1f} % of 2 KB)")
+    state = 4 * max(1, len(ctl.states))  # float on the AVR
+    trace = 4 * inputs.size
+    print(f"  controller code: {flash} bytes of flash; with the float routines, the UART "
+          f"harness and the {trace}-byte trace the test program takes {run.flash} bytes "
+          f"({100 * run.flash / FLASH_BYTES:.1f} % of 32 KB)")
+    print(f"  RAM: the controller's state is {state} bytes (+{ram} static); the whole test "
+          f"program uses {run.ram} bytes of static RAM ({100 * run.ram / RAM_BYTES:.1f} % of "
+          "2 KB)")
     print(f"  cycles per step: mean {run.cycles.mean():.0f}, worst {worst} "
           f"({worst / F_CPU * 1e6:.0f} us): fits a scan of "
           f"{max(0.5, math.ceil(worst / F_CPU * 2e4) / 10):g} ms with half the CPU to spare")
