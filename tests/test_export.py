@@ -164,7 +164,7 @@ def test_processor_in_the_loop_on_simavr(path: Path) -> None:
     _need("simavr", "simavr")
     from pneumo.export.avr import FLASH_BYTES, RAM_BYTES, controller_size, run_trace
 
-    ctl, inputs, outputs = record_trace(str(path), [], 300)
+    ctl, inputs, outputs = record_trace(str(path), ["control.precision=single"], 300)
     flash, _ = controller_size(ctl)
     run = run_trace(ctl, inputs)
     assert flash < FLASH_BYTES // 4 and run.ram < RAM_BYTES

@@ -77,6 +77,8 @@ class ControlSettings(Params):
     controller: str
     scan: Duration = 1e-3
     seed: int = 0
+    #: the controller's arithmetic: IEEE double (PC, PLC with LREAL) or single (Arduino Uno)
+    precision: Literal["double", "single"] = "double"
     cylinder: str = "cylinder"
     #: the valve(s) commanded: one name, or one per chamber ``{A = ..., B = ...}``
     valve: str | None = None

@@ -37,6 +37,7 @@ from pneumo.control.interface import (
     O_DUTY,
     ControllerSpec,
 )
+from pneumo.control.precision import is_single, single_precision
 from pneumo.errors import InputError
 from pneumo.io.scenario import Scenario
 from pneumo.solvers.base import RawSolution, Solver
@@ -193,9 +194,14 @@ class ControlledRun:
         rng = np.random.default_rng(s.seed)
         y = net.y0.copy()
         mode = net.initial_mode()
-        state = np.zeros(len(self.spec.states))
-        inputs = np.zeros(N_INPUTS)
-        outputs = np.zeros(N_OUTPUTS)
+        dtype = np.float32 if s.precision == "single" else np.float64
+        step = self.spec.step
+        if s.precision == "single" and not is_single(step):
+            step = single_precision(step)
+        params = self.params.astype(dtype)
+        state = np.zeros(len(self.spec.states), dtype=dtype)
+        inputs = np.zeros(N_INPUTS, dtype=dtype)
+        outputs = np.zeros(N_OUTPUTS, dtype=dtype)
         log_t = np.empty(n)
         log_in = np.empty((n, N_INPUTS))
         log_out = np.empty((n, N_OUTPUTS))
@@ -220,7 +226,7 @@ class ControlledRun:
             band = s.sensors.limits.band
             inputs[I_LIM_RET] = 1.0 if truth[0] <= band else 0.0
             inputs[I_LIM_EXT] = 1.0 if truth[0] >= self.stroke - band else 0.0
-            self.spec.step(self.params, state, inputs, outputs)
+            step(params, state, inputs, outputs)
             if not self.spec.pwm or _period_starts(t0, period, scan):
                 self._apply(t0, outputs, period)
             log_t[k], log_in[k], log_out[k] = t0, inputs, outputs

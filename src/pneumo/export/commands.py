@@ -160,14 +160,19 @@ def _recording(step: Callable[..., None], log: list[np.ndarray],
 def record_trace(path: str, overrides: list[str] | None = None, samples: int = 500
                  ) -> tuple[Controller, np.ndarray, np.ndarray]:
     """The controller, and its inputs and outputs over the first ``samples`` scans of a run."""
+    from pneumo.control.precision import single_precision
     from pneumo.simulation import load
 
     sim = load(path, overrides or [])
     ctl = controller_of(sim)
     ins: list[np.ndarray] = []
     outs: list[np.ndarray] = []
+    single = sim.control.settings.precision == "single"  # type: ignore[union-attr]
+    step: Callable[..., None] = ctl.step  # type: ignore[assignment]
+    recorded = _recording(single_precision(step) if single else step, outs, ins)
+    recorded.single_precision = single  # type: ignore[attr-defined]
     sim.control.spec = dataclasses.replace(  # type: ignore[union-attr]
-        sim.control.spec, step=_recording(ctl.step, outs, ins))  # type: ignore[union-attr, arg-type]
+        sim.control.spec, step=recorded)  # type: ignore[union-attr]
     sim.run()
     return ctl, np.array(ins[:samples]), np.array(outs[:samples])
 
@@ -208,7 +213,10 @@ def _pil(args: argparse.Namespace) -> int:
     if not 1 <= args.samples <= 600:
         raise InputError("--samples", args.samples, "1 to 600 (the trace lives in the Uno's "
                          "32 KB of flash)")
-    ctl, inputs, outputs = record_trace(args.scenario, args.overrides, args.samples)
+    # the reference run computes in single precision, as the AVR does (docs/embedded.md)
+    ctl, inputs, outputs = record_trace(args.scenario, [*args.overrides,
+                                                        "control.precision=single"],
+                                        args.samples)
     try:
         flash, ram = controller_size(ctl)
         run = run_trace(ctl, inputs)
