@@ -6,6 +6,7 @@ pressure, passed in the validation context as ``p_ambient``.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Annotated, Any
 
 from pydantic import BeforeValidator, Field, ValidationInfo
@@ -13,7 +14,27 @@ from pydantic import BeforeValidator, Field, ValidationInfo
 from pneumo.units import UnitError, parse_quantity
 
 
-def _converter(dimension: str, ceiling: float | None = None, example: str = "") -> BeforeValidator:
+@dataclass(frozen=True)
+class QuantityValidator(BeforeValidator):
+    """The converter of one quantity type, with what a form needs to know about it.
+
+    Attributes
+    ----------
+    dimension : str
+        A key of :data:`pneumo.units.DIMENSIONS`, e.g. ``"length"``.
+    ceiling : float or None
+        Largest value accepted, in SI, or None.
+    example : str
+        How to write such a value, e.g. ``"80 mm"``.
+    """
+
+    dimension: str = ""
+    ceiling: float | None = None
+    example: str = ""
+
+
+def _converter(dimension: str, ceiling: float | None = None,
+               example: str = "") -> QuantityValidator:
     """Validator converting to SI; values above ``ceiling`` (SI) are refused as a likely unit slip.
 
     A bare number is SI, so ``C = 4`` means 4 m^3/(s Pa), 10^8 times any valve:
@@ -35,7 +56,7 @@ def _converter(dimension: str, ceiling: float | None = None, example: str = "") 
             )
         return si
 
-    return BeforeValidator(convert)
+    return QuantityValidator(convert, dimension=dimension, ceiling=ceiling, example=example)
 
 
 Length = Annotated[float, _converter("length", 10.0, "80 mm"), Field(gt=0)]
