@@ -73,6 +73,7 @@ def _parser() -> argparse.ArgumentParser:
     sig.add_argument("--set", dest="overrides", metavar="KEY=VALUE", action="append",
                      default=[], help="override a parameter, as for 'pneumo run'")
     _add_study_commands(sub)
+    _add_teaching_commands(sub)
     return parser
 
 
@@ -81,6 +82,13 @@ def _add_study_commands(sub: argparse._SubParsersAction) -> None:
     from pneumo.studies.commands import add_study_commands
 
     add_study_commands(sub)
+
+
+def _add_teaching_commands(sub: argparse._SubParsersAction) -> None:
+    """``animate`` and ``serve`` (see :mod:`pneumo.teaching.commands`)."""
+    from pneumo.teaching.commands import add_teaching_commands
+
+    add_teaching_commands(sub)
 
 
 def _check_output(option: str, path: str | None, suffixes: Sequence[str] = ()) -> None:

@@ -1,0 +1,250 @@
+"""The animated cut-away: cylinder, piston, rod and load to scale, chambers coloured by pressure.
+
+Beside the cut-away, two scopes (chamber pressures [bar abs], position [mm])
+carry a cursor at the frame's time.  :class:`CutAway` draws one figure once
+and moves its artists for each frame; :func:`frame_times` says which times a
+clip of given speed and frame rate shows.  matplotlib is imported here only,
+never by ``import pneumo``; the figure is drawn with the Agg canvas, not pyplot.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+
+from pneumo.errors import InputError
+from pneumo.teaching.data import TeachingData
+
+#: the most frames one clip may have (a 2 s run at 0.01x and 25 fps is 5000)
+MAX_FRAMES = 5000
+#: colour map of the chamber pressures, shared with the web page (static/app.js)
+CMAP = "viridis"
+#: figure size [in] and resolution [dpi]: 960 x 336 pixels, even for H.264
+FIGSIZE = (12.0, 4.2)
+DPI = 80
+
+
+def frame_times(t_end: float, fps: float, speed: float) -> np.ndarray:
+    """Simulated times of the frames of a clip that plays ``t_end`` at ``speed`` x.
+
+    Parameters
+    ----------
+    t_end : float
+        Simulated duration [s].
+    fps : float
+        Frames per second of the clip [1/s].
+    speed : float
+        Simulated seconds per second of clip [-]; 0.1 is ten times slower.
+
+    Examples
+    --------
+    >>> frame_times(2.0, 10, 1.0).size
+    20
+    >>> frame_times(2.0, 10, 0.5)[-1]
+    2.0
+    """
+    if not (np.isfinite(fps) and 0 < fps <= 120):
+        raise InputError("--fps", fps, "a frame rate from 1 to 120 frames per second")
+    if not (np.isfinite(speed) and 0 < speed <= 100):
+        raise InputError("--speed", speed, "a playback speed > 0 and at most 100 (0.1 is "
+                         "ten times slower than real time)")
+    n = max(2, round(t_end * fps / speed))
+    if n > MAX_FRAMES:
+        raise InputError("--speed", speed, f"this clip would have {n} frames, more than "
+                         f"{MAX_FRAMES}: raise --speed, lower --fps or shorten the run")
+    return np.linspace(0.0, t_end, n)
+
+
+class CutAway:
+    """One figure with the cut-away and the scopes; :meth:`render` draws it at a time.
+
+    Parameters
+    ----------
+    data : TeachingData
+        The run to show.
+    """
+
+    def __init__(self, data: TeachingData):
+        from matplotlib import colormaps
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.colors import Normalize
+        from matplotlib.figure import Figure
+
+        self.data = d = data
+        pressures = [d.pA, d.pB, *d.extra.values()]
+        lo = min(float(np.min(p)) for p in pressures) / 1e5
+        hi = max(float(np.max(p)) for p in pressures) / 1e5
+        self.norm = Normalize(vmin=np.floor(lo * 2) / 2, vmax=max(np.ceil(hi * 2) / 2, lo + 0.5))
+        self.cmap = colormaps[CMAP]
+        # fixed axes positions: a layout engine would run again at every frame
+        self.fig = Figure(figsize=FIGSIZE, dpi=DPI)
+        self.canvas = FigureCanvasAgg(self.fig)
+        self.ax = self.fig.add_axes((0.01, 0.13, 0.58, 0.70))
+        self.cax = self.fig.add_axes((0.37, 0.84, 0.21, 0.035))
+        self.ax_p = self.fig.add_axes((0.665, 0.58, 0.32, 0.38))
+        self.ax_x = self.fig.add_axes((0.665, 0.13, 0.32, 0.38), sharex=self.ax_p)
+        self._draw_static()
+        self._draw_scopes()
+
+    # ------------------------------------------------------------------ geometry [mm]
+    @property
+    def _mm(self) -> dict[str, float]:
+        d = self.data
+        bore, stroke = d.bore * 1e3, d.stroke * 1e3
+        return {"bore": bore, "stroke": stroke, "rod": d.rod * 1e3,
+                "wall": max(0.08 * bore, 4.0), "piston": max(0.2 * bore, 8.0),
+                "load": max(0.8 * bore, 30.0)}
+
+    def chamber_point(self, chamber: str) -> tuple[float, float]:
+        """A point [mm] inside chamber ``"A"`` at the cap end or ``"B"`` at the rod end
+        that the piston never covers when it is at the other end."""
+        g = self._mm
+        if chamber == "A":
+            return (g["stroke"] * 0.5, g["bore"] * 0.3)
+        return (g["stroke"] + g["piston"] - 0.25 * g["piston"], g["bore"] * 0.3)
+
+    def pixel_of(self, x_mm: float, y_mm: float) -> tuple[int, int]:
+        """Row and column of the image pixel at cut-away coordinates [mm]."""
+        self.canvas.draw()
+        px, py = self.ax.transData.transform((x_mm, y_mm))
+        height = self.canvas.get_width_height()[1]
+        return int(round(height - py)), int(round(px))
+
+    def _draw_static(self) -> None:
+        from matplotlib.cm import ScalarMappable
+        from matplotlib.patches import Rectangle
+
+        g, ax = self._mm, self.ax
+        b, s, w, pt = g["bore"], g["stroke"], g["wall"], g["piston"]
+        inner = s + pt
+        steel = "#8a8f96"
+        for y in (b / 2, -b / 2 - w):  # barrel walls
+            ax.add_patch(Rectangle((-w, y), inner + 2 * w, w, color=steel))
+        ax.add_patch(Rectangle((-w, -b / 2), w, b, color=steel))  # cap end
+        ax.add_patch(Rectangle((inner, -b / 2), w, (b - g["rod"]) / 2, color=steel))
+        ax.add_patch(Rectangle((inner, g["rod"] / 2), w, (b - g["rod"]) / 2, color=steel))
+        self.chamber_a = ax.add_patch(Rectangle((0, -b / 2), 0, b, lw=0))
+        self.chamber_b = ax.add_patch(Rectangle((0, -b / 2), 0, b, lw=0))
+        self.piston = ax.add_patch(Rectangle((0, -b / 2), pt, b, color="#444a52"))
+        rod_len = s + w + 0.3 * b
+        self.rod_patch = ax.add_patch(Rectangle((pt, -g["rod"] / 2), rod_len, g["rod"],
+                                                color="#b8bec6", ec="#444a52", lw=0.8))
+        self.load = ax.add_patch(Rectangle((0, -0.7 * b), g["load"], 1.4 * b,
+                                           color="#c8843a", ec="#6b4218", lw=1.0))
+        self.load_text = ax.text(0, 0, f"{self.data.mass:g} kg", ha="center", va="center",
+                                 color="white", fontsize=10, weight="bold")
+        self.label_a = ax.text(0, 0, "A", ha="center", va="center", color="white",
+                               fontsize=11, weight="bold")
+        self.label_b = ax.text(0, 0, "B", ha="center", va="center", color="white",
+                               fontsize=11, weight="bold")
+        x_max = 2 * s + pt + 2 * w + 0.3 * b + g["load"] + 10
+        self._valve_boxes: list[Any] = []
+        valve = self.data.valve
+        vy = -b / 2 - w - 1.3 * b
+        if valve is not None:
+            n = len(valve.positions)
+            box = min(1.3 * b, (s + pt) / max(n, 1) * 0.8)
+            x0 = (s + pt) / 2 - n * box / 2
+            for k, pos in enumerate(valve.positions):
+                rect = ax.add_patch(Rectangle((x0 + k * box, vy), box, 0.8 * b, fc="#ffffff",
+                                              ec="#222222", lw=1.2))
+                ax.text(x0 + (k + 0.5) * box, vy + 0.4 * b, pos, ha="center", va="center",
+                        fontsize=9)
+                self._valve_boxes.append(rect)
+            port_a, port_b = 0.15 * (s + pt), 0.85 * (s + pt)
+            for xp in (port_a, port_b):
+                ax.plot([xp, xp], [vy + 0.8 * b, -b / 2 - w], color="#555555", lw=1.5)
+            ax.text(port_a, -b / 2 - w - 0.25 * b, " A", fontsize=8, va="center")
+            ax.text(port_b, -b / 2 - w - 0.25 * b, " B", fontsize=8, va="center")
+            ax.text(x0 - 0.1 * b, vy + 0.4 * b, f"{valve.name} ({valve.type_name})",
+                    ha="right", va="center", fontsize=9)
+        ax.set_xlim(-w - 0.8 * b, x_max)
+        y_min, y_max = vy - 0.3 * b, 0.9 * b
+        ax.set_ylim(y_min, y_max)
+        ax.set_aspect("equal", anchor="SW")
+        # the axes as tall as the cut-away drawn to scale, the colour bar just above it
+        fig_w, fig_h = FIGSIZE
+        height = min(0.70, (y_max - y_min) / (ax.get_xlim()[1] - ax.get_xlim()[0])
+                     * 0.58 * fig_w / fig_h)
+        ax.set_position((0.01, 0.13, 0.58, height))
+        self.cax.set_position((0.30, 0.13 + height + 0.06, 0.28, 0.035))
+        ax.set_xlabel("position along the cylinder [mm]")
+        ax.set_yticks([])
+        for side in ("top", "right", "left"):
+            ax.spines[side].set_visible(False)
+        self.title = self.fig.text(0.01, 0.95, "", fontsize=11, va="center")
+        self.readout = self.fig.text(0.01, 0.78, "", fontsize=10, va="center",
+                                     family="monospace")
+        bar = self.fig.colorbar(ScalarMappable(self.norm, self.cmap), cax=self.cax,
+                                orientation="horizontal")
+        bar.ax.tick_params(labelsize=8)
+        bar.ax.set_title("chamber pressure [bar abs]", fontsize=9)
+
+    def _draw_scopes(self) -> None:
+        d = self.data
+        t = d.t
+        ax_p, ax_x = self.ax_p, self.ax_x
+        ax_p.plot(t, d.pA / 1e5, label="chamber A", color="#1f77b4")
+        ax_p.plot(t, d.pB / 1e5, label="chamber B", color="#d62728")
+        if "p_regulator" in d.extra:
+            ax_p.plot(t, d.extra["p_regulator"] / 1e5, label="regulator outlet",
+                      color="#7f7f7f", lw=1, ls="--")
+        ax_p.set_ylabel("pressure [bar abs]")
+        ax_p.tick_params(labelbottom=False)
+        ax_p.legend(fontsize=8, loc="best")
+        ax_p.grid(alpha=0.3)
+        ax_x.plot(t, d.x * 1e3, color="#2ca02c")
+        ax_x.set_ylabel("position [mm]")
+        ax_x.set_xlabel("time [s]")
+        ax_x.set_xlim(0, d.t_end)
+        ax_x.grid(alpha=0.3)
+        self.cursors = [ax.axvline(0.0, color="#222222", lw=1.2) for ax in (ax_p, ax_x)]
+
+    # ------------------------------------------------------------------ frames
+    def update(self, t: float) -> None:
+        """Move the piston, rod, load, colours, valve and cursors to time ``t`` [s]."""
+        d, g = self.data, self._mm
+        b, s, w, pt = g["bore"], g["stroke"], g["wall"], g["piston"]
+        x = float(np.clip(np.interp(t, d.t, d.x) * 1e3, 0.0, s))
+        pa, pb = (float(np.interp(t, d.t, p)) / 1e5 for p in (d.pA, d.pB))
+        self.chamber_a.set_width(x)
+        self.chamber_a.set_facecolor(self.cmap(self.norm(pa)))
+        self.chamber_b.set_x(x + pt)
+        self.chamber_b.set_width(s - x)
+        self.chamber_b.set_facecolor(self.cmap(self.norm(pb)))
+        self.piston.set_x(x)
+        self.rod_patch.set_x(x + pt)
+        rod_end = x + pt + self.rod_patch.get_width()
+        self.load.set_x(rod_end)
+        self.load_text.set_position((rod_end + g["load"] / 2, 0))
+        self.label_a.set_position((max(x / 2, -w / 2), 0))
+        self.label_a.set_visible(x > 0.08 * s)
+        self.label_b.set_position((x + pt + (s - x) / 2, (g["rod"] + b) / 4))
+        self.label_b.set_visible(s - x > 0.08 * s)
+        valve_state = ""
+        if d.valve is not None:
+            act = [float(np.interp(t, d.t, row)) for row in d.valve.activation]
+            for rect, a in zip(self._valve_boxes, act, strict=True):
+                rect.set_facecolor((1.0 - 0.55 * a, 1.0 - 0.15 * a, 1.0 - 0.55 * a))
+            k = int(np.argmax(act))
+            valve_state = (f", valve {d.valve.positions[k]}" if act[k] > 0.99
+                           else ", valve switching")
+        self.title.set_text(f"{d.name}   t = {t:6.3f} s   x = {x:5.1f} mm{valve_state}")
+        speed = float(np.interp(t, d.t, d.v))
+        self.readout.set_text(f"chamber A {pa:5.2f} bar abs\nchamber B {pb:5.2f} bar abs\n"
+                              f"speed    {speed:+5.2f} m/s")
+        for line in self.cursors:
+            line.set_xdata([t, t])
+
+    def render(self, t: float) -> np.ndarray:
+        """The figure at time ``t`` [s] as an RGB image, shape (height, width, 3)."""
+        self.update(t)
+        self.canvas.draw()
+        return np.asarray(self.canvas.buffer_rgba())[:, :, :3].copy()
+
+    def frames(self, times: np.ndarray) -> Iterator[np.ndarray]:
+        """RGB images at each of ``times`` [s]."""
+        for t in times:
+            yield self.render(float(t))

@@ -1,0 +1,153 @@
+"""What the animation and the page show of a run: cylinder geometry, motion, pressures, valve.
+
+:func:`teaching_data` picks, from a result and the scenario it came from, the
+cylinder that the result's roles name, its chamber pressures and the valve
+commanded by the schedule; :meth:`TeachingData.to_json` is what the web page
+receives.  Pressures stay absolute [Pa] here; the views show bar abs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from pneumo.errors import InputError
+from pneumo.results.result import Result
+from pneumo.simulation import Simulation
+
+
+@dataclass(frozen=True)
+class ValveView:
+    """One directional valve: its positions and how far it is in each over time.
+
+    Attributes
+    ----------
+    name : str
+        Component name, e.g. ``valve``.
+    type_name : str
+        Component type, e.g. ``valve_5_2``.
+    positions : list of str
+        Position names in the catalogue's order.
+    activation : ndarray
+        Shape ``(len(positions), len(t))``: 1 where every path of the valve is as
+        that position wants it, 0 where every one is the opposite [-].
+    """
+
+    name: str
+    type_name: str
+    positions: list[str]
+    activation: np.ndarray
+
+
+@dataclass(frozen=True)
+class TeachingData:
+    """The signals of one run that the cut-away and the scopes show (SI units).
+
+    Attributes
+    ----------
+    t : ndarray
+        Time [s].
+    x : ndarray
+        Piston position, 0 = retracted [m].
+    pA, pB : ndarray
+        Absolute pressure of the cap-end and rod-end chambers [Pa]; ``pB`` is the
+        ambient pressure for a single-acting cylinder.
+    stroke, bore, rod : float
+        Cylinder geometry [m].
+    valve : ValveView or None
+        The valve the schedule commands, if any.
+    extra : dict
+        Other scope signals by name (regulator outlet pressure [Pa], ...).
+    """
+
+    name: str
+    t: np.ndarray
+    x: np.ndarray
+    v: np.ndarray
+    pA: np.ndarray
+    pB: np.ndarray
+    stroke: float
+    bore: float
+    rod: float
+    mass: float
+    valve: ValveView | None = None
+    extra: dict[str, np.ndarray] = field(default_factory=dict)
+
+    @property
+    def t_end(self) -> float:
+        """Last time of the run [s]."""
+        return float(self.t[-1])
+
+    def to_json(self) -> dict[str, Any]:
+        """Plain lists and floats for the web page (pressures in Pa, lengths in m)."""
+        out: dict[str, Any] = {
+            "name": self.name,
+            "t": self.t.tolist(), "x": self.x.tolist(), "v": self.v.tolist(),
+            "pA": self.pA.tolist(), "pB": self.pB.tolist(),
+            "geometry": {"stroke": self.stroke, "bore": self.bore, "rod": self.rod,
+                         "mass": self.mass},
+            "extra": {k: v.tolist() for k, v in self.extra.items()},
+            "valve": None,
+        }
+        if self.valve is not None:
+            out["valve"] = {"name": self.valve.name, "type": self.valve.type_name,
+                            "positions": self.valve.positions,
+                            "activation": np.round(self.valve.activation, 4).tolist()}
+        return out
+
+
+def _valve_view(sim: Simulation, result: Result) -> ValveView | None:
+    names = [c.valve for c in result.commands]
+    for name in dict.fromkeys(names):
+        comp = sim.scenario.components.get(name)
+        positions = getattr(comp, "positions", None)
+        if comp is None or not isinstance(positions, dict):
+            continue
+        paths = sorted({p for open_paths in positions.values() for p in open_paths})
+        openings = {p: result[f"{name}.{p}.opening"] for p in paths
+                    if f"{name}.{p}.opening" in result.signals}
+        if not openings:
+            continue
+        rows = []
+        for open_paths in positions.values():
+            score = [o if p in open_paths else 1.0 - o for p, o in openings.items()]
+            rows.append(np.mean(score, axis=0))
+        return ValveView(name, comp.type_name, list(positions), np.asarray(rows))
+    return None
+
+
+def teaching_data(sim: Simulation, result: Result) -> TeachingData:
+    """The cut-away's and the scopes' signals of ``result`` (a run of ``sim``).
+
+    Raises
+    ------
+    InputError
+        When the scenario has no cylinder to animate (a tank blow-down, say).
+    """
+    actuator = result.roles.get("actuator")
+    if actuator is None or "x" not in result.roles:
+        raise InputError("", None, "this scenario has no cylinder to animate",
+                         sim.scenario.source)
+    params = sim.scenario.components[actuator].params
+    bore = float(params.bore)  # type: ignore[attr-defined]
+    stroke = float(params.stroke)  # type: ignore[attr-defined]
+    rod = float(getattr(params, "rod", 0.45 * bore))
+    mass = 0.0
+    for comp in sim.scenario.components.values():
+        if comp.type_name == "load":
+            mass = float(comp.params.mass)  # type: ignore[attr-defined]
+    p_amb = np.full_like(result.t, sim.scenario.ambient.p)
+    pA = result.role("pA")
+    pB = result.role("pB")
+    extra = {}
+    if "p_regulator" in result.roles:
+        extra["p_regulator"] = result[result.roles["p_regulator"]]
+    return TeachingData(
+        name=sim.name, t=np.asarray(result.t), x=np.asarray(result[result.roles["x"]]),
+        v=np.asarray(result[result.roles["v"]]) if "v" in result.roles else np.gradient(
+            result[result.roles["x"]], result.t),
+        pA=pA if pA is not None else p_amb, pB=pB if pB is not None else p_amb,
+        stroke=stroke, bore=bore, rod=rod, mass=mass, valve=_valve_view(sim, result),
+        extra=extra)

@@ -1,0 +1,149 @@
+"""What a worker process of ``pneumo serve`` does with one request: load, check caps, run.
+
+The functions here are plain, picklable and return plain data (never raise for
+bad input): a request's error travels back as ``{"ok": False, "status": 400,
+"error": message, "key": key}`` with the very message the command line prints
+after ``pneumo: error:``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from pneumo.errors import InputError, SolverError
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Caps of one server.
+
+    Attributes
+    ----------
+    max_time : float
+        Longest simulated time a request may ask for [s].
+    max_points : int
+        Most time samples a run may record (the size of the answer).
+    max_body : int
+        Largest request body [bytes].
+    workers : int
+        Worker processes running simulations.
+    queue : int
+        Most requests running or waiting at once; more are refused (503).
+    """
+
+    max_time: float = 20.0
+    max_points: int = 100_000
+    max_body: int = 64 * 1024
+    workers: int = 2
+    queue: int = 64
+
+
+def _clean(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _load(target: str, overrides: list[str], limits: Limits) -> Any:
+    from pneumo.simulation import load
+
+    sim = load(target, overrides)
+    t_end = sim.scenario.simulation.t_end
+    if t_end > limits.max_time:
+        written = sim.scenario.document.get("simulation", {}).get("t_end", t_end)
+        raise InputError("simulation.t_end", written, f"at most {limits.max_time:g} s of "
+                         f"simulated time on this server (pneumo serve --max-time)",
+                         sim.scenario.source_of("simulation.t_end"))
+    return sim
+
+
+def _run(target: str, overrides: list[str], limits: Limits) -> tuple[Any, Any]:
+    sim = _load(target, overrides, limits)
+    result = sim.run()
+    if len(result.t) > limits.max_points:
+        raise _TooBig(f"the run recorded {len(result.t)} time samples, more than this "
+                      f"server's {limits.max_points} (pneumo serve --max-points); shorten "
+                      "simulation.t_end")
+    return sim, result
+
+
+class _TooBig(Exception):
+    pass
+
+
+def _guard(fn: Any, *args: Any) -> dict[str, Any]:
+    try:
+        return {"ok": True, **fn(*args)}
+    except InputError as exc:
+        return {"ok": False, "status": 400, "error": str(exc), "key": exc.key}
+    except SolverError as exc:
+        return {"ok": False, "status": 422, "error": str(exc), "key": ""}
+    except _TooBig as exc:
+        return {"ok": False, "status": 413, "error": str(exc), "key": ""}
+
+
+def _simulate(target: str, overrides: list[str], limits: Limits) -> dict[str, Any]:
+    from pneumo.teaching.data import teaching_data
+
+    sim, result = _run(target, overrides, limits)
+    metrics = {k: _clean(v) for k, v in result.metrics().items()}
+    return {"data": teaching_data(sim, result).to_json(), "metrics": metrics,
+            "elapsed_s": result.info.get("elapsed_s"), "samples": len(result.t),
+            "commands": [{"t": c.t, "valve": c.valve, "position": c.position}
+                         for c in result.commands]}
+
+
+def simulate(target: str, overrides: list[str], limits: Limits) -> dict[str, Any]:
+    """Run a scenario for the page: the cut-away's signals, metrics and valve commands."""
+    return _guard(_simulate, target, overrides, limits)
+
+
+def _csv(target: str, overrides: list[str], limits: Limits) -> dict[str, Any]:
+    from pneumo.io.output import csv_text
+
+    sim, result = _run(target, overrides, limits)
+    return {"text": csv_text(result), "name": sim.name}
+
+
+def csv(target: str, overrides: list[str], limits: Limits) -> dict[str, Any]:
+    """Run a scenario and return every signal as the CSV text of ``pneumo run --csv``."""
+    return _guard(_csv, target, overrides, limits)
+
+
+def _toml(target: str, overrides: list[str], limits: Limits) -> dict[str, Any]:
+    from pneumo.studies.tomlout import dumps
+
+    sim = _load(target, overrides, limits)
+    doc = sim.scenario.document
+    header = (f"{sim.name}: written by pneumo serve from '{target}'"
+              + (" with\n  --set " + "\n  --set ".join(overrides) if overrides else "")
+              + f"\nrun it with: pneumo run {sim.name}.toml")
+    return {"text": dumps(doc, header), "name": sim.name}
+
+
+def scenario_file(target: str, overrides: list[str], limits: Limits) -> dict[str, Any]:
+    """The scenario with its overrides applied, as a TOML file that ``pneumo run`` accepts."""
+    return _guard(_toml, target, overrides, limits)
+
+
+def schema(target: str) -> dict[str, Any]:
+    """The form of a scenario (see :func:`pneumo.teaching.schema.form_schema`)."""
+    from pneumo.io.scenario import load_scenario
+    from pneumo.simulation import preset_path
+    from pneumo.teaching.schema import form_schema
+
+    def build() -> dict[str, Any]:
+        path = Path(target) if Path(target).is_file() else preset_path(target)
+        return {"form": form_schema(load_scenario(path, source=target))}
+
+    return _guard(build)
+
+
+def warm_up() -> None:
+    """Load the compiled kernel in a fresh worker so that its first request is not slow."""
+    from pneumo.simulation import load
+
+    load("S1").run()

@@ -1,0 +1,160 @@
+"""The web form of a scenario, generated from the parameter models: fields with unit and range.
+
+Every field is a ``--set`` key (``components.cylinder.bore``) with the value
+the scenario file gives it (``"80 mm"``), its dimension and SI unit, the units
+it accepts and its allowed range, all read from the pydantic models and the
+:class:`~pneumo.params.quantities.QuantityValidator` of each quantity type.
+The page sends changed fields back as ``KEY=VALUE`` overrides, so a value is
+validated, and refused, exactly as on the command line.
+"""
+
+from __future__ import annotations
+
+import types
+import typing
+from typing import Any, Literal, Union, get_args, get_origin
+
+import annotated_types
+from pydantic import BaseModel
+from pydantic.fields import FieldInfo
+
+from pneumo.io.scenario import AmbientSettings, Scenario, SimulationSettings
+from pneumo.params.quantities import QuantityValidator
+from pneumo.units import DIMENSIONS
+
+#: the unit a teacher reads each dimension in, where it is not the SI unit
+DISPLAY_UNITS = {"length": "mm", "pressure": "bar abs", "pressure_difference": "bar",
+                 "volume": "cm^3", "time": "s", "conductance": "dm^3/(s bar)", "area": "mm^2"}
+
+
+def si_unit(dimension: str) -> str:
+    """The SI unit of a dimension as :mod:`pneumo.units` spells it (``-`` for a ratio).
+
+    >>> si_unit("length"), si_unit("pressure"), si_unit("ratio")
+    ('m', 'Pa', '-')
+    """
+    for unit, factor in DIMENSIONS.get(dimension, {}).items():
+        if factor == 1.0:
+            return unit
+    return "-"
+
+
+def _bounds(metadata: list[Any]) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for item in metadata:
+        for name in ("gt", "ge", "lt", "le"):
+            if isinstance(item, annotated_types.BaseMetadata) and hasattr(item, name):
+                out[name] = float(getattr(item, name))
+        if isinstance(item, FieldInfo):
+            out.update(_bounds(item.metadata))
+    return out
+
+
+def range_text(bounds: dict[str, float], ceiling: float | None, unit: str) -> str:
+    """The allowed range in words, e.g. ``'> 0 m, at most 10 m'``.
+
+    >>> range_text({"gt": 0.0}, 10.0, "m")
+    '> 0 m, at most 10 m'
+    >>> range_text({"ge": 0.0, "le": 1.0}, None, "-")
+    '0 to 1'
+    """
+    u = "" if unit == "-" else f" {unit}"
+    lo = ("gt", bounds["gt"]) if "gt" in bounds else ("ge", bounds.get("ge"))
+    hi = ("lt", bounds["lt"]) if "lt" in bounds else ("le", bounds.get("le"))
+    if ceiling is not None and (hi[1] is None or ceiling < hi[1]):
+        hi = ("le", ceiling)
+    if lo[1] is not None and hi[1] is not None and lo[0] == "ge" and hi[0] == "le":
+        return f"{lo[1]:g} to {hi[1]:g}{u}"
+    parts = []
+    if lo[1] is not None:
+        parts.append(f"{'>' if lo[0] == 'gt' else '>='} {lo[1]:g}{u}")
+    if hi[1] is not None:
+        parts.append(f"{'< ' if hi[0] == 'lt' else 'at most '}{hi[1]:g}{u}")
+    return ", ".join(parts) or "any value"
+
+
+def _unwrap(annotation: Any) -> tuple[Any, list[Any], bool]:
+    """The inner type, its Annotated metadata and whether None is allowed."""
+    optional = False
+    origin = get_origin(annotation)
+    if origin in (Union, types.UnionType):
+        args = [a for a in get_args(annotation) if a is not type(None)]
+        optional = len(args) < len(get_args(annotation))
+        if len(args) != 1:
+            return annotation, [], optional
+        annotation = args[0]
+    if get_origin(annotation) is typing.Annotated:
+        base, *meta = get_args(annotation)
+        return base, list(meta), optional
+    return annotation, [], optional
+
+
+def _field(key: str, name: str, info: FieldInfo, raw: Any) -> dict[str, Any] | None:
+    base, meta, optional = _unwrap(info.annotation)
+    meta = meta + list(info.metadata)
+    field: dict[str, Any] = {"key": key, "name": name, "optional": optional,
+                             "description": info.description or ""}
+    default = None if info.is_required() else info.default
+    quantity = next((m for m in meta if isinstance(m, QuantityValidator)), None)
+    if quantity is not None:
+        unit = si_unit(quantity.dimension)
+        field.update(kind="quantity", dimension=quantity.dimension, si_unit=unit,
+                     display_unit=DISPLAY_UNITS.get(quantity.dimension, unit),
+                     units=list(DIMENSIONS.get(quantity.dimension, {})),
+                     example=quantity.example, bounds=_bounds(meta),
+                     range=range_text(_bounds(meta), quantity.ceiling, unit))
+    elif get_origin(base) is Literal:
+        if len(get_args(base)) < 2:
+            return None  # the component's type: not editable
+        field.update(kind="choice", choices=[str(c) for c in get_args(base)])
+    elif base is bool:
+        field.update(kind="bool")
+    elif base is int:
+        field.update(kind="integer", bounds=_bounds(meta),
+                     range=range_text(_bounds(meta), None, "-"))
+    elif base is float:
+        field.update(kind="number", bounds=_bounds(meta),
+                     range=range_text(_bounds(meta), None, "-"))
+    else:
+        return None
+    value = raw if raw is not None else default
+    if isinstance(value, bool):
+        text = "true" if value else "false"
+    else:
+        text = "" if value is None else str(value)
+    field.update(value=text, in_file=raw is not None)
+    return field
+
+
+def model_fields(model: type[BaseModel], prefix: str, raw: dict[str, Any]) -> list[dict[str, Any]]:
+    """Form fields of ``model`` under the ``--set`` key ``prefix``, values from ``raw``."""
+    out: list[dict[str, Any]] = []
+    for name, info in model.model_fields.items():
+        key = f"{prefix}.{name}"
+        base, _, _ = _unwrap(info.annotation)
+        if isinstance(base, type) and issubclass(base, BaseModel):
+            sub = raw.get(name)
+            out += model_fields(base, key, sub if isinstance(sub, dict) else {})
+            continue
+        field = _field(key, name, info, raw.get(name))
+        if field is not None:
+            out.append(field)
+    return out
+
+
+def form_schema(scenario: Scenario) -> dict[str, Any]:
+    """The whole form of a scenario: groups of fields, one per section and per component."""
+    doc = scenario.document
+    groups = [
+        {"title": "simulation", "type": "", "fields": [
+            f for f in model_fields(SimulationSettings, "simulation", doc.get("simulation", {}))
+            if f["name"] in ("t_end",)]},
+        {"title": "ambient", "type": "", "fields": model_fields(
+            AmbientSettings, "ambient", doc.get("ambient", {}))},
+    ]
+    raw_components = doc.get("components", {})
+    for name, comp in scenario.components.items():
+        groups.append({"title": name, "type": comp.type_name, "fields": model_fields(
+            comp.params_model, f"components.{name}", raw_components.get(name, {}))})
+    return {"name": scenario.info.name, "description": scenario.info.description,
+            "groups": groups}
