@@ -3,14 +3,19 @@
 from __future__ import annotations
 
 import socket
+import time
 import tomllib
+import warnings
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import httpx
 import pytest
-from fastapi.testclient import TestClient
+
+with warnings.catch_warnings():  # starlette's note on httpx versions
+    warnings.simplefilter("ignore", DeprecationWarning)
+    from fastapi.testclient import TestClient
 
 import pneumo
 from pneumo.cli import main
@@ -156,8 +161,10 @@ def test_twenty_simultaneous_runs_on_a_real_server() -> None:
                 "scenario": "paper", "overrides": [f"components.load.mass={5 + k} kg"]})
             return r.status_code, r.json()
 
+        started = time.perf_counter()
         with ThreadPoolExecutor(20) as pool:
             answers = list(pool.map(one, range(20)))
+        elapsed = time.perf_counter() - started
         rss_busy, processes = tree_rss(proc.pid)
         limits = httpx.get(f"{url}/api/limits").json()
     assert [status for status, _ in answers] == [200] * 20
@@ -172,5 +179,5 @@ def test_twenty_simultaneous_runs_on_a_real_server() -> None:
     # memory bounded: the server and its 2 workers (plus the pool's helper), under 2 GiB
     assert processes <= 4
     assert rss_busy < 2 * 1024**3
-    print(f"\n20 runs: server tree {rss_idle / 2**20:.0f} MiB idle, {rss_busy / 2**20:.0f} MiB "
+    print(f"\n20 runs answered in {elapsed:.2f} s; server tree {rss_idle / 2**20:.0f} MiB idle, {rss_busy / 2**20:.0f} MiB "
           f"after, {processes} processes")

@@ -142,6 +142,11 @@ def schema(target: str) -> dict[str, Any]:
     return _guard(build)
 
 
+def ready() -> bool:
+    """Nothing: submitted once per worker to start the pool's processes."""
+    return True
+
+
 def warm_up() -> None:
     """Load the compiled kernel in a fresh worker so that its first request is not slow."""
     from pneumo.simulation import load

@@ -75,6 +75,9 @@ class Service:
             self.pool = ProcessPoolExecutor(max_workers=self.limits.workers,
                                             mp_context=multiprocessing.get_context("spawn"),
                                             initializer=jobs.warm_up)
+            # start every worker now, so that the first runs do not wait for one
+            for _ in range(self.limits.workers):
+                self.pool.submit(jobs.ready)
 
     def stop(self) -> None:
         """Stop the worker processes."""

@@ -1,0 +1,156 @@
+"""End-to-end: the teaching page in headless Chromium (Debian's ``chromium``) driven by Playwright.
+
+The page is loaded from a real ``pneumo serve``; the tests run the paper
+scenario, check that the animation moves and the scopes hold the run, submit an
+invalid value, download the CSV and compare it with ``pneumo run --csv``, and
+fail on any JavaScript console error.  A screenshot of the page after a run
+goes to ``tmp_path``, or to ``docs/img/`` with ``PNEUMO_UPDATE_SCREENSHOTS=1``.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from pneumo.cli import main
+from serving import ROOT, served
+
+CHROMIUM = "/usr/bin/chromium"
+
+if not Path(CHROMIUM).exists() and shutil.which("chromium") is None:
+    pytest.skip("the browser tests need headless Chromium: install the Debian package "
+                "'chromium' (.ci/run does)", allow_module_level=True)
+sync_api = pytest.importorskip("playwright.sync_api", reason="the browser tests need the "
+                               "Python package 'playwright' (pip install '.[test]')")
+
+
+@pytest.fixture(scope="module")
+def server() -> Iterator[str]:
+    with served("--workers", "2", "--examples", str(ROOT / "examples")) as (url, _):
+        yield url
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    exe = CHROMIUM if Path(CHROMIUM).exists() else shutil.which("chromium")
+    with sync_api.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=exe, args=["--no-sandbox"])
+        yield b
+        b.close()
+
+
+@pytest.fixture
+def console_errors() -> list[str]:
+    """Console errors of the page; a test removes those it provokes on purpose."""
+    return []
+
+
+@pytest.fixture
+def page(browser: Any, server: str, console_errors: list[str]) -> Iterator[Any]:
+    context = browser.new_context(viewport={"width": 1400, "height": 1000},
+                                  accept_downloads=True)
+    pg = context.new_page()
+    errors = console_errors
+    pg.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    pg.goto(server + "/")
+    pg.wait_for_function("document.getElementById('status').textContent.startsWith('ready')")
+    yield pg
+    context.close()
+    assert errors == [], f"JavaScript console errors: {errors}"
+
+
+def _run(page: Any) -> None:
+    page.click("#run")
+    page.wait_for_function("document.getElementById('status').textContent.startsWith('ran')"
+                           " || document.getElementById('status').textContent === 'error'",
+                           timeout=120_000)
+
+
+def test_run_animate_and_scopes(page: Any, tmp_path: Path) -> None:
+    assert page.input_value("#scenario") == "paper"
+    _run(page)
+    assert page.text_content("#status").startswith("ran paper")
+    # the scopes hold the run's data: every sample, in bar abs and mm
+    run = page.evaluate("window.pneumoPage.state.run.data")
+    plots = page.evaluate("window.pneumoPage.state.plots.map(u => u.data)")
+    assert plots[0][0] == run["t"]
+    assert plots[0][1] == pytest.approx([p / 1e5 for p in run["pA"]])
+    assert plots[0][2] == pytest.approx([p / 1e5 for p in run["pB"]])
+    assert plots[1][1] == pytest.approx([x * 1e3 for x in run["x"]])
+    # scrubbing moves the piston, the load and the colours: the frames differ
+    cut = page.locator("#cutaway")
+    page.evaluate("window.pneumoPage.seek(0.05)")
+    first, piston_first = cut.screenshot(), page.get_attribute("#piston", "x")
+    page.evaluate("window.pneumoPage.seek(0.25)")
+    second, piston_second = cut.screenshot(), page.get_attribute("#piston", "x")
+    assert first != second
+    assert float(piston_second) > float(piston_first)
+    assert "valve extend" in page.text_content("#readout")
+    # play runs the clock forward, pause stops it
+    page.select_option("#speed", "1")
+    page.click("#play")
+    page.wait_for_function("window.pneumoPage.state.t > 0.5")
+    page.click("#play")
+    assert page.text_content("#play") == "Play"
+    page.evaluate("window.pneumoPage.seek(0.2)")
+    name = "teaching_page.png"
+    folder = ROOT / "docs" / "img" if os.environ.get("PNEUMO_UPDATE_SCREENSHOTS") else tmp_path
+    page.screenshot(path=str(folder / name), full_page=True)
+    assert (folder / name).stat().st_size > 10_000
+
+
+def test_invalid_value_is_shown_next_to_its_field(page: Any, console_errors: list[str],
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    field = page.locator('[name="components.cylinder.bore"]')
+    field.fill("-5 mm")
+    _run(page)
+    error = page.locator('.field[data-key="components.cylinder.bore"] .field-error')
+    assert error.is_visible()
+    assert main(["run", "paper", "--set", "components.cylinder.bore=-5 mm"]) == 2
+    cli = capsys.readouterr().err.strip().removeprefix("pneumo: error: ")
+    assert error.text_content() == cli
+    # the browser logs the refused request (HTTP 400) itself: expected, and the only one
+    assert console_errors == [
+        "Failed to load resource: the server responded with a status of 400 (Bad Request)"]
+    console_errors.clear()
+    # a good value clears it and runs
+    field.fill("63 mm")
+    _run(page)
+    assert page.locator(".field-error").count() == 0
+    assert page.evaluate("window.pneumoPage.state.run.data.geometry.bore") == pytest.approx(0.063)
+
+
+def test_csv_download_is_pneumo_run_csv(page: Any, tmp_path: Path) -> None:
+    page.fill('[name="components.load.mass"]', "12 kg")
+    _run(page)
+    with page.expect_download() as info:
+        page.click("#download-csv")
+    download = info.value
+    assert download.suggested_filename == "paper.csv"
+    got = tmp_path / "page.csv"
+    download.save_as(got)
+    ref = tmp_path / "ref.csv"
+    assert main(["run", "paper", "-q", "--set", "components.load.mass=12 kg", "--csv",
+                 str(ref)]) == 0
+    assert got.read_text() == ref.read_text()
+    with page.expect_download() as info:
+        page.click("#download-toml")
+    scenario = tmp_path / info.value.suggested_filename
+    info.value.save_as(scenario)
+    assert main(["run", str(scenario), "-q"]) == 0
+
+
+def test_other_scenarios_load_their_forms(page: Any) -> None:
+    page.select_option("#scenario", "examples/seed/paper_buffer")
+    page.wait_for_selector('[name="components.buffer.V"]', state="attached")
+    page.select_option("#scenario", "S4")
+    page.wait_for_selector('[name="components.valve.switching_time"]', state="attached")
+    _run(page)
+    positions = page.evaluate("window.pneumoPage.state.run.data.valve.positions")
+    assert len(positions) == 3
