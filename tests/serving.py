@@ -13,7 +13,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from pathlib import Path
 
 import httpx
@@ -67,8 +67,6 @@ def tree_rss(pid: int) -> tuple[int, int]:
         total += int(m.group(1)) * 1024 if m else 0
         count += 1
         for task in Path(f"/proc/{p}/task").iterdir():
-            try:
+            with suppress(OSError):
                 todo += [int(c) for c in (task / "children").read_text().split()]
-            except OSError:
-                pass
     return total, count

@@ -1,4 +1,4 @@
-"""``pneumo serve``: the API (schema, runs, errors, caps, downloads) and a real server under load."""
+"""``pneumo serve``: the API (schema, runs, errors, caps, downloads) and a real server, loaded."""
 
 from __future__ import annotations
 
@@ -179,5 +179,5 @@ def test_twenty_simultaneous_runs_on_a_real_server() -> None:
     # memory bounded: the server and its 2 workers (plus the pool's helper), under 2 GiB
     assert processes <= 4
     assert rss_busy < 2 * 1024**3
-    print(f"\n20 runs answered in {elapsed:.2f} s; server tree {rss_idle / 2**20:.0f} MiB idle, {rss_busy / 2**20:.0f} MiB "
-          f"after, {processes} processes")
+    print(f"\n20 runs answered in {elapsed:.2f} s; server tree {rss_idle / 2**20:.0f} MiB "
+          f"idle, {rss_busy / 2**20:.0f} MiB after, {processes} processes")

@@ -57,6 +57,16 @@ def frame_times(t_end: float, fps: float, speed: float) -> np.ndarray:
     return np.linspace(0.0, t_end, n)
 
 
+def _rect(ax: Any, xy: tuple[float, float], width: float, height: float,
+          **style: Any) -> Any:
+    """A rectangle added to ``ax`` (typed as a Rectangle, not the Patch add_patch returns)."""
+    from matplotlib.patches import Rectangle
+
+    rect = Rectangle(xy, width, height, **style)
+    ax.add_patch(rect)
+    return rect
+
+
 class CutAway:
     """One figure with the cut-away and the scopes; :meth:`render` draws it at a time.
 
@@ -110,7 +120,7 @@ class CutAway:
         self.canvas.draw()
         px, py = self.ax.transData.transform((x_mm, y_mm))
         height = self.canvas.get_width_height()[1]
-        return int(round(height - py)), int(round(px))
+        return round(height - py), round(px)
 
     def _draw_static(self) -> None:
         from matplotlib.cm import ScalarMappable
@@ -125,14 +135,14 @@ class CutAway:
         ax.add_patch(Rectangle((-w, -b / 2), w, b, color=steel))  # cap end
         ax.add_patch(Rectangle((inner, -b / 2), w, (b - g["rod"]) / 2, color=steel))
         ax.add_patch(Rectangle((inner, g["rod"] / 2), w, (b - g["rod"]) / 2, color=steel))
-        self.chamber_a = ax.add_patch(Rectangle((0, -b / 2), 0, b, lw=0))
-        self.chamber_b = ax.add_patch(Rectangle((0, -b / 2), 0, b, lw=0))
-        self.piston = ax.add_patch(Rectangle((0, -b / 2), pt, b, color="#444a52"))
+        self.chamber_a = _rect(ax, (0, -b / 2), 0, b, lw=0)
+        self.chamber_b = _rect(ax, (0, -b / 2), 0, b, lw=0)
+        self.piston = _rect(ax, (0, -b / 2), pt, b, color="#444a52")
         rod_len = s + w + 0.3 * b
-        self.rod_patch = ax.add_patch(Rectangle((pt, -g["rod"] / 2), rod_len, g["rod"],
-                                                color="#b8bec6", ec="#444a52", lw=0.8))
-        self.load = ax.add_patch(Rectangle((0, -0.7 * b), g["load"], 1.4 * b,
-                                           color="#c8843a", ec="#6b4218", lw=1.0))
+        self.rod_patch = _rect(ax, (pt, -g["rod"] / 2), rod_len, g["rod"], color="#b8bec6",
+                               ec="#444a52", lw=0.8)
+        self.load = _rect(ax, (0, -0.7 * b), g["load"], 1.4 * b, color="#c8843a",
+                          ec="#6b4218", lw=1.0)
         self.load_text = ax.text(0, 0, f"{self.data.mass:g} kg", ha="center", va="center",
                                  color="white", fontsize=10, weight="bold")
         self.label_a = ax.text(0, 0, "A", ha="center", va="center", color="white",
@@ -148,8 +158,8 @@ class CutAway:
             box = min(1.3 * b, (s + pt) / max(n, 1) * 0.8)
             x0 = (s + pt) / 2 - n * box / 2
             for k, pos in enumerate(valve.positions):
-                rect = ax.add_patch(Rectangle((x0 + k * box, vy), box, 0.8 * b, fc="#ffffff",
-                                              ec="#222222", lw=1.2))
+                rect = _rect(ax, (x0 + k * box, vy), box, 0.8 * b, fc="#ffffff",
+                             ec="#222222", lw=1.2)
                 ax.text(x0 + (k + 0.5) * box, vy + 0.4 * b, pos, ha="center", va="center",
                         fontsize=9)
                 self._valve_boxes.append(rect)

@@ -131,13 +131,13 @@ def teaching_data(sim: Simulation, result: Result) -> TeachingData:
         raise InputError("", None, "this scenario has no cylinder to animate",
                          sim.scenario.source)
     params = sim.scenario.components[actuator].params
-    bore = float(params.bore)  # type: ignore[attr-defined]
-    stroke = float(params.stroke)  # type: ignore[attr-defined]
+    bore = float(params.bore)
+    stroke = float(params.stroke)
     rod = float(getattr(params, "rod", 0.45 * bore))
     mass = 0.0
     for comp in sim.scenario.components.values():
         if comp.type_name == "load":
-            mass = float(comp.params.mass)  # type: ignore[attr-defined]
+            mass = float(comp.params.mass)
     p_amb = np.full_like(result.t, sim.scenario.ambient.p)
     pA = result.role("pA")
     pB = result.role("pB")

@@ -64,13 +64,13 @@ def _run(target: str, overrides: list[str], limits: Limits) -> tuple[Any, Any]:
     sim = _load(target, overrides, limits)
     result = sim.run()
     if len(result.t) > limits.max_points:
-        raise _TooBig(f"the run recorded {len(result.t)} time samples, more than this "
+        raise _TooBigError(f"the run recorded {len(result.t)} time samples, more than this "
                       f"server's {limits.max_points} (pneumo serve --max-points); shorten "
                       "simulation.t_end")
     return sim, result
 
 
-class _TooBig(Exception):
+class _TooBigError(Exception):
     pass
 
 
@@ -81,7 +81,7 @@ def _guard(fn: Any, *args: Any) -> dict[str, Any]:
         return {"ok": False, "status": 400, "error": str(exc), "key": exc.key}
     except SolverError as exc:
         return {"ok": False, "status": 422, "error": str(exc), "key": ""}
-    except _TooBig as exc:
+    except _TooBigError as exc:
         return {"ok": False, "status": 413, "error": str(exc), "key": ""}
 
 

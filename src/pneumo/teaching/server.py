@@ -49,7 +49,7 @@ def static_folder() -> Path:
     return Path(str(resources.files("pneumo.teaching").joinpath("static")))
 
 
-class _Refused(Exception):
+class _RefusedError(Exception):
     def __init__(self, status: int, message: str, key: str = ""):
         super().__init__(message)
         self.status = status
@@ -89,14 +89,14 @@ class Service:
         """What :func:`pneumo.load` takes for a scenario id of the catalogue."""
         entry = self.entries.get(scenario) if isinstance(scenario, str) else None
         if entry is None:
-            raise _Refused(404, f"scenario = {scenario!r}: not one of this server's "
+            raise _RefusedError(404, f"scenario = {scenario!r}: not one of this server's "
                            f"scenarios; see /api/scenarios", "scenario")
         return entry.id if entry.group == "built-in" else str(entry.path)
 
     async def submit(self, fn: Callable[..., dict[str, Any]], *args: Any) -> dict[str, Any]:
         """Run ``fn(*args)`` in the pool, unless ``Limits.queue`` requests are already in."""
         if self.pending >= self.limits.queue:
-            raise _Refused(503, f"the server is busy: {self.pending} runs are running or "
+            raise _RefusedError(503, f"the server is busy: {self.pending} runs are running or "
                            f"waiting, at most {self.limits.queue} (pneumo serve --queue); "
                            "try again shortly")
         self.start()
@@ -108,7 +108,7 @@ class Service:
         except BrokenProcessPool:
             # a worker died (killed, out of memory): a new pool serves the next requests
             self.pool = None
-            raise _Refused(500, "a worker process of the server died during this run; "
+            raise _RefusedError(500, "a worker process of the server died during this run; "
                            "try again") from None
         finally:
             self.pending -= 1
@@ -118,25 +118,25 @@ async def _body(request: Request, limit: int) -> dict[str, Any]:
     """The JSON body ``{"scenario": ID, "overrides": [...]}``, read at most ``limit`` bytes."""
     declared = request.headers.get("content-length")
     if declared is not None and declared.isdigit() and int(declared) > limit:
-        raise _Refused(413, f"the request body has {declared} bytes, more than this "
+        raise _RefusedError(413, f"the request body has {declared} bytes, more than this "
                        f"server's {limit}")
     chunks, size = [], 0
     async for chunk in request.stream():
         size += len(chunk)
         if size > limit:
-            raise _Refused(413, f"the request body has more than this server's {limit} bytes")
+            raise _RefusedError(413, f"the request body has more than this server's {limit} bytes")
         chunks.append(chunk)
     try:
         body = json.loads(b"".join(chunks) or b"{}")
     except (ValueError, UnicodeDecodeError):
-        raise _Refused(400, "the request body is not JSON") from None
+        raise _RefusedError(400, "the request body is not JSON") from None
     if not isinstance(body, dict):
-        raise _Refused(400, "the request body is not a JSON object")
+        raise _RefusedError(400, "the request body is not a JSON object")
     overrides = body.get("overrides", [])
     if not isinstance(overrides, list) or not all(isinstance(o, str) for o in overrides):
-        raise _Refused(400, "overrides: a list of KEY=VALUE strings", "overrides")
+        raise _RefusedError(400, "overrides: a list of KEY=VALUE strings", "overrides")
     if len(overrides) > MAX_OVERRIDES or any(len(o) > MAX_OVERRIDE_CHARS for o in overrides):
-        raise _Refused(413, f"overrides: at most {MAX_OVERRIDES}, each at most "
+        raise _RefusedError(413, f"overrides: at most {MAX_OVERRIDES}, each at most "
                        f"{MAX_OVERRIDE_CHARS} characters", "overrides")
     return body
 
@@ -171,8 +171,8 @@ def create_app(entries: dict[str, Entry] | None = None, limits: Limits | None = 
     app.state.service = service
     static = static_folder()
 
-    @app.exception_handler(_Refused)
-    async def refused(request: Request, exc: _Refused) -> JSONResponse:
+    @app.exception_handler(_RefusedError)
+    async def refused(request: Request, exc: _RefusedError) -> JSONResponse:
         return _error(exc.status, str(exc), exc.key)
 
     @app.get("/", include_in_schema=False)
