@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -57,12 +58,16 @@ def test_chamber_colour_follows_its_pressure(paper_view: CutAway) -> None:
     assert np.abs(colours[0.0] - colours[1.8]).max() > 60
 
 
-def test_frames_move_the_piston_and_the_cursor(paper_view: CutAway) -> None:
+def test_frames_move_the_piston_and_the_cursor(paper_view: CutAway, tmp_path: Path) -> None:
     a, b = paper_view.render(0.05), paper_view.render(0.25)
     assert not np.array_equal(a, b)
     assert paper_view.piston.get_x() == pytest.approx(
         float(np.interp(0.25, paper_view.data.t, paper_view.data.x)) * 1e3)
     assert paper_view.cursors[0].get_xdata()[0] == pytest.approx(0.25)
+    # the frame shown in docs/teaching.md (rewritten with PNEUMO_UPDATE_SCREENSHOTS=1)
+    update = os.environ.get("PNEUMO_UPDATE_SCREENSHOTS") == "1"
+    folder = Path(__file__).resolve().parents[1] / "docs" / "img" if update else tmp_path
+    Image.fromarray(paper_view.render(0.2)).save(folder / "animation_frame.png")
 
 
 def test_frame_times_cover_the_run() -> None:

@@ -65,6 +65,12 @@ def page(browser: Any, server: str, console_errors: list[str]) -> Iterator[Any]:
     assert errors == [], f"JavaScript console errors: {errors}"
 
 
+def _screenshot_path(name: str, tmp_path: Path) -> Path:
+    """``docs/img/NAME`` with ``PNEUMO_UPDATE_SCREENSHOTS=1``, else in ``tmp_path``."""
+    update = os.environ.get("PNEUMO_UPDATE_SCREENSHOTS") == "1"
+    return (ROOT / "docs" / "img" if update else tmp_path) / name
+
+
 def _run(page: Any) -> None:
     page.click("#run")
     page.wait_for_function("document.getElementById('status').textContent.startsWith('ran')"
@@ -99,14 +105,14 @@ def test_run_animate_and_scopes(page: Any, tmp_path: Path) -> None:
     page.click("#play")
     assert page.text_content("#play") == "Play"
     page.evaluate("window.pneumoPage.seek(0.2)")
-    name = "teaching_page.png"
-    folder = ROOT / "docs" / "img" if os.environ.get("PNEUMO_UPDATE_SCREENSHOTS") else tmp_path
-    page.screenshot(path=str(folder / name), full_page=True)
-    assert (folder / name).stat().st_size > 10_000
+    shot = _screenshot_path("teaching_page.png", tmp_path)
+    page.screenshot(path=str(shot), full_page=True)
+    assert shot.stat().st_size > 10_000
 
 
 def test_invalid_value_is_shown_next_to_its_field(page: Any, console_errors: list[str],
-                                                  capsys: pytest.CaptureFixture[str]) -> None:
+                                                  capsys: pytest.CaptureFixture[str],
+                                                  tmp_path: Path) -> None:
     field = page.locator('[name="components.cylinder.bore"]')
     field.fill("-5 mm")
     _run(page)
@@ -115,6 +121,9 @@ def test_invalid_value_is_shown_next_to_its_field(page: Any, console_errors: lis
     assert main(["run", "paper", "--set", "components.cylinder.bore=-5 mm"]) == 2
     cli = capsys.readouterr().err.strip().removeprefix("pneumo: error: ")
     assert error.text_content() == cli
+    page.locator('.field[data-key="components.cylinder.bore"]').scroll_into_view_if_needed()
+    page.locator("#form-panel").screenshot(path=str(_screenshot_path("teaching_error.png",
+                                                                     tmp_path)))
     # the browser logs the refused request (HTTP 400) itself: expected, and the only one
     assert console_errors == [
         "Failed to load resource: the server responded with a status of 400 (Bad Request)"]
