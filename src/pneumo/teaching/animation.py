@@ -97,6 +97,7 @@ class CutAway:
         self.ax_x = self.fig.add_axes((0.665, 0.13, 0.32, 0.38), sharex=self.ax_p)
         self._draw_static()
         self._draw_scopes()
+        self._background: Any = None
 
     # ------------------------------------------------------------------ geometry [mm]
     @property
@@ -151,6 +152,7 @@ class CutAway:
                                fontsize=11, weight="bold")
         x_max = 2 * s + pt + 2 * w + 0.3 * b + g["load"] + 10
         self._valve_boxes: list[Any] = []
+        self._valve_labels: list[Any] = []
         valve = self.data.valve
         vy = -b / 2 - w - 1.3 * b
         if valve is not None:
@@ -160,9 +162,10 @@ class CutAway:
             for k, pos in enumerate(valve.positions):
                 rect = _rect(ax, (x0 + k * box, vy), box, 0.8 * b, fc="#ffffff",
                              ec="#222222", lw=1.2)
-                ax.text(x0 + (k + 0.5) * box, vy + 0.4 * b, pos, ha="center", va="center",
-                        fontsize=9)
+                label = ax.text(x0 + (k + 0.5) * box, vy + 0.4 * b, pos, ha="center",
+                                va="center", fontsize=9)
                 self._valve_boxes.append(rect)
+                self._valve_labels.append(label)
             port_a, port_b = 0.15 * (s + pt), 0.85 * (s + pt)
             for xp in (port_a, port_b):
                 ax.plot([xp, xp], [vy + 0.8 * b, -b / 2 - w], color="#555555", lw=1.5)
@@ -248,10 +251,28 @@ class CutAway:
         for line in self.cursors:
             line.set_xdata([t, t])
 
+    def _moving(self) -> list[Any]:
+        """The artists that change between frames, in drawing order."""
+        return [self.chamber_a, self.chamber_b, self.piston, self.rod_patch, self.load,
+                self.load_text, self.label_a, self.label_b, *self._valve_boxes,
+                *self._valve_labels, self.title, self.readout, *self.cursors]
+
     def render(self, t: float) -> np.ndarray:
-        """The figure at time ``t`` [s] as an RGB image, shape (height, width, 3)."""
+        """The figure at time ``t`` [s] as an RGB image, shape (height, width, 3).
+
+        The still parts (barrel, scopes' curves, axes) are drawn once and kept as a
+        background; each frame restores it and draws only the moving artists.
+        """
+        if self._background is None:
+            for artist in self._moving():
+                artist.set_animated(True)
+            self.canvas.draw()
+            self._background = self.canvas.copy_from_bbox(self.fig.bbox)
+        else:
+            self.canvas.restore_region(self._background)
         self.update(t)
-        self.canvas.draw()
+        for artist in self._moving():
+            self.fig.draw_artist(artist)
         return np.asarray(self.canvas.buffer_rgba())[:, :, :3].copy()
 
     def frames(self, times: np.ndarray) -> Iterator[np.ndarray]:

@@ -44,7 +44,7 @@ def write_gif(frames: Iterable[np.ndarray], path: str | Path, fps: float) -> int
     """Write RGB ``frames`` as a looping GIF at ``fps`` [1/s]; returns the frame count."""
     from PIL import Image
 
-    images = [Image.fromarray(f).quantize(colors=256, method=Image.Quantize.MEDIANCUT)
+    images = [Image.fromarray(f).quantize(colors=256, method=Image.Quantize.FASTOCTREE)
               for f in frames]
     if not images:
         raise ValueError("no frames")
