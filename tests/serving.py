@@ -22,10 +22,15 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 @contextmanager
-def served(*args: str, cwd: Path | None = None) -> Iterator[tuple[str, subprocess.Popen[str]]]:
-    """Start ``pneumo serve`` on a free port; yields its base URL and the process."""
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "src"), env.get("PYTHONPATH", "")])
+def served(*args: str, cwd: Path | None = None,
+           env: dict[str, str] | None = None) -> Iterator[tuple[str, subprocess.Popen[str]]]:
+    """Start ``pneumo serve`` on a free port; yields its base URL and the process.
+
+    The source tree's pneumo unless ``env`` is given (then as that environment finds it).
+    """
+    if env is None:
+        env = dict(os.environ)
+        env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "src"), env.get("PYTHONPATH", "")])
     proc = subprocess.Popen([sys.executable, "-m", "pneumo", "serve", "--port", "0", *args],
                             cwd=cwd or ROOT, env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)

@@ -14,7 +14,7 @@ import httpx
 import pytest
 
 with warnings.catch_warnings():  # starlette's note on httpx versions
-    warnings.simplefilter("ignore", DeprecationWarning)
+    warnings.simplefilter("ignore")
     from fastapi.testclient import TestClient
 
 import pneumo

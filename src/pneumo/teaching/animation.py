@@ -42,7 +42,7 @@ def frame_times(t_end: float, fps: float, speed: float) -> np.ndarray:
     --------
     >>> frame_times(2.0, 10, 1.0).size
     20
-    >>> frame_times(2.0, 10, 0.5)[-1]
+    >>> float(frame_times(2.0, 10, 0.5)[-1])
     2.0
     """
     if not (np.isfinite(fps) and 0 < fps <= 120):
