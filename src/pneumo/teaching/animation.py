@@ -171,24 +171,24 @@ class CutAway:
                 ax.plot([xp, xp], [vy + 0.8 * b, -b / 2 - w], color="#555555", lw=1.5)
             ax.text(port_a, -b / 2 - w - 0.25 * b, " A", fontsize=8, va="center")
             ax.text(port_b, -b / 2 - w - 0.25 * b, " B", fontsize=8, va="center")
-            ax.text(x0 - 0.1 * b, vy + 0.4 * b, f"{valve.name} ({valve.type_name})",
-                    ha="right", va="center", fontsize=9)
+            ax.text(x0 + n * box / 2, vy - 0.1 * b, f"{valve.name} ({valve.type_name})",
+                    ha="center", va="top", fontsize=9)
         ax.set_xlim(-w - 0.8 * b, x_max)
-        y_min, y_max = vy - 0.3 * b, 0.9 * b
+        y_min, y_max = vy - 0.45 * b, 0.9 * b
         ax.set_ylim(y_min, y_max)
         ax.set_aspect("equal", anchor="SW")
         # the axes as tall as the cut-away drawn to scale, the colour bar just above it
         fig_w, fig_h = FIGSIZE
-        height = min(0.70, (y_max - y_min) / (ax.get_xlim()[1] - ax.get_xlim()[0])
+        height = min(0.58, (y_max - y_min) / (ax.get_xlim()[1] - ax.get_xlim()[0])
                      * 0.58 * fig_w / fig_h)
         ax.set_position((0.01, 0.13, 0.58, height))
-        self.cax.set_position((0.30, 0.13 + height + 0.06, 0.28, 0.035))
+        self.cax.set_position((0.34, 0.13 + height + 0.045, 0.24, 0.035))
         ax.set_xlabel("position along the cylinder [mm]")
         ax.set_yticks([])
         for side in ("top", "right", "left"):
             ax.spines[side].set_visible(False)
         self.title = self.fig.text(0.01, 0.95, "", fontsize=11, va="center")
-        self.readout = self.fig.text(0.01, 0.78, "", fontsize=10, va="center",
+        self.readout = self.fig.text(0.01, 0.885, "", fontsize=10, va="center",
                                      family="monospace")
         bar = self.fig.colorbar(ScalarMappable(self.norm, self.cmap), cax=self.cax,
                                 orientation="horizontal")
@@ -246,8 +246,8 @@ class CutAway:
                            else ", valve switching")
         self.title.set_text(f"{d.name}   t = {t:6.3f} s   x = {x:5.1f} mm{valve_state}")
         speed = float(np.interp(t, d.t, d.v))
-        self.readout.set_text(f"chamber A {pa:5.2f} bar abs\nchamber B {pb:5.2f} bar abs\n"
-                              f"speed    {speed:+5.2f} m/s")
+        self.readout.set_text(f"A {pa:5.2f} bar abs   B {pb:5.2f} bar abs   "
+                              f"speed {speed:+5.2f} m/s")
         for line in self.cursors:
             line.set_xdata([t, t])
 

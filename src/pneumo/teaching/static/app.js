@@ -300,7 +300,7 @@
         t.textContent = pos;
         parts.valve.push(rect);
       });
-      const name = el("text", { x: x0 - 0.1 * b, y: vy + 0.4 * b, "text-anchor": "end",
+      const name = el("text", { x: x0 + n * box / 2, y: vy + 1.05 * b, "text-anchor": "middle",
         "dominant-baseline": "middle", "font-size": 0.18 * b }, svg);
       name.textContent = `${valve.name} (${valve.type})`;
     }
