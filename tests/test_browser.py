@@ -113,13 +113,19 @@ def test_run_animate_and_scopes(page: Any, tmp_path: Path) -> None:
 def test_invalid_value_is_shown_next_to_its_field(page: Any, console_errors: list[str],
                                                   capsys: pytest.CaptureFixture[str],
                                                   tmp_path: Path) -> None:
-    field = page.locator('[name="components.cylinder.bore"]')
-    field.fill("-5 mm")
-    _run(page)
-    error = page.locator('.field[data-key="components.cylinder.bore"] .field-error')
-    assert error.is_visible()
     assert main(["run", "paper", "--set", "components.cylinder.bore=-5 mm"]) == 2
     cli = capsys.readouterr().err.strip().removeprefix("pneumo: error: ")
+    field = page.locator('[name="components.cylinder.bore"]')
+    error = page.locator('.field[data-key="components.cylinder.bore"] .field-error')
+    # checked as soon as the field is left, before any run
+    field.fill("-5 mm")
+    field.press("Tab")
+    error.wait_for()
+    assert error.text_content() == cli
+    assert console_errors == []
+    # and refused by Run with the same message
+    _run(page)
+    assert error.is_visible()
     assert error.text_content() == cli
     page.locator('.field[data-key="components.cylinder.bore"]').scroll_into_view_if_needed()
     page.locator("#form-panel").screenshot(path=str(_screenshot_path("teaching_error.png",

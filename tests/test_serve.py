@@ -95,6 +95,12 @@ def test_invalid_value_gives_the_command_lines_message(
     cli = capsys.readouterr().err.strip().removeprefix("pneumo: error: ")
     assert r.json()["error"] == cli
     assert r.json()["key"] == "components.cylinder.bore"
+    check = client.post("/api/validate", json={"scenario": "paper", "overrides": [BAD_BORE]})
+    assert check.status_code == 200
+    assert check.json() == {"ok": False, "error": cli, "key": "components.cylinder.bore"}
+    good = client.post("/api/validate", json={"scenario": "paper",
+                                              "overrides": ["components.cylinder.bore=63 mm"]})
+    assert good.json() == {"ok": True}
 
 
 @pytest.mark.parametrize(("body", "status", "words"), [

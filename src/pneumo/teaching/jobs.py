@@ -129,6 +129,16 @@ def scenario_file(target: str, overrides: list[str], limits: Limits) -> dict[str
     return _guard(_toml, target, overrides, limits)
 
 
+def _check(target: str, overrides: list[str], limits: Limits) -> dict[str, Any]:
+    _load(target, overrides, limits)
+    return {}
+
+
+def validate(target: str, overrides: list[str], limits: Limits) -> dict[str, Any]:
+    """Load the scenario with its overrides (no run): ``ok`` or the command line's error."""
+    return _guard(_check, target, overrides, limits)
+
+
 def schema(target: str) -> dict[str, Any]:
     """The form of a scenario (see :func:`pneumo.teaching.schema.form_schema`)."""
     from pneumo.io.scenario import load_scenario

@@ -14,6 +14,8 @@ API (JSON unless said otherwise):
     the form of a scenario: fields with key, value, unit and range
 ``POST /api/run`` ``{"scenario": ID, "overrides": ["KEY=VALUE", ...]}``
     the run's cut-away signals, metrics and valve commands
+``POST /api/validate`` (same body)
+    whether the values are accepted (``ok``), else the command line's error and its key
 ``POST /api/csv``, ``POST /api/scenario`` (same body)
     the run as CSV (as ``pneumo run --csv``) and the scenario as a TOML file
 """
@@ -204,6 +206,16 @@ def create_app(entries: dict[str, Entry] | None = None, limits: Limits | None = 
         target = service.target(body.get("scenario"))
         return _answer(await service.submit(jobs.simulate, target, body.get("overrides", []),
                                             service.limits))
+
+    @app.post("/api/validate")
+    async def validate(request: Request) -> dict[str, Any]:
+        # answered 200 either way: the check itself succeeded; "ok" says if the values do
+        body = await _body(request, service.limits.max_body)
+        target = service.target(body.get("scenario"))
+        out = await asyncio.to_thread(jobs.validate, target, body.get("overrides", []),
+                                      service.limits)
+        out.pop("status", None)
+        return out
 
     async def _file(request: Request, fn: Callable[..., dict[str, Any]], suffix: str,
                     media: str) -> Response:

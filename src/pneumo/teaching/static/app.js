@@ -12,7 +12,7 @@
 
   const state = {
     scenario: null, form: null, run: null, overrides: [], t: 0, playing: false,
-    lastFrame: null, plots: [], svg: null, norm: [1, 8], frames: 0,
+    lastFrame: null, plots: [], svg: null, norm: [1, 8], frames: 0, seq: 0,
   };
 
   function colour(bar) {
@@ -103,6 +103,7 @@
     input.name = f.key;
     input.value = f.value;
     input.dataset.initial = f.value;
+    input.addEventListener("change", () => check());
     input.addEventListener("input", () => {
       input.classList.toggle("changed", input.value.trim() !== input.dataset.initial);
       row.classList.remove("invalid");
@@ -156,6 +157,20 @@
     return out;
   }
 
+  async function check() {
+    // the form's values checked by the server as on the command line, without a run;
+    // an answer that arrives after a newer check or a run began is dropped
+    const mine = ++state.seq;
+    const { ok, body } = await getJSON("/api/validate", {
+      method: "POST", headers: { "Content-Type": "application/json" },
+      body: JSON.stringify({ scenario: state.scenario, overrides: overrides() }),
+    });
+    if (mine !== state.seq) return;
+    clearErrors();
+    if (ok && body.ok) { setStatus("values accepted: press Run"); return; }
+    showError(body);
+  }
+
   function clearErrors() {
     $("form-error").hidden = true;
     for (const row of document.querySelectorAll(".field.invalid")) {
@@ -193,6 +208,7 @@
 
   // ------------------------------------------------------------------ run and downloads
   async function run() {
+    state.seq += 1;
     clearErrors();
     pause();
     const sent = overrides();
