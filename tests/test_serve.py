@@ -57,6 +57,16 @@ def test_scenarios_list_presets_and_examples(client: TestClient) -> None:
     assert body["default"] == "paper"
     assert {"paper", "S1", "S9", "examples/seed/paper_buffer"} <= set(ids)
     assert not any("tank_blowdown" in i for i in ids)  # no cylinder to animate
+    controls = sorted((ROOT / "examples" / "control").glob("*.toml"))
+    assert {f"examples/control/{p.stem}" for p in controls} <= set(ids)
+
+
+def test_a_closed_loop_example_runs_on_the_page(client: TestClient) -> None:
+    if not (ROOT / "examples" / "control" / "position_pid.toml").is_file():
+        pytest.skip("no examples/control/position_pid.toml in this checkout")
+    r = client.post("/api/run", json={"scenario": "examples/control/position_pid"})
+    assert r.status_code == 200
+    assert r.json()["data"]["valve"]["positions"] == ["extend", "centre", "retract"]
 
 
 def test_schema_has_units_and_ranges(client: TestClient) -> None:
