@@ -405,6 +405,8 @@
       scales: { x: { time: false } },
       axes: [{ label: "time [s]" }, { label: yLabel, size: 60 }],
       series: [{ label: "t [s]", value: (u, v) => v == null ? "-" : v.toFixed(4) }, ...series],
+      // keep the animation's time cursor in place when a scope zooms
+      hooks: { setScale: [(u) => placeCursor(u, state.t)] },
     };
     const u = new uPlot(opts, data, target);
     const line = document.createElement("div");
@@ -415,7 +417,6 @@
       pause();
       drawAt(Math.max(0, u.posToVal(u.cursor.left, "x")));
     });
-    u.hooks.setScale = [() => placeCursor(u, state.t)];
     return u;
   }
 
