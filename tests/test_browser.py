@@ -98,6 +98,21 @@ def test_run_animate_and_scopes(page: Any, tmp_path: Path) -> None:
     assert first != second
     assert float(piston_second) > float(piston_first)
     assert "valve extend" in page.text_content("#readout")
+    # drag across a scope zooms both in time; hovering shows the values in the legends
+    box = page.locator("#scope-p .u-over").bounding_box()
+    y = box["y"] + box["height"] / 2
+    page.mouse.move(box["x"] + box["width"] * 0.1, y)
+    page.mouse.down()
+    page.mouse.move(box["x"] + box["width"] * 0.3, y, steps=8)
+    page.mouse.up()
+    scales = page.evaluate("window.pneumoPage.state.plots.map(u => [u.scales.x.min, "
+                           "u.scales.x.max])")
+    assert scales[0] == scales[1]
+    assert 0.1 < scales[0][0] < scales[0][1] < 1.0
+    page.mouse.move(box["x"] + box["width"] * 0.5, y)
+    legend = page.locator("#scope-p .u-legend").text_content()
+    assert "chamber A [bar abs]" in legend and "bar abs]-" not in legend
+    page.dblclick("#scope-p .u-over")
     # play runs the clock forward, pause stops it
     page.select_option("#speed", "1")
     page.click("#play")
