@@ -76,6 +76,7 @@ def _parser() -> argparse.ArgumentParser:
     from pneumo.export.commands import add_commands
 
     add_commands(sub)
+    _add_teaching_commands(sub)
     return parser
 
 
@@ -84,6 +85,13 @@ def _add_study_commands(sub: argparse._SubParsersAction) -> None:
     from pneumo.studies.commands import add_study_commands
 
     add_study_commands(sub)
+
+
+def _add_teaching_commands(sub: argparse._SubParsersAction) -> None:
+    """``animate`` and ``serve`` (see :mod:`pneumo.teaching.commands`)."""
+    from pneumo.teaching.commands import add_teaching_commands
+
+    add_teaching_commands(sub)
 
 
 def _check_output(option: str, path: str | None, suffixes: Sequence[str] = ()) -> None:
