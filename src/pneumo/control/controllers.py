@@ -130,6 +130,60 @@ def speed_pwm_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray) -
     o[O_B] = 0.0
 
 
+def _cascade_force(p: np.ndarray, s: np.ndarray, e: float, v: float, dt: float) -> float:
+    """The cascade's force target [N] from the position error ``e`` [m] and speed ``v``.
+
+    ``v* = sign(e) min(kx |e|, sqrt(2 a_brake |e|))``; ``F* = kv (v* - v) + f_fric
+    sign(e) + I`` clamped to ``f_max``, with ``dI/dt = ki e`` inside ``e_int`` (reset
+    outside it, frozen inside ``tol``, clamped to ``i_max``).  Parameters ``p[0..12]``
+    as in ``position_bang_bang``; states ``s[3]`` (I) and ``s[4]`` (the target).
+    """
+    kx, a_brake, kv, ki, tol = p[0], p[1], p[2], p[3], p[5]
+    i_max, f_max, e_int, f_fric = p[7], p[8], p[11], p[12]
+    ae = abs(e)
+    v_want = min(kx * ae, math.sqrt(2.0 * a_brake * ae))
+    if e < 0.0:
+        v_want = -v_want
+    if ae > e_int:
+        s[3] = 0.0  # far from the target: no integral (no wind-up during the travel)
+    elif ae > tol:
+        s[3] = min(i_max, max(-i_max, s[3] + ki * e * dt))
+    f_ff = 0.0
+    if ae > tol:
+        f_ff = f_fric if e > 0.0 else -f_fric
+    f_target = min(f_max, max(-f_max, kv * (v_want - v) + f_ff + s[3]))
+    s[4] = f_target
+    return f_target
+
+
+def _led_force(s: np.ndarray, f_p: float, tau: float, t_lag: float, dt: float) -> float:
+    """The force the valve in flight will have made: ``f_p + t_lag dF/dt``, the rate
+    filtered over ``tau`` (states ``s[5]`` last force, ``s[6]`` init, ``s[7]`` rate)."""
+    if s[6] == 0.0:
+        s[6] = 1.0
+        s[5] = f_p
+    s[7] = s[7] + dt / (tau + dt) * ((f_p - s[5]) / dt - s[7])
+    s[5] = f_p
+    return f_p + t_lag * s[7]
+
+
+def _force_command(s: np.ndarray, ae: float, v: float, tol: float, v_stop: float,
+                   f_target: float, f_p: float, f_band: float) -> float:
+    """+1 (more force), -1 (less) or 0 (hold) outside ``f_band``; the in-position lock
+    (state ``s[8]``) holds at rest inside ``tol`` until the error exceeds ``2 tol``."""
+    if ae <= tol and abs(v) < v_stop:
+        s[8] = 1.0
+    elif ae > 2.0 * tol:
+        s[8] = 0.0
+    command = 0.0
+    if s[8] == 0.0:
+        if f_target - f_p > f_band:
+            command = 1.0
+        elif f_target - f_p < -f_band:
+            command = -1.0
+    return command
+
+
 def position_bang_bang_step(p: np.ndarray, s: np.ndarray, i: np.ndarray,
                             o: np.ndarray) -> None:
     """Cascade position control for a closed-centre valve: position -> speed -> force,
@@ -149,44 +203,14 @@ def position_bang_bang_step(p: np.ndarray, s: np.ndarray, i: np.ndarray,
 
     States: filter (x, v, init), integral term I [N], force target [N].
     """
-    kx, a_brake, kv, ki, f_band, tol, tau, i_max, f_max, v_stop, t_lag, e_int, f_fric = (
-        p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12])
+    f_band, tol, tau, v_stop, t_lag = p[4], p[5], p[6], p[9], p[10]
     A_cap, A_ann, A_rod, p0 = p[13], p[14], p[15], p[16]
     v = _speed_estimate(tau, s, 0, 1, 2, i[I_X], i[I_DT])
     e = i[I_SP] - i[I_X]
     ae = abs(e)
-    v_want = min(kx * ae, math.sqrt(2.0 * a_brake * ae))
-    if e < 0.0:
-        v_want = -v_want
-    if ae > e_int:
-        s[3] = 0.0  # far from the target: no integral (no wind-up during the travel)
-    elif ae > tol:
-        s[3] = min(i_max, max(-i_max, s[3] + ki * e * i[I_DT]))
-    f_ff = 0.0
-    if ae > tol:
-        f_ff = f_fric if e > 0.0 else -f_fric
-    f_target = min(f_max, max(-f_max, kv * (v_want - v) + f_ff + s[3]))
-    s[4] = f_target
-    f_p = i[I_PA] * A_cap - i[I_PB] * A_ann - p0 * A_rod
-    if s[6] == 0.0:
-        s[6] = 1.0
-        s[5] = f_p
-    # the force the valve in flight will have made: measured force + t_lag * its rate
-    s[7] = s[7] + i[I_DT] / (tau + i[I_DT]) * ((f_p - s[5]) / i[I_DT] - s[7])
-    s[5] = f_p
-    f_p = f_p + t_lag * s[7]
-    # in-position lock with hysteresis: set at rest inside tol, released beyond 2 tol
-    if ae <= tol and abs(v) < v_stop:
-        s[8] = 1.0
-    elif ae > 2.0 * tol:
-        s[8] = 0.0
-    command = 0.0
-    if s[8] == 0.0:
-        if f_target - f_p > f_band:
-            command = 1.0
-        elif f_target - f_p < -f_band:
-            command = -1.0
-    o[O_A] = command
+    f_target = _cascade_force(p, s, e, v, i[I_DT])
+    f_p = _led_force(s, i[I_PA] * A_cap - i[I_PB] * A_ann - p0 * A_rod, tau, t_lag, i[I_DT])
+    o[O_A] = _force_command(s, ae, v, tol, v_stop, f_target, f_p, f_band)
     o[O_B] = 0.0
     o[O_DUTY] = 1.0
 
@@ -294,47 +318,19 @@ def dual_pressure_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarra
     States: filter (x, v, init), integral I [N], force target [N], force filter
     (F, init, dF/dt).
     """
-    kx, a_brake, kv, ki, f_band, tol, tau, i_max, f_max, v_stop, t_lag, e_int, f_fric = (
-        p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12])
+    f_band, tol, tau, v_stop, t_lag = p[4], p[5], p[6], p[9], p[10]
     band_B, margin, single, f_assist, A_cap, A_ann, A_rod, p0 = (
         p[13], p[14], p[15], p[16], p[17], p[18], p[19], p[20])
     v = _speed_estimate(tau, s, 0, 1, 2, i[I_X], i[I_DT])
     e = i[I_SP] - i[I_X]
     ae = abs(e)
-    v_want = min(kx * ae, math.sqrt(2.0 * a_brake * ae))
-    if e < 0.0:
-        v_want = -v_want
-    if ae > e_int:
-        s[3] = 0.0
-    elif ae > tol:
-        s[3] = min(i_max, max(-i_max, s[3] + ki * e * i[I_DT]))
-    f_ff = 0.0
-    if ae > tol:
-        f_ff = f_fric if e > 0.0 else -f_fric
-    f_target = min(f_max, max(-f_max, kv * (v_want - v) + f_ff + s[3]))
-    s[4] = f_target
+    f_target = _cascade_force(p, s, e, v, i[I_DT])
     if single > 0.5:
         o[O_B] = -1.0
     else:
         o[O_B] = _pressure_command(i[I_PB], i[I_PS] - margin, band_B)
-    f_p = i[I_PA] * A_cap - i[I_PB] * A_ann - p0 * A_rod
-    if s[6] == 0.0:
-        s[6] = 1.0
-        s[5] = f_p
-    s[7] = s[7] + i[I_DT] / (tau + i[I_DT]) * ((f_p - s[5]) / i[I_DT] - s[7])
-    s[5] = f_p
-    f_p = f_p + t_lag * s[7]
-    # in-position lock with hysteresis: set at rest inside tol, released beyond 2 tol
-    if ae <= tol and abs(v) < v_stop:
-        s[8] = 1.0
-    elif ae > 2.0 * tol:
-        s[8] = 0.0
-    command = 0.0
-    if s[8] == 0.0:
-        if f_target - f_p > f_band:
-            command = 1.0
-        elif f_target - f_p < -f_band:
-            command = -1.0
+    f_p = _led_force(s, i[I_PA] * A_cap - i[I_PB] * A_ann - p0 * A_rod, tau, t_lag, i[I_DT])
+    command = _force_command(s, ae, v, tol, v_stop, f_target, f_p, f_band)
     o[O_A] = command
     if single < 0.5 and s[8] == 0.0 and abs(f_target - f_p) > f_assist:
         # a large force error: chamber B helps (exhausting B raises the force fast,
