@@ -8,6 +8,7 @@ and ``max`` as Python defines them, so a C step is bit for bit the Python step.
 from __future__ import annotations
 
 import ast
+from typing import ClassVar
 
 _C_OPS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/"}
 _CMP = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">=", ast.Eq: "==", ast.NotEq: "!="}
@@ -31,72 +32,36 @@ def _literal(value: object) -> str:
     return str(value) if isinstance(value, int) else number(value)
 
 
-class CEmitter:
-    """C99 statements; arrays are ``p``, ``s``, ``i``, ``o`` (``pn_real`` elements)."""
+class _Emitter:
+    """The printing both languages share; subclasses give the spelling."""
+
+    ASSIGN = " = "
+    CMP: ClassVar[dict[type[ast.cmpop], str]] = _CMP
+    NOT = "!"
+    AND, OR = " && ", " || "
+    FUNCTIONS: ClassVar[dict[str, str]] = {}
+
+    def assign(self, target: str, value: str) -> str:
+        return f"{target}{self.ASSIGN}{value};"
+
+    def if_lines(self, test: str, body: list[str], orelse: list[str], indent: str
+                 ) -> list[str]:
+        raise NotImplementedError
+
+    def ifexp(self, test: str, then: str, otherwise: str) -> str:
+        raise NotImplementedError
 
     def statements(self, body: list[ast.stmt], indent: str) -> list[str]:
         lines: list[str] = []
         for stmt in body:
             if isinstance(stmt, ast.Assign):
-                lines.append(f"{indent}{self.expr(stmt.targets[0])} = {self.expr(stmt.value)};")
+                lines.append(indent + self.assign(self.expr(stmt.targets[0]),
+                                                  self.expr(stmt.value)))
             elif isinstance(stmt, ast.If):
-                lines.append(f"{indent}if ({self.expr(stmt.test)}) {{")
-                lines += self.statements(stmt.body, indent + "    ")
-                if stmt.orelse:
-                    lines.append(f"{indent}}} else {{")
-                    lines += self.statements(stmt.orelse, indent + "    ")
-                lines.append(f"{indent}}}")
+                lines += self.if_lines(self.expr(stmt.test),
+                                       self.statements(stmt.body, indent + "    "),
+                                       self.statements(stmt.orelse, indent + "    "), indent)
             else:  # pragma: no cover - flatten admits nothing else
-                raise TypeError(type(stmt).__name__)
-        return lines
-
-    def expr(self, node: ast.expr) -> str:
-        if isinstance(node, ast.Constant):
-            return _literal(node.value)
-        if isinstance(node, ast.Name):
-            return node.id
-        if isinstance(node, ast.Subscript):
-            assert isinstance(node.value, ast.Name) and isinstance(node.slice, ast.Constant)
-            return f"{node.value.id}[{_literal(node.slice.value)}]"
-        if isinstance(node, ast.BinOp):
-            return f"({self.expr(node.left)} {_C_OPS[type(node.op)]} {self.expr(node.right)})"
-        if isinstance(node, ast.UnaryOp):
-            op = "-" if isinstance(node.op, ast.USub) else "!"
-            return f"({op}{self.expr(node.operand)})"
-        if isinstance(node, ast.Compare):
-            return (f"({self.expr(node.left)} {_CMP[type(node.ops[0])]} "
-                    f"{self.expr(node.comparators[0])})")
-        if isinstance(node, ast.BoolOp):
-            op = " && " if isinstance(node.op, ast.And) else " || "
-            return "(" + op.join(self.expr(v) for v in node.values) + ")"
-        if isinstance(node, ast.IfExp):
-            return (f"({self.expr(node.test)} ? {self.expr(node.body)} : "
-                    f"{self.expr(node.orelse)})")
-        if isinstance(node, ast.Call):
-            assert isinstance(node.func, ast.Name)
-            name = {"abs": "fabs", "min": "pn_min", "max": "pn_max"}.get(node.func.id,
-                                                                       node.func.id)
-            return f"{name}({', '.join(self.expr(a) for a in node.args)})"
-        raise TypeError(ast.dump(node))  # pragma: no cover
-
-
-class STEmitter:
-    """IEC 61131-3 Structured Text statements over ``LREAL`` arrays ``p``, ``s``, ``i``, ``o``."""
-
-    def statements(self, body: list[ast.stmt], indent: str) -> list[str]:
-        lines: list[str] = []
-        for stmt in body:
-            if isinstance(stmt, ast.Assign):
-                lines.append(f"{indent}{self.expr(stmt.targets[0])} := "
-                             f"{self.expr(stmt.value)};")
-            elif isinstance(stmt, ast.If):
-                lines.append(f"{indent}IF {self.expr(stmt.test)} THEN")
-                lines += self.statements(stmt.body, indent + "    ")
-                if stmt.orelse:
-                    lines.append(f"{indent}ELSE")
-                    lines += self.statements(stmt.orelse, indent + "    ")
-                lines.append(f"{indent}END_IF;")
-            else:  # pragma: no cover
                 raise TypeError(type(stmt).__name__)
         return lines
 
@@ -113,19 +78,56 @@ class STEmitter:
         if isinstance(node, ast.UnaryOp):
             if isinstance(node.op, ast.USub):
                 return f"(-{self.expr(node.operand)})"
-            return f"(NOT {self.expr(node.operand)})"
+            return f"({self.NOT}{self.expr(node.operand)})"
         if isinstance(node, ast.Compare):
-            return (f"({self.expr(node.left)} {_ST_CMP[type(node.ops[0])]} "
+            return (f"({self.expr(node.left)} {self.CMP[type(node.ops[0])]} "
                     f"{self.expr(node.comparators[0])})")
         if isinstance(node, ast.BoolOp):
-            op = " AND " if isinstance(node.op, ast.And) else " OR "
+            op = self.AND if isinstance(node.op, ast.And) else self.OR
             return "(" + op.join(self.expr(v) for v in node.values) + ")"
         if isinstance(node, ast.IfExp):
-            # SEL(G, IN0, IN1) gives IN1 when G is TRUE (IEC 61131-3, selection functions)
-            return (f"SEL({self.expr(node.test)}, {self.expr(node.orelse)}, "
-                    f"{self.expr(node.body)})")
+            return self.ifexp(self.expr(node.test), self.expr(node.body),
+                              self.expr(node.orelse))
         if isinstance(node, ast.Call):
             assert isinstance(node.func, ast.Name)
-            name = node.func.id.upper()
+            name = self.FUNCTIONS.get(node.func.id, node.func.id)
             return f"{name}({', '.join(self.expr(a) for a in node.args)})"
         raise TypeError(ast.dump(node))  # pragma: no cover
+
+
+class CEmitter(_Emitter):
+    """C99 statements; arrays are ``p``, ``s``, ``i``, ``o`` (``pn_real`` elements)."""
+
+    FUNCTIONS: ClassVar[dict[str, str]] = {"abs": "fabs", "min": "pn_min", "max": "pn_max"}
+
+    def if_lines(self, test: str, body: list[str], orelse: list[str], indent: str
+                 ) -> list[str]:
+        lines = [f"{indent}if ({test}) {{", *body]
+        if orelse:
+            lines += [f"{indent}}} else {{", *orelse]
+        return [*lines, f"{indent}}}"]
+
+    def ifexp(self, test: str, then: str, otherwise: str) -> str:
+        return f"({test} ? {then} : {otherwise})"
+
+
+class STEmitter(_Emitter):
+    """IEC 61131-3 Structured Text statements over ``LREAL`` arrays ``p``, ``s``, ``i``, ``o``."""
+
+    ASSIGN = " := "
+    CMP: ClassVar[dict[type[ast.cmpop], str]] = _ST_CMP
+    NOT = "NOT "
+    AND, OR = " AND ", " OR "
+    FUNCTIONS: ClassVar[dict[str, str]] = {"abs": "ABS", "min": "MIN", "max": "MAX",
+                                           "sqrt": "SQRT", "exp": "EXP"}
+
+    def if_lines(self, test: str, body: list[str], orelse: list[str], indent: str
+                 ) -> list[str]:
+        lines = [f"{indent}IF {test} THEN", *body]
+        if orelse:
+            lines += [f"{indent}ELSE", *orelse]
+        return [*lines, f"{indent}END_IF;"]
+
+    def ifexp(self, test: str, then: str, otherwise: str) -> str:
+        # SEL(G, IN0, IN1) gives IN1 when G is TRUE (IEC 61131-3, selection functions)
+        return f"SEL({test}, {otherwise}, {then})"
