@@ -13,7 +13,13 @@ import dataclasses
 import numpy as np
 
 from pneumo.circuit.assembly import assemble
-from pneumo.circuit.network import CF_REVERSE, CF_STROKE, CI_STATE, Network
+from pneumo.circuit.network import (
+    CF_REVERSE,
+    CF_STROKE,
+    CI_STATE,
+    Network,
+    scheduled_openings,
+)
 from pneumo.components.base import Schedule, Switch
 from pneumo.io.scenario import Scenario
 from pneumo.solvers.base import RawSolution, Solver
@@ -68,10 +74,7 @@ def continued(net: Network, t0: float, y0: np.ndarray, mode0: np.ndarray,
     s = segment_of(t0, net.seg_t, 0)
     seg_t = np.concatenate(([t0], net.seg_t[s + 1:]))
     seg_open = net.seg_open[s:].copy()
-    ta, tb = net.seg_t[s], net.seg_t[s + 1]
-    if tb > ta:
-        o0, o1 = net.seg_open[s, :, 0], net.seg_open[s, :, 1]
-        seg_open[0, :, 0] = o0 + (o1 - o0) * (t0 - ta) / (tb - ta)
+    seg_open[0, :, 0] = scheduled_openings(net.seg_t, net.seg_open, t0)
     return dataclasses.replace(net, seg_t=seg_t, seg_open=np.ascontiguousarray(seg_open),
                                y0=y0.copy(), mode0=mode0.copy(), cyl_f=cyl_f)
 

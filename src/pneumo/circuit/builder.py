@@ -189,7 +189,8 @@ class NetworkBuilder:
                                 one_way, driver, length, diameter, gain, full_lift))
         return len(self.edges) - 1
 
-    def _root(self, i: int) -> int:
+    def node_index(self, i: int) -> int:
+        """The node that node ``i`` was merged into (itself if it was not)."""
         while self.nodes[i].merged_into >= 0:
             i = self.nodes[i].merged_into
         return i
@@ -200,7 +201,7 @@ class NetworkBuilder:
         kept = [i for i, n in enumerate(self.nodes) if n.merged_into < 0]
         index = {old: new for new, old in enumerate(kept)}
         for i in range(len(self.nodes)):
-            index[i] = index[self._root(i)]
+            index[i] = index[self.node_index(i)]
         nodes = [self.nodes[i] for i in kept]
         n_cyl = len(self.cylinders)
         volumes = [i for i, n in enumerate(nodes) if n.kind != nw.RESERVOIR]
@@ -270,7 +271,7 @@ class NetworkBuilder:
             U0 = m0 * cv * node.T
             V_dead, hA = node.V0, node.hA
             for j, other in enumerate(self.nodes):
-                if other.merged_into >= 0 and self._root(j) == kept[i]:
+                if other.merged_into >= 0 and self.node_index(j) == kept[i]:
                     m_j = gas_mass(other.p, other.V0, other.T, self.R)
                     m0 += m_j
                     U0 += m_j * cv * other.T
@@ -312,9 +313,6 @@ class NetworkBuilder:
             state_names=tuple(names), t_end=t_end,
         )
 
-    def node_index(self, node: int) -> int:
-        """The node that ``node`` was merged into (itself if it was not)."""
-        return self._root(node)
 
 
 def opening_at(bp: Breakpoints, t: float, left: bool) -> float:

@@ -112,6 +112,21 @@ G_T0 = 3
 G_COLS = 4
 
 
+def scheduled_openings(seg_t: np.ndarray, seg_open: np.ndarray, t: float,
+                       left: bool = False) -> np.ndarray:
+    """Opening of every restriction at ``t`` from the segment tables [-].
+
+    Right-continuous at a segment boundary; ``left`` takes the limit from before ``t``.
+    """
+    idx = int(np.searchsorted(seg_t, t, side="left" if left else "right")) - 1
+    idx = min(max(idx, 0), seg_open.shape[0] - 1)
+    ta, tb = seg_t[idx], seg_t[idx + 1]
+    o0, o1 = seg_open[idx, :, 0], seg_open[idx, :, 1]
+    if tb <= ta:
+        return o0.copy()
+    return o0 + (o1 - o0) * (min(max(t, ta), tb) - ta) / (tb - ta)
+
+
 @dataclass(frozen=True)
 class Network:
     """Arrays describing one assembled circuit, plus the names to label its signals.

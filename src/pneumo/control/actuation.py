@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from pneumo.circuit.builder import Breakpoints, opening_at
+from pneumo.circuit.network import scheduled_openings
 from pneumo.components.valves import Valve
 from pneumo.errors import InputError
 
@@ -34,8 +35,8 @@ def command_positions(valve: Valve[Any], key: str, source: str) -> dict[int, str
 class ValveDriver:
     """One solenoid valve under control: its paths' opening breakpoints as commanded."""
 
-    def __init__(self, valve: Valve[Any], edges: list[int], initial: str, delay: float,
-                 min_on: float):
+    def __init__(self, valve: Valve[Any], edges: list[int], codes: dict[int, str],
+                 initial: str, delay: float, min_on: float):
         self.valve = valve
         self.edges = edges
         self.paths = list(valve.paths)
@@ -46,7 +47,8 @@ class ValveDriver:
         self.since = -np.inf
         self.switches = 0
         self.log: list[tuple[float, str]] = []
-        self.codes: dict[int, str] = {}
+        #: the position each command code (+1, 0, -1) selects
+        self.codes = codes
         self.bp: list[Breakpoints] = [[(0.0, self._open(path, initial))] for path in self.paths]
 
     def _open(self, path: str, position: str) -> float:
@@ -93,7 +95,7 @@ def interval_segments(t0: float, t1: float, seg_t: np.ndarray, seg_open: np.ndar
     out = np.empty((n_seg, seg_open.shape[1], 2))
     for j in range(n_seg):
         for side, t in ((0, bounds[j]), (1, bounds[j + 1])):
-            out[j, :, side] = _scheduled(seg_t, seg_open, float(t), left=side == 1)
+            out[j, :, side] = scheduled_openings(seg_t, seg_open, float(t), left=side == 1)
     for driver in drivers:
         for k, e in enumerate(driver.edges):
             bp = driver.bp[k]
@@ -102,13 +104,3 @@ def interval_segments(t0: float, t1: float, seg_t: np.ndarray, seg_open: np.ndar
                 out[j, e, 1] = opening_at(bp, float(bounds[j + 1]), left=True)
     return bounds, out
 
-
-def _scheduled(seg_t: np.ndarray, seg_open: np.ndarray, t: float, left: bool) -> np.ndarray:
-    """Openings of the schedule at ``t`` (the limit from before ``t`` when ``left``)."""
-    idx = int(np.searchsorted(seg_t, t, side="left" if left else "right")) - 1
-    idx = min(max(idx, 0), seg_open.shape[0] - 1)
-    ta, tb = seg_t[idx], seg_t[idx + 1]
-    o0, o1 = seg_open[idx, :, 0], seg_open[idx, :, 1]
-    if tb <= ta:
-        return o0.copy()
-    return o0 + (o1 - o0) * (min(max(t, ta), tb) - ta) / (tb - ta)

@@ -40,6 +40,7 @@ from pneumo.control.interface import (
 from pneumo.control.precision import is_single, single_precision
 from pneumo.errors import InputError
 from pneumo.io.scenario import Scenario
+from pneumo.physics.gas import pressure_from_energy
 from pneumo.solvers.base import RawSolution, Solver
 from pneumo.units import UnitError, parse_quantity
 
@@ -170,9 +171,8 @@ class ControlledRun:
                                  "shorter pulse never opens the valve", where("control"))
             initial = valve.schedule_names()[schedule.initial] if schedule else positions[-1]
             edges = [self.net.edge_names.index(f"{name}.{path}") for path in valve.paths]
-            drivers.append(ValveDriver(valve, edges, initial, s.actuation.switching_delay,
-                                       s.actuation.min_on_time))
-            drivers[-1].codes = positions
+            drivers.append(ValveDriver(valve, edges, positions, initial,
+                                       s.actuation.switching_delay, s.actuation.min_on_time))
         return drivers
 
     def _supply_node(self) -> int:
@@ -321,7 +321,7 @@ def node_pressure(net: Network, i: int, y: np.ndarray) -> float:
     R, k = float(net.gas[nw.G_R]), float(net.gas[nw.G_K])
     if net.node_i[i, nw.NI_THERMAL] == nw.ISOTHERMAL:
         return float(y[s]) * R * float(net.node_f[i, nw.NF_TWALL]) / V
-    return (k - 1.0) * float(y[s + 1]) / V
+    return pressure_from_energy(float(y[s + 1]), V, k)
 
 
 def _held(points: list[tuple[float, float]], t: float) -> float:

@@ -6,6 +6,7 @@ parameters baked in as constants.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,7 +21,7 @@ class Controller:
     """What the generators need: the step's name and spec, and its parameter values."""
 
     name: str
-    step: object
+    step: Callable[..., None]
     params: tuple[str, ...]
     values: np.ndarray
     states: tuple[str, ...]
@@ -34,7 +35,7 @@ def identifier(name: str) -> str:
 
 def c_files(ctl: Controller) -> dict[str, str]:
     """The ``.h`` and ``.c`` of the controller (C99, no allocation)."""
-    flat = flatten(ctl.step)  # type: ignore[arg-type]
+    flat = flatten(ctl.step)
     base = f"pn_{identifier(ctl.name)}"
     guard = base.upper() + "_H"
     n_s = max(1, len(ctl.states))
@@ -86,7 +87,7 @@ def c_files(ctl: Controller) -> dict[str, str]:
 
 def structured_text(ctl: Controller) -> str:
     """An IEC 61131-3 FUNCTION_BLOCK: inputs, outputs, the state and the constants."""
-    flat = flatten(ctl.step)  # type: ignore[arg-type]
+    flat = flatten(ctl.step)
     fb = f"FB_{identifier(ctl.name)}"
     n_s = max(1, len(ctl.states))
     n_p = max(1, len(ctl.params))

@@ -125,7 +125,7 @@ def compare(path: str, overrides: list[str] | None = None) -> Comparison:
     py_out: list[np.ndarray] = []
     c_out: list[np.ndarray] = []
     python_sim.control.spec = dataclasses.replace(  # type: ignore[union-attr]
-        python_sim.control.spec, step=_recording(ctl.step, py_out))  # type: ignore[union-attr, arg-type]
+        python_sim.control.spec, step=_recording(ctl.step, py_out))  # type: ignore[union-attr]
     python_metrics = python_sim.run().metrics()
     c_sim = load(path, overrides)
     step, scratch = c_step(ctl)
@@ -168,8 +168,7 @@ def record_trace(path: str, overrides: list[str] | None = None, samples: int = 5
     ins: list[np.ndarray] = []
     outs: list[np.ndarray] = []
     single = sim.control.settings.precision == "single"  # type: ignore[union-attr]
-    step: Callable[..., None] = ctl.step  # type: ignore[assignment]
-    recorded = _recording(single_precision(step) if single else step, outs, ins)
+    recorded = _recording(single_precision(ctl.step) if single else ctl.step, outs, ins)
     recorded.single_precision = single  # type: ignore[attr-defined]
     sim.control.spec = dataclasses.replace(  # type: ignore[union-attr]
         sim.control.spec, step=recorded)  # type: ignore[union-attr]

@@ -85,37 +85,6 @@ def driving_force(
 
 
 @jitable
-def sliding_friction(v: float, direction: float, F_coulomb: float, c_viscous: float) -> float:
-    r"""Friction force while sliding: :math:`F = F_c\,\mathrm{sign}(v) + c\,v`.
-
-    The sign comes from the sliding direction of the hybrid mode, not from the
-    velocity, so that friction stays consistent at the instant sliding starts.
-
-    Parameters
-    ----------
-    v : float
-        Piston velocity [m/s]
-    direction : float
-        Sliding direction, +1 extending or -1 retracting [-]
-    F_coulomb : float
-        Coulomb (kinetic) friction force [N]
-    c_viscous : float
-        Viscous friction coefficient [N s/m]
-
-    Returns
-    -------
-    float
-        Friction force opposing the motion, positive against extension [N]
-
-    Examples
-    --------
-    >>> sliding_friction(0.5, 1.0, 60.0, 50.0)
-    85.0
-    """
-    return direction * F_coulomb + c_viscous * v
-
-
-@jitable
 def breakaway_direction(F_drive: float, F_static: float, at_lower: bool, at_upper: bool) -> int:
     """Direction in which a piston at rest starts to slide, or 0 if it sticks.
 
