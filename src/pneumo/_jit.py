@@ -39,7 +39,7 @@ def allocating(func: F) -> F:
 
 
 def compile_graph(func: Callable[..., Any], cache_dir: str | None = None,
-                  entry: bool = True) -> Any:
+                  entry: bool = True, signature: str | None = None) -> Any:
     """numba-compiled version of ``func`` whose calls go to compiled callees.
 
     Each jitable function becomes its own numba dispatcher (compiled once per
@@ -63,7 +63,8 @@ def compile_graph(func: Callable[..., Any], cache_dir: str | None = None,
         counted = entry or id(func) in _ALLOCATES
         options: dict[str, Any] = {"cache": True, "nogil": True, "_nrt": counted,
                                    "error_model": "numpy"}
-        dispatcher = numba.njit(**options)(clone)
+        dispatcher = (numba.njit(signature, **options)(clone) if signature is not None
+                      else numba.njit(**options)(clone))
     finally:
         config.CACHE_DIR = previous
     # a recursive reference to itself must resolve to the compiled version too

@@ -27,7 +27,7 @@ from pneumo.errors import InputError
 from pneumo.io.scenario import Scenario, load_scenario
 from pneumo.params.quantities import RTOL_RANGE
 from pneumo.plant.recording import record
-from pneumo.plant.reversal import joined, joined_forces, run_with_reversals
+from pneumo.plant.reversal import joined, run_with_reversals
 from pneumo.results.result import Command, Result
 from pneumo.solvers import get_solver
 from pneumo.solvers.base import Solver
@@ -138,8 +138,14 @@ class Simulation:
         check_before(self.scenario, scan, max_step)
         return max_step
 
-    def run(self, solver: str | None = None, rtol: float | None = None) -> Result:
-        """Integrate the scenario and return its :class:`~pneumo.results.result.Result`."""
+    def run(self, solver: str | None = None, rtol: float | None = None,
+            loop: str | None = None) -> Result:
+        """Integrate the scenario and return its :class:`~pneumo.results.result.Result`.
+
+        ``loop`` chooses how a ``[control]`` loop runs: ``"compiled"`` (the default
+        where it can: sensors, controller, actuators and plant in one compiled call) or
+        ``"python"`` (scan by scan, the reference); both give the same commands.
+        """
         settings = self.scenario.simulation
         solver_name = solver or settings.solver
         rtol = rtol if rtol is not None else settings.rtol
@@ -147,7 +153,8 @@ class Simulation:
         started = time.perf_counter()
         chosen: Solver = Budgeted(get_solver(solver_name), settings.max_steps)
         if self.control is not None:
-            return self._run_controlled(chosen, rtol, max_step, started)
+            kind = self.control.loop_kind(solver_name, loop)
+            return self._run_controlled(chosen, rtol, max_step, started, kind)
         valves = {n: c for n, c in self.scenario.components.items() if isinstance(c, Valve)}
         pieces, schedules = run_with_reversals(self.network, self.scenario.schedule, valves,
                                                chosen, rtol, max_step, settings.max_steps)
@@ -166,14 +173,12 @@ class Simulation:
                      solver=solver)
 
     def _run_controlled(self, solver: Solver, rtol: float, max_step: float,
-                        started: float) -> Result:
+                        started: float, loop: str) -> Result:
         control = self.control
         assert control is not None
-        pieces, log = control.run(solver, rtol, max_step, self.scenario.simulation.max_steps)
+        raw, signals, forces, log = control.run_joined(
+            solver, rtol, max_step, self.scenario.simulation.max_steps, loop)
         elapsed = time.perf_counter() - started
-        raw, signals = joined([(raw, solver.signals(self.network, u, raw))
-                               for u, raw in pieces])
-        forces = joined_forces(pieces)
         controlled = {d.valve.name for d in control.drivers}
         schedules = {n: s for n, s in self.scenario.schedule.items() if n not in controlled}
         result = record(self.scenario, self.network, raw, signals, schedules, solver.name,
@@ -182,5 +187,6 @@ class Simulation:
                     for t, position in [(0.0, d.initial), *d.log]]
         add_control_signals(result, log, control.spec.name, control.spec.setpoint, commands,
                             control.stroke)
+        result.info["loop"] = loop
         return result
 

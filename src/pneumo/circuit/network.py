@@ -45,8 +45,8 @@ from pneumo.circuit.layout import (
     WALL,
     PlantArrays,
 )
+from pneumo.circuit.state import gas_state
 from pneumo.components.base import Breakpoints, opening_at
-from pneumo.physics.gas import pressure_from_energy, temperature_from_energy
 
 __all__ = ["ADIABATIC", "CHAMBER", "ISOTHERMAL", "RESERVOIR", "VOLUME", "WALL", "Breakpoints",
            "Network", "opening_at"]
@@ -176,22 +176,9 @@ class Network:
 
     def gas_state(self, i: int, y: np.ndarray) -> tuple[float, float]:
         """Pressure [Pa] and temperature [K] of node ``i`` in state ``y``, as the kernel
-        computes them (a reservoir's are fixed)."""
-        if self.node_i[i, NI_KIND] == RESERVOIR:
-            return float(self.node_f[i, NF_P]), float(self.node_f[i, NF_T])
-        V = float(self.node_f[i, NF_V0])
-        if self.node_i[i, NI_KIND] == CHAMBER:
-            c = int(self.node_i[i, NI_CYL])
-            x = float(y[self.cyl_i[c, CI_STATE]])
-            travel = x if self.node_f[i, NF_SIDE] > 0 else self.cyl_f[c, CF_STROKE] - x
-            V += float(self.node_f[i, NF_AREA]) * travel
-        s = int(self.node_i[i, NI_STATE])
-        m, U = float(y[s]), float(y[s + 1])
-        R, k = float(self.gas[G_R]), float(self.gas[G_K])
-        if self.node_i[i, NI_THERMAL] == ISOTHERMAL:
-            T = float(self.node_f[i, NF_TWALL])
-            return m * R * T / V, T
-        return pressure_from_energy(U, V, k), temperature_from_energy(U, m, R / (k - 1.0))
+        computes them (a reservoir's are fixed); see :func:`pneumo.circuit.state.gas_state`."""
+        p, T = gas_state(i, y, self.plant_arrays())
+        return float(p), float(T)
 
     def plant_arrays(self) -> PlantArrays:
         """The tables as the kernel takes them: one bundle."""

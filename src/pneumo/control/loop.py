@@ -40,8 +40,20 @@ from pneumo.control.interface import (
     O_DUTY,
     ControllerSpec,
 )
+from pneumo.control.noise import new_state
 from pneumo.control.precision import is_single, single_precision
+from pneumo.control.sensing import (
+    held_value,
+    measured_position,
+    measured_pressure,
+    period_starts,
+)
+from pneumo.errors import InputError
+from pneumo.plant.reversal import joined, joined_forces
 from pneumo.solvers.base import RawSolution, Solver
+
+#: the two ways the closed loop runs
+LOOPS = ("compiled", "python")
 
 
 @dataclasses.dataclass
@@ -121,6 +133,35 @@ class ControlledRun:
         return -1
 
     # ------------------------------------------------------------------ running
+    def loop_kind(self, solver: str, loop: str | None) -> str:
+        """The loop that runs: ``"compiled"`` (the default where it can) or ``"python"``
+        (the reference; also the only one for single precision and the reference solver).
+        """
+        can_compile = solver == "fast" and self.settings.precision == "double"
+        if loop is None:
+            return "compiled" if can_compile else "python"
+        if loop not in LOOPS:
+            raise InputError("loop", loop, "compiled or python")
+        if loop == "compiled" and not can_compile:
+            why = ("single precision runs in Python (as float32, like the Arduino)"
+                   if self.settings.precision == "single" else
+                   f"the {solver} solver runs scan by scan in Python")
+            raise InputError("loop", loop, f"python here: {why}")
+        return loop
+
+    def run_joined(self, solver: Solver, rtol: float, max_step: float, max_steps: int,
+                   loop: str) -> tuple[RawSolution, tuple[np.ndarray, ...], np.ndarray,
+                                       SampleLog]:
+        """Run the closed loop, compiled or in Python: the joined solution, its signals, the
+        load force on every piston at every record [N] and the sample log."""
+        if loop == "compiled":
+            from pneumo.control.compiled import run_compiled
+
+            return run_compiled(self, rtol, max_step, max_steps)
+        pieces, log = self.run(solver, rtol, max_step, max_steps)
+        raw, signals = joined([(raw, solver.signals(self.net, u, raw)) for u, raw in pieces])
+        return raw, signals, joined_forces(pieces), log
+
     def run(self, solver: Solver, rtol: float, max_step: float, max_steps: int
             ) -> tuple[list[tuple[Inputs, RawSolution]], SampleLog]:
         """Integrate scan by scan; the pieces of the solution and the sample log.
@@ -134,8 +175,8 @@ class ControlledRun:
         for driver in self.drivers:
             driver.bind(track)
         scan = s.scan
-        n = math.floor(net.t_end / scan + 1e-9)
-        rng = np.random.default_rng(s.seed)
+        n = scan_count(net.t_end, scan)
+        noise = new_state(s.seed)
         y = net.y0.copy()
         mode = net.initial_mode()
         dtype = np.float32 if s.precision == "single" else np.float64
@@ -152,9 +193,12 @@ class ControlledRun:
         history: list[np.ndarray] = []
         delay_x = round(s.sensors.position.delay / scan)
         delay_p = round(s.sensors.pressure.delay / scan)
+        sp_t, sp_v = (np.array(column, dtype=float) for column in zip(*self.setpoints,
+                                                                     strict=True))
         force = net.force.copy()
         pieces: list[tuple[Inputs, RawSolution]] = []
         period = s.actuation.pwm_period
+        h_next = 0.0
         for k in range(n):
             t0 = k * scan
             t1 = net.t_end if k == n - 1 else (k + 1) * scan
@@ -164,14 +208,18 @@ class ControlledRun:
             p_true = history[max(0, k - delay_p)][1:]
             inputs[I_T] = t0
             inputs[I_DT] = scan
-            inputs[I_X] = self._position(x_true, rng)
-            inputs[I_PA], inputs[I_PB], inputs[I_PS] = (self._pressure(v, rng) for v in p_true)
-            inputs[I_SP] = _held(self.setpoints, t0)
+            position, pressure = s.sensors.position, s.sensors.pressure
+            p0 = float(net.cyl_f[self.body, nw.CF_P0])
+            inputs[I_X] = measured_position(x_true, position.resolution, position.noise, noise)
+            inputs[I_PA], inputs[I_PB], inputs[I_PS] = (
+                measured_pressure(v, p0, pressure.full_scale, pressure.bits, pressure.noise,
+                                  noise) for v in p_true)
+            inputs[I_SP] = held_value(sp_t, sp_v, t0)
             band = s.sensors.limits.band
             inputs[I_LIM_RET] = 1.0 if truth[0] <= band else 0.0
             inputs[I_LIM_EXT] = 1.0 if truth[0] >= self.stroke - band else 0.0
             step(params, state, inputs, outputs)
-            if not self.spec.pwm or _period_starts(t0, period, scan):
+            if not self.spec.pwm or period_starts(t0, period, scan):
                 self._apply(t0, outputs, period)
             log_t[k], log_in[k], log_out[k] = t0, inputs, outputs
             for t_dist, extra in self.disturbance:
@@ -180,9 +228,12 @@ class ControlledRun:
                     force[self.body] = net.force[self.body] + extra
             track.forget_before(t0)
             u = Inputs(*track.segments(t0, t1), force.copy())
-            raw = solver.solve(net, u, y, mode, t0, t1, rtol, min(max_step, scan), max_steps)
+            # the step size goes on from scan to scan, as in one long run; a piston at
+            # rest is checked for break-away only at the start
+            raw = solver.solve(net, u, y, mode, t0, t1, rtol, min(max_step, scan), max_steps,
+                               h0=h_next, fresh=k == 0)
             pieces.append((u, raw))
-            y, mode = raw.y[-1].copy(), raw.mode[-1].copy()
+            y, mode, h_next = raw.y[-1].copy(), raw.mode[-1].copy(), raw.h_next
         switches = sum(d.switches for d in self.drivers)
         return pieces, SampleLog(log_t, log_in, log_out, switches)
 
@@ -215,36 +266,8 @@ class ControlledRun:
             out.append(net.gas_state(node, y)[0] if node >= 0 else float(net.cyl_f[c, nw.CF_P0]))
         return np.array(out)
 
-    def _position(self, x: float, rng: np.random.Generator) -> float:
-        sensor = self.settings.sensors.position
-        if sensor.noise > 0.0:
-            x += rng.normal(0.0, sensor.noise)
-        return quantise(x, sensor.resolution)
-
-    def _pressure(self, p: float, rng: np.random.Generator) -> float:
-        sensor = self.settings.sensors.pressure
-        p0 = float(self.net.cyl_f[self.body, nw.CF_P0])
-        if sensor.noise > 0.0:
-            p += rng.normal(0.0, sensor.noise)
-        step = sensor.full_scale / (2**sensor.bits - 1)
-        gauge = min(sensor.full_scale, max(0.0, p - p0))
-        return p0 + quantise(gauge, step)
 
 
-def quantise(value: float, step: float) -> float:
-    """``value`` rounded to a multiple of ``step`` (no rounding when ``step`` is 0)."""
-    return value if step <= 0.0 else round(value / step) * step
-
-
-def _held(points: list[tuple[float, float]], t: float) -> float:
-    value = points[0][1]
-    for t_k, v in points:
-        if t_k <= t + 1e-12:
-            value = v
-    return value
-
-
-def _period_starts(t: float, period: float, scan: float) -> bool:
-    """Whether a PWM period starts at the sample instant ``t``."""
-    phase = t / period
-    return abs(phase - round(phase)) * period < 0.5 * scan
+def scan_count(t_end: float, scan: float) -> int:
+    """The number of scans of a run of ``t_end`` [s] at the period ``scan`` [s]."""
+    return math.floor(t_end / scan + 1e-9)

@@ -1,6 +1,7 @@
 """Ahead-of-time compilation of the kernel, run by ``pip install`` (see ``setup.py``).
 
-numba's ``pycc`` compiles ``rodas.integrate_flat`` and ``kernel.signals_flat`` (with
+numba's ``pycc`` compiles ``rodas.integrate_flat``, ``kernel.signals_flat`` and the
+compiled control loop ``control.scan.closed_loop_flat`` (with
 every jitable function they call) into one extension module,
 ``pneumo/solvers/_kernel_aot*.so``, tagged with the hash of the kernel sources.
 A first run then loads machine code instead of compiling for about 20 s.  pycc
@@ -21,6 +22,11 @@ _NET = ("float64[::1], int64[:, ::1], float64[:, ::1], int64[:, ::1], float64[:,
         "float64[:, ::1], float64[:, ::1], float64[:, ::1], int64[:, ::1], float64[:, ::1], "
         "int64[:, ::1], float64[:, ::1], int64[:, ::1], float64[:, ::1], float64[::1], "
         "float64[:, :, ::1], float64[::1]")
+#: a controller's step(p, s, i, o) as a first-class function type
+STEP = "void(float64[::1], float64[::1], float64[::1], float64[::1])"
+#: the plant's tables: the network's arguments without the runtime inputs
+_PLANT = _NET.removesuffix(", float64[::1], float64[:, :, ::1], float64[::1]")
+_TABLE = "float64[:, ::1]"
 SIGNATURES = {
     "integrate": (
         "Tuple((int64, float64, float64, float64[:, ::1], float64[:, ::1], int64[:, ::1], "
@@ -32,12 +38,23 @@ SIGNATURES = {
         "UniTuple(float64[:, ::1], 9)(float64[::1], float64[:, ::1], int64[:, ::1], "
         + _NET + ")"
     ),
+    "closed_loop": (
+        "Tuple((int64, float64, float64[::1], float64[::1], float64[:, ::1], int64[:, ::1], "
+        + ", ".join([_TABLE] * 11) + ", float64[::1], float64[:, ::1], float64[:, ::1], "
+        "float64[:, ::1], int64[::1]))"
+        f"(FunctionType({STEP}), float64[::1], float64[::1], float64[::1], int64[::1], "
+        "uint64[::1], float64[::1], int64, float64[::1], float64[::1], float64[::1], "
+        "float64[::1], float64[::1], int64[:, ::1], int64[::1], float64[:, :, ::1], "
+        "float64[:, ::1], int64[:, ::1], int64[::1], float64[:, ::1], float64[:, ::1], "
+        "int64[::1], " + _PLANT + ")"
+    ),
 }
 
 
 def build(output_dir: str) -> str:
     """Compile the kernel into ``output_dir``; returns the path of the extension module."""
     from pneumo._jit import with_compiled_callees
+    from pneumo.control import scan
     from pneumo.solvers import kernel, rodas
     from pneumo.solvers.fast import kernel_digest
 
@@ -53,6 +70,8 @@ def build(output_dir: str) -> str:
             with_compiled_callees(rodas.integrate_flat, scratch))
         cc.export("signals", SIGNATURES["signals"])(
             with_compiled_callees(kernel.signals_flat, scratch))
+        cc.export("closed_loop", SIGNATURES["closed_loop"])(
+            with_compiled_callees(scan.closed_loop_flat, scratch))
         identity: dict[str, Any] = {}
         exec(f"def kernel_id():\n    return {int(kernel_digest()[:15], 16)}\n", identity)
         cc.export("kernel_id", "int64()")(identity["kernel_id"])

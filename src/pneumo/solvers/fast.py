@@ -11,9 +11,10 @@ stale cache.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -30,6 +31,12 @@ if TYPE_CHECKING:
 _KERNEL_SOURCES = (
     "_jit.py",
     "circuit/layout.py",
+    "circuit/state.py",
+    "control/interface.py",
+    "control/noise.py",
+    "control/scan.py",
+    "control/sensing.py",
+    "control/track.py",
     "physics/constants.py",
     "physics/cushion.py",
     "physics/flow.py",
@@ -87,20 +94,31 @@ def kernel_kind() -> str:
 
 
 def compiled(name: str) -> Callable[..., Any]:
-    """The numba-compiled entry ``integrate`` (:func:`rodas.integrate_flat`) or ``signals``
-    (:func:`kernel.signals_flat`)."""
+    """The numba-compiled entry ``integrate`` (:func:`rodas.integrate_flat`), ``signals``
+    (:func:`kernel.signals_flat`) or ``closed_loop``
+    (:func:`pneumo.control.scan.closed_loop_flat`)."""
     if name not in _compiled and kernel_kind() == "ahead-of-time":
         _compiled[name] = getattr(_ahead_of_time(), name)
     if name not in _compiled:
         from pneumo._jit import compile_graph
+        from pneumo.control import scan
         from pneumo.solvers import kernel
+        from pneumo.solvers.aot import SIGNATURES
 
         funcs: dict[str, Callable[..., Any]] = {
             "integrate": rodas.integrate_flat,
             "signals": kernel.signals_flat,
+            "closed_loop": scan.closed_loop_flat,
         }
         func = funcs[name]
-        _compiled[name] = _AtOptLevel2(compile_graph(func, str(cache_dir())))
+        # the closed loop takes the controller as a first-class function: compiled for its
+        # signature, one build runs every controller
+        if name == "closed_loop":
+            with _at_opt_level_2():
+                _compiled[name] = compile_graph(func, str(cache_dir()),
+                                                signature=SIGNATURES[name])
+        else:
+            _compiled[name] = _AtOptLevel2(compile_graph(func, str(cache_dir())))
         _prune_old_caches()
     return _compiled[name]
 
@@ -119,18 +137,28 @@ class _AtOptLevel2:
 
     def __call__(self, *args: Any) -> Any:
         # asking numba for its signatures costs more than a short run: ask once
-        if self.compiled or self.dispatcher.signatures or "NUMBA_OPT" in os.environ:
+        if self.compiled or self.dispatcher.signatures:
             self.compiled = True
             return self.dispatcher(*args)
-        from numba.core import config as numba_config
-
-        config: Any = numba_config
-        previous = config.OPT
-        config.OPT = type(previous)(2)
-        try:
+        with _at_opt_level_2():
             return self.dispatcher(*args)
-        finally:
-            config.OPT = previous
+
+
+@contextlib.contextmanager
+def _at_opt_level_2() -> Iterator[None]:
+    """numba compiles at LLVM -O2 inside (unless the user's NUMBA_OPT says otherwise)."""
+    if "NUMBA_OPT" in os.environ:
+        yield
+        return
+    from numba.core import config as numba_config
+
+    config: Any = numba_config
+    previous = config.OPT
+    config.OPT = type(previous)(2)
+    try:
+        yield
+    finally:
+        config.OPT = previous
 
 
 def _prune_old_caches(max_age_days: float = 30.0) -> None:

@@ -1,0 +1,187 @@
+"""The compiled closed loop, from Python: the controller's step compiled with numba, the
+loop's settings packed into arrays, the results unpacked into the reference loop's.
+
+:func:`run_compiled` runs what :meth:`pneumo.control.loop.ControlledRun.run` runs, scan
+for scan, inside one compiled call (:mod:`pneumo.control.scan`).
+"""
+
+from __future__ import annotations
+
+import types
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from pneumo.circuit import network as nw
+from pneumo.circuit.layout import Inputs
+from pneumo.circuit.openings import OpeningTrack
+from pneumo.control import scan as sc
+from pneumo.control.noise import new_state
+from pneumo.errors import SolverError
+from pneumo.solvers import rodas
+from pneumo.solvers.base import RawSolution, failure_state
+
+if TYPE_CHECKING:
+    from pneumo.control.loop import ControlledRun, SampleLog
+
+#: room for breakpoints planned ahead on every path, beyond its schedule's own
+_TRACK_ROOM = 256
+
+_STEPS: dict[int, Any] = {}
+
+_REASONS = {
+    sc.BUDGET: "the run used its whole budget of simulation.max_steps steps (over all its "
+               "scans)",
+    sc.TRACK_FULL: f"more than {_TRACK_ROOM} valve switches planned ahead on one path",
+    rodas.MAX_STEPS: "the maximum number of steps was reached",
+    rodas.STEP_UNDERFLOW: "the step size fell below 1e-14 s (a volume may have emptied or "
+                          "the equations are inconsistent)",
+    rodas.CHATTERING: f"more than {rodas.MAX_EVENTS_AT_ONE_TIME} stick/slip events at one "
+                      "instant (chattering friction)",
+}
+
+
+def compiled_step(step: Callable[..., None]) -> Any:
+    """``step`` compiled by numba for the loop's step signature (cached on disk).
+
+    The module-level functions it calls are compiled with it: the copy compiled
+    sees them, in its globals, as numba functions.  Integer constants and named
+    tuples of integers (the slots) are frozen in as literals.
+    """
+    key = id(step)
+    if key not in _STEPS:
+        import numba
+
+        from pneumo.solvers.aot import STEP
+        from pneumo.solvers.fast import cache_dir
+
+        namespace = dict(step.__globals__)
+        options: dict[str, Any] = {"cache": True, "error_model": "numpy"}
+        config: Any = numba.config
+        previous = config.CACHE_DIR
+        config.CACHE_DIR = str(cache_dir() / "controllers")
+        try:
+            for name in step.__code__.co_names:
+                helper = step.__globals__.get(name)
+                if isinstance(helper, types.FunctionType) and helper is not step \
+                        and helper.__module__ == step.__module__:
+                    namespace[name] = numba.njit(**options)(_rebound(helper, namespace))
+            _STEPS[key] = numba.njit(STEP, **options)(_rebound(step, namespace))
+        finally:
+            config.CACHE_DIR = previous
+    return _STEPS[key]
+
+
+def _rebound(func: types.FunctionType, namespace: dict[str, Any]) -> types.FunctionType:
+    """A copy of ``func`` that reads its globals from ``namespace``."""
+    clone = types.FunctionType(func.__code__, namespace, func.__name__, func.__defaults__,
+                               func.__closure__)
+    clone.__module__ = func.__module__
+    clone.__qualname__ = func.__qualname__
+    return clone
+
+
+def run_compiled(run: ControlledRun, rtol: float, max_step: float, max_steps: int
+                 ) -> tuple[RawSolution, tuple[np.ndarray, ...], np.ndarray, SampleLog]:
+    """Run ``run``'s closed loop compiled whole: the joined solution, its signals, the load
+    force at every record and the sample log, as the reference loop gives them."""
+    from pneumo.control.loop import SampleLog, scan_count
+    from pneumo.solvers.fast import compiled
+
+    net, s = run.net, run.settings
+    run.drivers = run._drivers()  # fresh valves for every run
+    track = OpeningTrack(net.openings)
+    for driver in run.drivers:
+        driver.bind(track)
+    scans = scan_count(net.t_end, s.scan)
+    c = run.body
+    sensors, actuation = s.sensors, s.actuation
+    cf = np.zeros(len(sc.LoopF._fields))
+    ci = np.zeros(len(sc.LoopI._fields), dtype=np.int64)
+    LF, LI = sc.LF, sc.LI
+    cf[LF.t_end], cf[LF.scan], cf[LF.rtol], cf[LF.h_max] = net.t_end, s.scan, rtol, max_step
+    cf[LF.x_resolution], cf[LF.x_noise] = sensors.position.resolution, sensors.position.noise
+    cf[LF.p_full_scale], cf[LF.p_noise] = sensors.pressure.full_scale, sensors.pressure.noise
+    cf[LF.limit_band], cf[LF.stroke] = sensors.limits.band, run.stroke
+    cf[LF.p0] = net.cyl_f[c, nw.CF_P0]
+    cf[LF.pwm_period], cf[LF.pwm_resolution] = actuation.pwm_period, actuation.pwm_resolution
+    cf[LF.delay], cf[LF.min_on] = actuation.switching_delay, actuation.min_on_time
+    ci[LI.scans], ci[LI.max_steps], ci[LI.n_dyn] = scans, max_steps, net.n_dyn
+    ci[LI.x_delay] = round(sensors.position.delay / s.scan)
+    ci[LI.p_delay] = round(sensors.pressure.delay / s.scan)
+    ci[LI.x_state] = net.cyl_i[c, nw.CI_STATE]
+    ci[LI.node_a], ci[LI.node_b] = net.cyl_i[c, nw.CI_NODE_A], net.cyl_i[c, nw.CI_NODE_B]
+    ci[LI.node_supply], ci[LI.body] = run.supply_node, c
+    ci[LI.pwm], ci[LI.drivers], ci[LI.p_bits] = run.spec.pwm, len(run.drivers), \
+        sensors.pressure.bits
+    sp_t, sp_v = (np.array(column, dtype=float) for column in zip(*run.setpoints, strict=True))
+    dist = np.array(run.disturbance, dtype=float).reshape(-1, 2)
+    drivers = _driver_tables(run)
+    bp_t, bp_v, bp_n = _track_tables(track)
+    out = compiled("closed_loop")(
+        compiled_step(run.spec.step), net.y0, rtol * net.scale, cf, ci, new_state(s.seed),
+        run.params.astype(float), len(run.spec.states), sp_t, sp_v,
+        np.ascontiguousarray(dist[:, 0]), np.ascontiguousarray(dist[:, 1]), net.force,
+        *drivers, bp_t, bp_v, bp_n, *net.plant_arrays())
+    status, t_stop, y_stop, t, y, mode, events = out[:7]
+    signals, forces, (log_t, log_in, log_out, commands, stats) = out[7:16], out[16], out[17:]
+    if status != rodas.OK:
+        u = Inputs(*track.segments(0.0, net.t_end), net.force)
+        raise SolverError(_REASONS.get(int(status), f"status {status}"), float(t_stop),
+                          failure_state(net, u, y_stop))
+    _replay_commands(run, commands)
+    raw = RawSolution(t=t, y=y, mode=mode, events=events, stats={
+        "accepted": int(stats[rodas.ST_ACCEPTED]), "rejected": int(stats[rodas.ST_REJECTED]),
+        "rhs_evaluations": int(stats[rodas.ST_RHS]),
+        "jacobians": int(stats[rodas.ST_JACOBIANS])})
+    log = SampleLog(log_t, log_in, log_out, int(commands.shape[0]))
+    return raw, tuple(signals), forces, log
+
+
+def _driver_tables(run: ControlledRun) -> tuple[np.ndarray, ...]:
+    """The drivers as the compiled loop takes them (see :data:`pneumo.control.scan.Drivers`)."""
+    n_drv = len(run.drivers)
+    most_paths = max(len(d.paths) for d in run.drivers)
+    most_positions = max(len(d.valve.positions) for d in run.drivers)
+    edges = np.full((n_drv, most_paths), -1, dtype=np.int64)
+    n_paths = np.zeros(n_drv, dtype=np.int64)
+    pos_open = np.zeros((n_drv, most_positions, most_paths))
+    pos_tau = np.zeros((n_drv, most_positions))
+    code_pos = np.full((n_drv, 3), -1, dtype=np.int64)
+    initial = np.zeros(n_drv, dtype=np.int64)
+    for d, driver in enumerate(run.drivers):
+        positions = list(driver.valve.positions)
+        n_paths[d] = len(driver.paths)
+        edges[d, :len(driver.edges)] = driver.edges
+        for j, position in enumerate(positions):
+            pos_tau[d, j] = driver.valve.switching_time_to(position)
+            for k, path in enumerate(driver.paths):
+                pos_open[d, j, k] = 1.0 if path in driver.valve.positions[position] else 0.0
+        for code, position in driver.codes.items():
+            code_pos[d, code + 1] = positions.index(position)
+        initial[d] = positions.index(driver.initial)
+    return edges, n_paths, pos_open, pos_tau, code_pos, initial
+
+
+def _track_tables(track: OpeningTrack) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The track's breakpoints as fixed-size rows, with room for the switches to come."""
+    width = max(len(bp) for bp in track.bp) + _TRACK_ROOM
+    bp_t = np.zeros((len(track.bp), width))
+    bp_v = np.zeros((len(track.bp), width))
+    bp_n = np.array([len(bp) for bp in track.bp], dtype=np.int64)
+    for e, bp in enumerate(track.bp):
+        for k, (t, value) in enumerate(bp):
+            bp_t[e, k], bp_v[e, k] = t, value
+    return bp_t, bp_v, bp_n
+
+
+def _replay_commands(run: ControlledRun, commands: np.ndarray) -> None:
+    """Write the compiled loop's valve switches into the drivers' logs, as the reference
+    loop leaves them."""
+    for t, d, position in commands:
+        driver = run.drivers[int(d)]
+        name = list(driver.valve.positions)[int(position)]
+        driver.log.append((float(t), name))
+        driver.switches += 1
+        driver.position = name
