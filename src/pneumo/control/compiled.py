@@ -179,9 +179,10 @@ def _track_tables(track: OpeningTrack) -> tuple[np.ndarray, np.ndarray, np.ndarr
 def _replay_commands(run: ControlledRun, commands: np.ndarray) -> None:
     """Write the compiled loop's valve switches into the drivers' logs, as the reference
     loop leaves them."""
-    for t, d, position in commands:
+    names = [list(driver.valve.positions) for driver in run.drivers]
+    for t, d, position in commands.tolist():
         driver = run.drivers[int(d)]
-        name = list(driver.valve.positions)[int(position)]
-        driver.log.append((float(t), name))
+        name = names[int(d)][int(position)]
+        driver.log.append((t, name))
         driver.switches += 1
         driver.position = name

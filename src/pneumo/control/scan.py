@@ -42,8 +42,8 @@ from pneumo.control.sensing import (
     round_half_even,
 )
 from pneumo.control.track import drive, track_forget_before, track_segments
-from pneumo.solvers.rodas import AT_END_STOP, OK, integrate
-from pneumo.solvers.kernel import signals_pass
+from pneumo.solvers.kernel import Work, signals_rows
+from pneumo.solvers.rodas import AT_END_STOP, OK, integrate_into, new_step_work
 
 #: float settings of a loop, by name (numba freezes the indices into literals)
 LoopF = namedtuple("LoopF", [
@@ -89,6 +89,42 @@ def _append(buf: np.ndarray, used: int, block: np.ndarray, skip: int) -> np.ndar
     return buf
 
 
+#: the derived signals of every record (see :func:`pneumo.solvers.kernel.signals_pass`)
+Signals = namedtuple("Signals", ["p", "T", "V", "q", "F", "a", "opening", "F_poppet",
+                                 "a_poppet"])
+
+
+@allocating
+def _new_signals(rows: int, P: PlantArrays) -> Signals:
+    """Room for the signals of ``rows`` records."""
+    n_nodes, n_paths = P.node_i.shape[0], P.path_i.shape[0]
+    n_cyl, n_pop = P.piston_i.shape[0], P.poppet_i.shape[0]
+    return Signals(np.empty((rows, n_nodes)), np.empty((rows, n_nodes)),
+                   np.empty((rows, n_nodes)), np.empty((rows, n_paths)),
+                   np.empty((rows, n_cyl)), np.empty((rows, n_cyl)),
+                   np.empty((rows, n_paths)), np.empty((rows, n_pop)),
+                   np.empty((rows, n_pop)))
+
+
+@allocating
+def _grown(buf: np.ndarray, rows: int) -> np.ndarray:
+    """``buf`` with room for ``rows`` rows, its rows kept."""
+    out = np.empty((rows, buf.shape[1]), dtype=buf.dtype)
+    for r in range(min(rows, buf.shape[0])):
+        for c in range(buf.shape[1]):
+            out[r, c] = buf[r, c]
+    return out
+
+
+@allocating
+def _grown_signals(S: Signals, rows: int) -> Signals:
+    """Every signal array with room for ``rows`` rows."""
+    return Signals(_grown(S.p, rows), _grown(S.T, rows), _grown(S.V, rows),
+                   _grown(S.q, rows), _grown(S.F, rows), _grown(S.a, rows),
+                   _grown(S.opening, rows), _grown(S.F_poppet, rows),
+                   _grown(S.a_poppet, rows))
+
+
 @allocating
 def _shrink(buf: np.ndarray, used: int) -> np.ndarray:
     """The first ``used`` rows of ``buf``, as a new array."""
@@ -132,26 +168,25 @@ def closed_loop(step, P: PlantArrays, y0: np.ndarray, atol: np.ndarray,  # type:
     for d in range(n_drv):
         pos[d] = D.initial[d]
         since[d] = -np.inf
-    cap = 4 * scans + 16
+    cap = 2 * scans + 16
     T = np.empty((cap, 1))
     Y = np.empty((cap, n))
     M = np.empty((cap, n_cyl), dtype=np.int64)
     EV = np.empty((16, 6))
     FL = np.empty((cap, n_cyl))
-    S_P = np.empty((cap, P.node_i.shape[0]))
-    S_T = np.empty((cap, P.node_i.shape[0]))
-    S_V = np.empty((cap, P.node_i.shape[0]))
-    S_Q = np.empty((cap, P.path_i.shape[0]))
-    S_F = np.empty((cap, n_cyl))
-    S_A = np.empty((cap, n_cyl))
-    S_O = np.empty((cap, P.path_i.shape[0]))
-    S_FP = np.empty((cap, P.poppet_i.shape[0]))
-    S_AP = np.empty((cap, P.poppet_i.shape[0]))
+    S = _new_signals(cap, P)
+    n_nodes, n_paths = P.node_i.shape[0], P.path_i.shape[0]
+    w = Work(np.empty(n_nodes), np.empty(n_nodes), np.empty(n_nodes), np.empty(n_paths),
+             np.empty(n_cyl), np.empty(P.poppet_i.shape[0]))
+    w_sig = Work(np.empty(n_nodes), np.empty(n_nodes), np.empty(n_nodes), np.empty(n_paths),
+                 np.empty(n_cyl), np.empty(P.poppet_i.shape[0]))
+    dy = np.empty(n)
+    sw = new_step_work(n, n_cyl)
     CMD = np.empty((64, 3))
     n_cmd = 0
-    n_rec = 0
-    n_ev = 0
-    stats = np.zeros(4, dtype=np.int64)
+    # np.int64, not literals: the integrator's callees are compiled for int64 counts
+    n_rec: int = np.int64(0)  # type: ignore[assignment]
+    n_ev: int = np.int64(0)  # type: ignore[assignment]
     left = ci[LI.max_steps]
     h_next = 0.0
     status = OK
@@ -231,61 +266,32 @@ def closed_loop(step, P: PlantArrays, y0: np.ndarray, atol: np.ndarray,  # type:
             t_stop = t0
             break
         limit = min(ci[LI.max_steps], left)
-        status, t_reached, h_next, t_out, y_out, mode_out, events, st = integrate(
+        first = n_rec
+        status, t_reached, h_next, T, Y, M, n_rec, EV, n_ev = integrate_into(
             y, mode, t0, t1, h_next, 1 if k == 0 else 0, 1, cf[LF.rtol], atol,
-            min(cf[LF.h_max], scan), limit, ci[LI.n_dyn], P, u)
-        for j in range(4):
-            stats[j] += st[j]
+            min(cf[LF.h_max], scan), limit, ci[LI.n_dyn], P, u, w, sw, T, Y, M, n_rec, EV,
+            n_ev, 1 if k == 0 else 0)
         if status == AT_END_STOP:
             status = OK  # as the reference loop: the next scan goes on from there
         if status != OK:
             t_stop = t_reached
-            for i in range(n):
-                y[i] = y_out[y_out.shape[0] - 1, i]
             break
-        rows = t_out.shape[0]
-        left -= max(1, rows - 1)
-        skip = 0 if k == 0 else 1
-        PP, TT, VV, QQ, FF, AA, OO, FPP, APP = signals_pass(t_out[:, 0].copy(), y_out, mode_out,
-                                                         P, u)
-        T = _append(T, n_rec, t_out, skip)
-        Y = _append(Y, n_rec, y_out, skip)
-        M = _append(M, n_rec, mode_out, skip)
-        S_P = _append(S_P, n_rec, PP, skip)
-        S_T = _append(S_T, n_rec, TT, skip)
-        S_V = _append(S_V, n_rec, VV, skip)
-        S_Q = _append(S_Q, n_rec, QQ, skip)
-        S_F = _append(S_F, n_rec, FF, skip)
-        S_A = _append(S_A, n_rec, AA, skip)
-        S_O = _append(S_O, n_rec, OO, skip)
-        S_FP = _append(S_FP, n_rec, FPP, skip)
-        S_AP = _append(S_AP, n_rec, APP, skip)
-        FL = _append(FL, n_rec, _tiled(force, rows), skip)
-        EV = _append(EV, n_ev, events, 0)
-        n_ev += events.shape[0]
-        n_rec += rows - skip
-        last = rows - 1
-        for i in range(n):
-            y[i] = y_out[last, i]
-        for c in range(n_cyl):
-            mode[c] = mode_out[last, c]
+        left -= max(1, n_rec - first)
+        if T.shape[0] > S.p.shape[0]:
+            S = _grown_signals(S, T.shape[0])
+            FL = _grown(FL, T.shape[0])
+        signals_rows(T[:, 0], Y, M, first, n_rec, P, u, S.p, S.T, S.V, S.q, S.F, S.a,
+                     S.opening, S.F_poppet, S.a_poppet, dy, w_sig)
+        for r in range(first, n_rec):
+            for c in range(n_cyl):
+                FL[r, c] = force[c]
         t_stop = t1
     return (status, t_stop, y.copy(), _shrink(T, n_rec)[:, 0].copy(), _shrink(Y, n_rec),
-            _shrink(M, n_rec), _shrink(EV, n_ev), _shrink(S_P, n_rec), _shrink(S_T, n_rec),
-            _shrink(S_V, n_rec), _shrink(S_Q, n_rec), _shrink(S_F, n_rec),
-            _shrink(S_A, n_rec), _shrink(S_O, n_rec), _shrink(S_FP, n_rec),
-            _shrink(S_AP, n_rec), _shrink(FL, n_rec), log_t, log_in, log_out,
-            _shrink(CMD, n_cmd), stats)
-
-
-@allocating
-def _tiled(force: np.ndarray, rows: int) -> np.ndarray:
-    """``force`` repeated on ``rows`` rows."""
-    out = np.empty((rows, force.size))
-    for r in range(rows):
-        for c in range(force.size):
-            out[r, c] = force[c]
-    return out
+            _shrink(M, n_rec), _shrink(EV, n_ev), _shrink(S.p, n_rec), _shrink(S.T, n_rec),
+            _shrink(S.V, n_rec), _shrink(S.q, n_rec), _shrink(S.F, n_rec),
+            _shrink(S.a, n_rec), _shrink(S.opening, n_rec), _shrink(S.F_poppet, n_rec),
+            _shrink(S.a_poppet, n_rec), _shrink(FL, n_rec), log_t, log_in, log_out,
+            _shrink(CMD, n_cmd), sw.stats.copy())
 
 
 @allocating

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import math
+from typing import TypeVar
+
+import numpy as np
 
 from pneumo._jit import jitable
 
@@ -164,9 +167,12 @@ def stribeck_friction(v: float, direction: float, F_coulomb: float, F_static: fl
     return direction * (F_coulomb + (F_static - F_coulomb) * math.exp(-r * r)) + c_viscous * v
 
 
+#: a position, or an array of positions
+X = TypeVar("X", float, np.ndarray)
+
+
 @jitable
-def spring_force(x: float, k_return: float, F_preload: float, k_load: float,
-                 s_load: float) -> float:
+def spring_force(x: X, k_return: float, F_preload: float, k_load: float, s_load: float) -> X:
     r"""Spring forces on the rod, positive against extension.
 
     A return spring :math:`F_0 + k_r x` (single-acting cylinder) and the seed's
@@ -175,7 +181,7 @@ def spring_force(x: float, k_return: float, F_preload: float, k_load: float,
 
     Parameters
     ----------
-    x : float
+    x : float or ndarray
         Piston position from the retracted end [m]
     k_return : float
         Return spring rate [N/m]
@@ -193,13 +199,12 @@ def spring_force(x: float, k_return: float, F_preload: float, k_load: float,
 
     Examples
     --------
-    >>> round(spring_force(0.3, 0.0, 0.0, 1000.0, 0.25), 9)
+    >>> round(float(spring_force(0.3, 0.0, 0.0, 1000.0, 0.25)), 9)
     50.0
     """
-    F = F_preload + k_return * x
-    if k_load > 0.0 and x > s_load:
-        F += k_load * (x - s_load)
-    return F
+    # max(x - s_Cs, 0) instead of a branch: the same number (the load spring adds exactly
+    # zero before it engages), and the function takes arrays of positions as well
+    return F_preload + k_return * x + k_load * np.maximum(x - s_load, 0.0)
 
 
 @jitable

@@ -185,9 +185,8 @@ def _piston_signals(out: _Signals, net: Network, raw: RawSolution, P: np.ndarray
         "force of chamber B (or the vented rod side) on the piston, pB A_d")
     add(f"{name}.F_atm", "N", np.full_like(x, p0 * f[nw.CF_AROD]),
         "atmosphere on the rod end, p0 A_rod (the seed's correction)")
-    springs = np.array([spring_force(float(xi), float(f[nw.CF_K_SPRING]),
-                                     float(f[nw.CF_F_SPRING]), float(f[nw.CF_K_LOAD]),
-                                     float(f[nw.CF_S_LOAD])) for xi in x])
+    springs = spring_force(x, float(f[nw.CF_K_SPRING]), float(f[nw.CF_F_SPRING]),
+                           float(f[nw.CF_K_LOAD]), float(f[nw.CF_S_LOAD]))
     add(f"{name}.F_spring", "N", springs, "return and load spring force, against extension")
     add(f"{name}.F_load", "N", F_load[:, c],
         "external load force, against extension")

@@ -435,26 +435,41 @@ def signals_pass(t_out: np.ndarray, y_out: np.ndarray, mode_out: np.ndarray, P: 
     dy = np.empty(y_out.shape[1])
     w = Work(np.empty(n_nodes), np.empty(n_nodes), np.empty(n_nodes), np.empty(n_edges),
              np.empty(n_cyl), np.empty(n_pop))
+    signals_rows(t_out, y_out, mode_out, 0, rows, P, u, PP, TT, VV, Q, F, A, OPEN, FP, AP, dy,
+                 w)
+    return PP, TT, VV, Q, F, A, OPEN, FP, AP
+
+
+@jitable
+def signals_rows(t_out: np.ndarray, y_out: np.ndarray, mode_out: np.ndarray, r0: int, r1: int,
+                 P: PlantArrays, u: Inputs, PP: np.ndarray, TT: np.ndarray, VV: np.ndarray,
+                 Q: np.ndarray, F: np.ndarray, A: np.ndarray, OPEN: np.ndarray,
+                 FP: np.ndarray, AP: np.ndarray, dy: np.ndarray, w: Work) -> None:
+    """The signals of :func:`signals_pass` for the records ``r0`` to ``r1 - 1``, written into
+    the given arrays (``dy`` and ``w`` are scratch)."""
+    n_edges = P.path_i.shape[0]
+    n_cyl = P.piston_i.shape[0]
+    n_pop = P.poppet_i.shape[0]
     seg = 0
-    for r in range(rows):
+    for r in range(r0, r1):
         # a record at a segment boundary belongs to the segment it ends
         seg = segment_of(t_out[r], u.seg_t, seg)
         if seg > 0 and t_out[r] <= u.seg_t[seg] and r > 0 and t_out[r - 1] < t_out[r]:
             seg -= 1
         evaluate(seg, t_out[r], y_out[r], mode_out[r], P, u, dy, w)
-        PP[r] = w.p
-        TT[r] = w.T
-        VV[r] = w.V
-        Q[r] = w.q
-        F[r] = w.Fd
+        for i in range(w.p.size):
+            PP[r, i] = w.p[i]
+            TT[r, i] = w.T[i]
+            VV[r, i] = w.V[i]
         for e in range(n_edges):
+            Q[r, e] = w.q[e]
             OPEN[r, e] = edge_opening(seg, e, t_out[r], y_out[r], P, u)
         for c in range(n_cyl):
+            F[r, c] = w.Fd[c]
             A[r, c] = dy[P.piston_i[c, BI.state] + 1]
         for c in range(n_pop):
             FP[r, c] = w.Fp[c]
             AP[r, c] = dy[P.poppet_i[c, QI.state] + 1]
-    return PP, TT, VV, Q, F, A, OPEN, FP, AP
 
 
 @allocating

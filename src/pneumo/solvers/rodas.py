@@ -216,22 +216,43 @@ def integrate(y0: Arr, mode0: Arr, t0: float, t_end: float, h0: float, fresh: in
              np.empty(P.node_i.shape[0]), np.empty(P.path_i.shape[0]), np.empty(n_cyl),
              np.empty(P.poppet_i.shape[0]))
     s = new_step_work(n, n_cyl)
-    stats = s.stats
-    # records
     cap = 64
     t_out = np.empty((cap, 1))
     y_out = np.empty((cap, n))
     mode_out = np.empty((cap, n_cyl), dtype=np.int64)
-    ev_cap = 64
-    events = np.empty((ev_cap, 6))
-    n_ev = 0
-
-    t = t0
+    events = np.empty((64, 6))
     y = np.empty(n)
     _copy(y, y0)
     mode = np.empty(n_cyl, dtype=np.int64)
     for c in range(n_cyl):
         mode[c] = mode0[c]
+    # np.int64, not the literal 0: numba would compile the callees a second time for a literal
+    zero: int = np.int64(0)  # type: ignore[assignment]
+    status, t, h, t_out, y_out, mode_out, n_out, events, n_ev = integrate_into(
+        y, mode, t0, t_end, h0, fresh, land, rtol, atol, h_max, max_steps, n_dyn, P, u, w, s,
+        t_out, y_out, mode_out, zero, events, zero, 1)
+    return (status, t, h, _grow_rows(t_out, n_out), _grow_rows(y_out, n_out),
+            _grow_rows(mode_out, n_out), _grow_rows(events, n_ev), s.stats.copy())
+
+
+@allocating
+def integrate_into(y: Arr, mode: Arr, t0: float, t_end: float, h0: float, fresh: int,
+                   land: int, rtol: float, atol: Arr, h_max: float, max_steps: int, n_dyn: int,
+                   P: PlantArrays, u: Inputs, w: Work, s: StepWork, t_out: Arr, y_out: Arr,
+                   mode_out: Arr, n_out: int, events: Arr, n_ev: int, record_start: int
+                   ) -> tuple[int, float, float, Arr, Arr, Arr, int, Arr, int]:
+    """:func:`integrate` into given work arrays and records: from the state ``y`` and the
+    modes ``mode`` (both updated in place to where it stops), appending records after
+    the first ``n_out`` rows and events after the first ``n_ev`` (the buffers grow when
+    full and are returned with the new counts); the starting state is recorded only
+    with ``record_start``.  The counters in ``s.stats`` add up over calls.
+
+    Returns status, time reached, next step, the records, their count, the events and
+    their count.
+    """
+    n_cyl = P.piston_i.shape[0]
+    stats = s.stats
+    t = t0
     seg = segment_of(t, u.seg_t, 0)
     evaluate(seg, t, y, mode, P, u, s.f0, w)
     stats[ST_RHS] += 1
@@ -247,9 +268,8 @@ def integrate(y0: Arr, mode0: Arr, t0: float, t_end: float, h0: float, fresh: in
             stats[ST_RHS] += 1
     event_values(y, mode, P, w.Fd, s.g_old)
     nonautonomous = _moving_valves(seg, u)
-    # np.int64, not the literal 0: numba would compile _record a second time for a literal
-    n_out: int = np.int64(0)  # type: ignore[assignment]
-    t_out, y_out, mode_out, n_out = _record(t_out, y_out, mode_out, n_out, t, y, mode)
+    if record_start:
+        t_out, y_out, mode_out, n_out = _record(t_out, y_out, mode_out, n_out, t, y, mode)
 
     h = min(h0, h_max) if h0 > 0.0 else min(min(1e-5, h_max), t_end - t)
     status = OK
@@ -348,8 +368,7 @@ def integrate(y0: Arr, mode0: Arr, t0: float, t_end: float, h0: float, fresh: in
             _copy(s.g_old, s.g_new)
             h = min(h_next, h_max)
         t_out, y_out, mode_out, n_out = _record(t_out, y_out, mode_out, n_out, t, y, mode)
-    return (status, t, h, _grow_rows(t_out, n_out), _grow_rows(y_out, n_out),
-            _grow_rows(mode_out, n_out), _grow_rows(events, n_ev), stats.copy())
+    return status, t, h, t_out, y_out, mode_out, n_out, events, n_ev
 
 
 @allocating
