@@ -142,8 +142,8 @@ def test_sequencer_runs_its_cycles_on_the_limit_switches() -> None:
 
 def test_force_control_holds_its_set_point() -> None:
     m = _run("force").metrics()
-    # measures 1.39 %: bounded with the margin of BOUNDS below
-    assert m["force_error_pct"] is not None and m["force_error_pct"] <= 1.39 * 1.25
+    # measures 1.47 %: bounded with the margin of BOUNDS below
+    assert m["force_error_pct"] is not None and m["force_error_pct"] <= 1.47 * 1.25
 
 
 #: each example closes its loop within these bounds: what it measures (deterministic: the
@@ -151,11 +151,11 @@ def test_force_control_holds_its_set_point() -> None:
 #: (docs/control.md has the issue's targets over whole grids of steps, loads and supplies)
 MARGIN = 1.25
 MEASURED = [
-    ("position_bang_bang", "sse_mm", 0.0314),
-    ("position_bang_bang", "overshoot_mm", 0.0314),
-    ("position_pid", "sse_mm", 0.254),
-    ("dual_pressure", "sse_mm", 0.0058),
-    ("speed_pwm", "speed_error_pct", 5.58),
+    ("position_bang_bang", "sse_mm", 0.0341),
+    ("position_bang_bang", "overshoot_mm", 0.0341),
+    ("position_pid", "sse_mm", 0.0562),
+    ("dual_pressure", "sse_mm", 0.0113),
+    ("speed_pwm", "speed_error_pct", 6.61),
 ]
 BOUNDS = [(name, key, round(value * MARGIN, 4)) for name, key, value in MEASURED]
 

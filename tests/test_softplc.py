@@ -60,6 +60,8 @@ def settling(log: np.ndarray, t_step: float = 1.0, target: float = 0.3) -> float
     t, x = log[:, 0] * 1e-3, log[:, 1]
     after = t >= t_step
     outside = np.nonzero(np.abs(x[after] - target) > 0.5e-3)[0]
+    if outside.size and outside[-1] + 1 >= x[after].size:
+        return float("inf")  # not settled by the end of the run
     return float(t[after][outside[-1] + 1] - t_step) if outside.size else 0.0
 
 

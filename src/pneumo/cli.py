@@ -62,6 +62,10 @@ def _parser() -> argparse.ArgumentParser:
                      "(pressures and position, regulator, piston force, flows)")
     run.add_argument("--solver", choices=("fast", "reference"),
                      help="override the scenario's solver (default: fast)")
+    run.add_argument("--loop", choices=("compiled", "python"),
+                     help="how a [control] loop runs: compiled whole (the default with the "
+                     "fast solver and double precision) or scan by scan in Python (the "
+                     "reference; the same commands and figures)")
     run.add_argument("-q", "--quiet", action="store_true", help="print no summary")
 
     sub.add_parser("presets", help="list the built-in scenarios",
@@ -230,7 +234,7 @@ def _run(args: argparse.Namespace) -> int:
     from pneumo.simulation import load
 
     sim = load(args.scenario, args.overrides)
-    result = sim.run(solver=args.solver)
+    result = sim.run(solver=args.solver, loop=args.loop)
     metrics = result.metrics()
     # standard output carries the data when an output is '-': no summary then
     talk = not args.quiet and STDOUT not in (args.csv, args.metrics_json)

@@ -18,7 +18,7 @@ from pneumo.circuit.layout import Inputs
 from pneumo.circuit.openings import OpeningTrack
 from pneumo.control import scan as sc
 from pneumo.control.noise import new_state
-from pneumo.errors import SolverError
+from pneumo.errors import InputError, SolverError
 from pneumo.solvers import rodas
 from pneumo.solvers.base import RawSolution, failure_state
 
@@ -31,10 +31,7 @@ _TRACK_ROOM = 256
 _STEPS: dict[int, Any] = {}
 
 _REASONS = {
-    sc.BUDGET: "the run used its whole budget of simulation.max_steps steps (over all its "
-               "scans)",
     sc.TRACK_FULL: f"more than {_TRACK_ROOM} valve switches planned ahead on one path",
-    rodas.MAX_STEPS: "the maximum number of steps was reached",
     rodas.STEP_UNDERFLOW: "the step size fell below 1e-14 s (a volume may have emptied or "
                           "the equations are inconsistent)",
     rodas.CHATTERING: f"more than {rodas.MAX_EVENTS_AT_ONE_TIME} stick/slip events at one "
@@ -62,15 +59,37 @@ def compiled_step(step: Callable[..., None]) -> Any:
         previous = config.CACHE_DIR
         config.CACHE_DIR = str(cache_dir() / "controllers")
         try:
-            for name in step.__code__.co_names:
+            for name in _called_names(step):
                 helper = step.__globals__.get(name)
                 if isinstance(helper, types.FunctionType) and helper is not step \
                         and helper.__module__ == step.__module__:
                     namespace[name] = numba.njit(**options)(_rebound(helper, namespace))
+            assert isinstance(step, types.FunctionType), "a step is a plain function"
             _STEPS[key] = numba.njit(STEP, **options)(_rebound(step, namespace))
+        except numba.core.errors.NumbaError as exc:
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise InputError("control.controller", step.__qualname__,
+                             f"a step numba can compile ({first}); or run the Python loop "
+                             "(--loop python)") from None
         finally:
             config.CACHE_DIR = previous
     return _STEPS[key]
+
+
+def _called_names(step: Callable[..., None]) -> set[str]:
+    """The global names ``step`` and the module's functions it calls read, recursively."""
+    seen: set[str] = set()
+    todo = [step]
+    while todo:
+        func = todo.pop()
+        for name in func.__code__.co_names:
+            if name in seen:
+                continue
+            seen.add(name)
+            helper = func.__globals__.get(name)
+            if isinstance(helper, types.FunctionType) and helper.__module__ == step.__module__:
+                todo.append(helper)
+    return seen
 
 
 def _rebound(func: types.FunctionType, namespace: dict[str, Any]) -> types.FunctionType:
@@ -128,8 +147,12 @@ def run_compiled(run: ControlledRun, rtol: float, max_step: float, max_steps: in
     signals, forces, (log_t, log_in, log_out, commands, stats) = out[7:16], out[16], out[17:]
     if status != rodas.OK:
         u = Inputs(*track.segments(0.0, net.t_end), net.force)
-        raise SolverError(_REASONS.get(int(status), f"status {status}"), float(t_stop),
-                          failure_state(net, u, y_stop))
+        # every scan may take the steps its predecessors left: running out is the budget's
+        budget = (f"the run used its whole budget of simulation.max_steps = {max_steps} "
+                  "steps (over all its scans)")
+        reason = budget if status in (sc.BUDGET, rodas.MAX_STEPS) else _REASONS.get(
+            int(status), f"status {status}")
+        raise SolverError(reason, float(t_stop), failure_state(net, u, y_stop))
     _replay_commands(run, commands)
     raw = RawSolution(t=t, y=y, mode=mode, events=events, stats={
         "accepted": int(stats[rodas.ST_ACCEPTED]), "rejected": int(stats[rodas.ST_REJECTED]),

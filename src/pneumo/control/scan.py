@@ -14,6 +14,7 @@ two loops give the same commands at every scan and the same figures.
 from __future__ import annotations
 
 from collections import namedtuple
+from typing import Any
 
 import numpy as np
 
@@ -33,6 +34,7 @@ from pneumo.control.interface import (
     N_INPUTS,
     N_OUTPUTS,
     O_DUTY,
+    Step,
 )
 from pneumo.control.sensing import (
     held_value,
@@ -136,11 +138,11 @@ def _shrink(buf: np.ndarray, used: int) -> np.ndarray:
 
 
 @allocating
-def closed_loop(step, P: PlantArrays, y0: np.ndarray, atol: np.ndarray,  # type: ignore[no-untyped-def]
+def closed_loop(step: Step, P: PlantArrays, y0: np.ndarray, atol: np.ndarray,
                 cf: np.ndarray, ci: np.ndarray, noise: np.ndarray, params: np.ndarray,
                 n_states: int, sp_t: np.ndarray, sp_v: np.ndarray, dist_t: np.ndarray,
                 dist_v: np.ndarray, force0: np.ndarray, D: Drivers, bp_t: np.ndarray,
-                bp_v: np.ndarray, bp_n: np.ndarray):
+                bp_v: np.ndarray, bp_n: np.ndarray) -> tuple[Any, ...]:
     """Run the closed loop of ``ci[LI.scans]`` scans; see the module.
 
     Returns the status, the time and state it stopped at, the joined records (times,
@@ -276,7 +278,8 @@ def closed_loop(step, P: PlantArrays, y0: np.ndarray, atol: np.ndarray,  # type:
         if status != OK:
             t_stop = t_reached
             break
-        left -= max(1, n_rec - first)
+        # the records after the piece's first, as the reference loop's budget counts them
+        left -= max(1, n_rec - first - (1 if k == 0 else 0))
         if T.shape[0] > S.p.shape[0]:
             S = _grown_signals(S, T.shape[0])
             FL = _grown(FL, T.shape[0])
@@ -322,7 +325,7 @@ def _measure_pressures(y: np.ndarray, P: PlantArrays, ci: np.ndarray, p0: float,
 
 
 @allocating
-def closed_loop_flat(step, y0: np.ndarray, atol: np.ndarray,  # type: ignore[no-untyped-def]
+def closed_loop_flat(step: Step, y0: np.ndarray, atol: np.ndarray,
                      cf: np.ndarray, ci: np.ndarray, noise: np.ndarray, params: np.ndarray,
                      n_states: int, sp_t: np.ndarray, sp_v: np.ndarray, dist_t: np.ndarray,
                      dist_v: np.ndarray, force0: np.ndarray, edges: np.ndarray,
@@ -332,7 +335,8 @@ def closed_loop_flat(step, y0: np.ndarray, atol: np.ndarray,  # type: ignore[no-
                      node_f: np.ndarray, path_i: np.ndarray, iso_f: np.ndarray,
                      nozzle_f: np.ndarray, pipe_f: np.ndarray, linear_f: np.ndarray,
                      piston_i: np.ndarray, piston_f: np.ndarray, poppet_i: np.ndarray,
-                     poppet_f: np.ndarray, spear_i: np.ndarray, spear_f: np.ndarray):
+                     poppet_f: np.ndarray, spear_i: np.ndarray, spear_f: np.ndarray
+                     ) -> tuple[Any, ...]:
     """:func:`closed_loop` with flat arguments: the compiled entry point."""
     P = PlantArrays(gas, node_i, node_f, path_i, iso_f, nozzle_f, pipe_f, linear_f, piston_i,
                     piston_f, poppet_i, poppet_f, spear_i, spear_f)

@@ -126,13 +126,14 @@ def compare(path: str, overrides: list[str] | None = None) -> Comparison:
     c_out: list[np.ndarray] = []
     python_sim.control.spec = dataclasses.replace(  # type: ignore[union-attr]
         python_sim.control.spec, step=_recording(ctl.step, py_out))  # type: ignore[union-attr]
-    python_metrics = python_sim.run().metrics()
+    # the Python loop: a recording wrapper around the step is no compiled function
+    python_metrics = python_sim.run(loop="python").metrics()
     c_sim = load(path, overrides)
     step, scratch = c_step(ctl)
     try:
         c_sim.control.spec = dataclasses.replace(  # type: ignore[union-attr]
             c_sim.control.spec, step=_recording(step, c_out))  # type: ignore[union-attr]
-        c_metrics = c_sim.run().metrics()
+        c_metrics = c_sim.run(loop="python").metrics()
     finally:
         scratch.cleanup()
     scan = ctl.scan
@@ -172,7 +173,7 @@ def record_trace(path: str, overrides: list[str] | None = None, samples: int = 5
     recorded.single_precision = single  # type: ignore[attr-defined]
     sim.control.spec = dataclasses.replace(  # type: ignore[union-attr]
         sim.control.spec, step=recorded)  # type: ignore[union-attr]
-    sim.run()
+    sim.run(loop="python")
     return ctl, np.array(ins[:samples]), np.array(outs[:samples])
 
 
