@@ -72,6 +72,13 @@ AT_END_STOP = 4
 # entries of the statistics array
 ST_ACCEPTED, ST_REJECTED, ST_RHS, ST_JACOBIANS = 0, 1, 2, 3
 
+#: internal: the record buffers may not hold the next step's records; grow them and go on
+BUFFER_FULL = 5
+
+# the loop state _run_span keeps between calls: floats, then ints
+SPAN_T, SPAN_H, SPAN_T_LAST_EVENT = 0, 1, 2
+SPAN_SEG, SPAN_NONAUTONOMOUS, SPAN_EVENTS_HERE, SPAN_STEPS, SPAN_N_OUT, SPAN_N_EV = range(6)
+
 #: more events than this at one instant stop the run as chattering
 MAX_EVENTS_AT_ONE_TIME = 50
 
@@ -272,11 +279,51 @@ def integrate_into(y: Arr, mode: Arr, t0: float, t_end: float, h0: float, fresh:
         t_out, y_out, mode_out, n_out = _record(t_out, y_out, mode_out, n_out, t, y, mode)
 
     h = min(h0, h_max) if h0 > 0.0 else min(min(1e-5, h_max), t_end - t)
+    # the stepping itself runs in a function without reference counting (see _run_span);
+    # it hands back here only to have the record buffers grown
+    span_f = np.empty(3)
+    span_f[SPAN_T], span_f[SPAN_H], span_f[SPAN_T_LAST_EVENT] = t, h, -1.0
+    span_i = np.zeros(6, dtype=np.int64)
+    span_i[SPAN_SEG], span_i[SPAN_NONAUTONOMOUS] = seg, nonautonomous
+    span_i[SPAN_N_OUT], span_i[SPAN_N_EV] = n_out, n_ev
+    while True:
+        status = _run_span(y, mode, t_end, land, rtol, atol, h_max, max_steps, n_dyn, P, u, w,
+                           s, t_out, y_out, mode_out, events, span_f, span_i)
+        if status != BUFFER_FULL:
+            break
+        t_out = _grow_rows(t_out, 2 * t_out.shape[0])
+        y_out = _grow_rows(y_out, 2 * y_out.shape[0])
+        mode_out = _grow_rows(mode_out, 2 * mode_out.shape[0])
+        events = _grow_rows(events, 2 * events.shape[0])
+    return (status, span_f[SPAN_T], span_f[SPAN_H], t_out, y_out, mode_out, span_i[SPAN_N_OUT],
+            events, span_i[SPAN_N_EV])
+
+
+@jitable
+def _run_span(y: Arr, mode: Arr, t_end: float, land: int, rtol: float, atol: Arr,
+              h_max: float, max_steps: int, n_dyn: int, P: PlantArrays, u: Inputs, w: Work,
+              s: StepWork, t_out: Arr, y_out: Arr, mode_out: Arr, events: Arr, span_f: Arr,
+              span_i: Arr) -> int:
+    """The integration loop of :func:`integrate_into`, from the loop state in ``span_f`` and
+    ``span_i`` (time, step, last event time; segment, moving valves, events at one
+    instant, steps taken, records, events), which it leaves where it stops.
+
+    It allocates nothing, so it is compiled without reference counting: counting the
+    references of its many array arguments at every call it makes cost more than the
+    arithmetic of a step.  It returns ``BUFFER_FULL`` before a step whose records might
+    not fit; the caller grows the buffers and calls it again, which goes on exactly
+    where it stopped.
+    """
+    stats = s.stats
+    t, h, t_last_event = span_f[SPAN_T], span_f[SPAN_H], span_f[SPAN_T_LAST_EVENT]
+    seg, nonautonomous = span_i[SPAN_SEG], span_i[SPAN_NONAUTONOMOUS] != 0
+    events_here, n_steps = span_i[SPAN_EVENTS_HERE], span_i[SPAN_STEPS]
+    n_out, n_ev = span_i[SPAN_N_OUT], span_i[SPAN_N_EV]
     status = OK
-    events_here = 0
-    t_last_event = -1.0
-    n_steps = 0
     while t < t_end:
+        if n_out + 3 > t_out.shape[0] or n_ev + 1 > events.shape[0]:
+            status = BUFFER_FULL
+            break
         # move to the segment that contains t; openings may jump there (the event
         # functions do not: they depend on the state, whose pressures are continuous)
         new_seg = segment_of(t, u.seg_t, seg)
@@ -327,12 +374,9 @@ def integrate_into(y: Arr, mode: Arr, t0: float, t_end: float, h0: float, fresh:
             kind = first % 2
             old_mode = mode[c]
             # the state just before the event, in the old mode
-            t_out, y_out, mode_out, n_out = _record(t_out, y_out, mode_out, n_out, t_star,
-                                                    s.ystar, mode)
+            n_out = _put_record(t_out, y_out, mode_out, n_out, t_star, s.ystar, mode)
             lost = apply_event(c, kind, s.ystar, mode, P, w.Fd)
             hand_back = kind == EV_STOP and P.piston_f[c, BF.reverse] > 0.0
-            if n_ev >= events.shape[0]:
-                events = _grow_rows(events, 2 * events.shape[0])
             events[n_ev, EVL_T] = t_star
             events[n_ev, EVL_CYL] = c
             events[n_ev, EVL_KIND] = kind
@@ -357,8 +401,7 @@ def integrate_into(y: Arr, mode: Arr, t0: float, t_end: float, h0: float, fresh:
             event_values(y, mode, P, w.Fd, s.g_old)
             h = min(max(max(h_star, h_next * 0.5), 1e-8), h_max)
             if hand_back:
-                t_out, y_out, mode_out, n_out = _record(t_out, y_out, mode_out, n_out, t, y,
-                                                        mode)
+                n_out = _put_record(t_out, y_out, mode_out, n_out, t, y, mode)
                 status = AT_END_STOP
                 break
         else:
@@ -367,8 +410,24 @@ def integrate_into(y: Arr, mode: Arr, t0: float, t_end: float, h0: float, fresh:
             _copy(s.f0, s.f1)
             _copy(s.g_old, s.g_new)
             h = min(h_next, h_max)
-        t_out, y_out, mode_out, n_out = _record(t_out, y_out, mode_out, n_out, t, y, mode)
-    return status, t, h, t_out, y_out, mode_out, n_out, events, n_ev
+        n_out = _put_record(t_out, y_out, mode_out, n_out, t, y, mode)
+    span_f[SPAN_T], span_f[SPAN_H], span_f[SPAN_T_LAST_EVENT] = t, h, t_last_event
+    span_i[SPAN_SEG], span_i[SPAN_NONAUTONOMOUS] = seg, 1 if nonautonomous else 0
+    span_i[SPAN_EVENTS_HERE], span_i[SPAN_STEPS] = events_here, n_steps
+    span_i[SPAN_N_OUT], span_i[SPAN_N_EV] = n_out, n_ev
+    return status
+
+
+@jitable
+def _put_record(t_out: Arr, y_out: Arr, mode_out: Arr, n_out: int, t: float, y: Arr,
+                mode: Arr) -> int:
+    """Write one record at row ``n_out`` (the caller made room); returns the new count."""
+    t_out[n_out, 0] = t
+    for i in range(y.size):
+        y_out[n_out, i] = y[i]
+    for c in range(mode.size):
+        mode_out[n_out, c] = mode[c]
+    return n_out + 1
 
 
 @allocating
