@@ -64,6 +64,8 @@ class _Edge:
     gain: float = 0.0
     full_lift: float = 0.0
     spear: int = -1
+    roughness: float = 0.0
+    inertia: bool = False
 
 
 @dataclass
@@ -229,17 +231,23 @@ class NetworkBuilder:
         self, name: str, a: int, b: int, law: int, C: float, b_crit: float, m: float,
         dpc: float, area: float, b_lam: float, opening: Breakpoints, one_way: bool = False,
         driver: int = -1, length: float = 0.0, diameter: float = 0.0, gain: float = 0.0,
-        full_lift: float = 0.0, spear: int = -1,
+        full_lift: float = 0.0, spear: int = -1, roughness: float = 0.0,
+        inertia: bool = False,
     ) -> int:
         """A flow path between nodes ``a`` and ``b`` whose opening follows ``opening``.
 
         ``one_way`` lets gas pass only from a to b (a check valve); ``driver`` is a
         poppet whose lift over ``full_lift`` [m] scales the opening; ``spear`` a row of
         :meth:`add_spear` whose piston position closes it; ``length``,
-        ``diameter`` [m] and ``gain`` [kg/(s Pa)] belong to the pipe and linear laws.
+        ``diameter``, ``roughness`` [m] and ``gain`` [kg/(s Pa)] belong to the pipe and
+        linear laws; ``inertia`` makes a pipe path's mass flow a state (the momentum of
+        the gas in a segment of a distributed line).
         """
+        if inertia and law != LAW_PIPE:
+            raise ValueError(f"path {name}: only a pipe segment has gas inertia")
         self.edges.append(_Edge(name, a, b, law, C, b_crit, m, dpc, area, b_lam, opening,
-                                one_way, driver, length, diameter, gain, full_lift, spear))
+                                one_way, driver, length, diameter, gain, full_lift, spear,
+                                roughness, inertia))
         return len(self.edges) - 1
 
     def node_index(self, i: int) -> int:
@@ -259,7 +267,8 @@ class NetworkBuilder:
         n_body = len(self.bodies)
         volumes = [i for i, n in enumerate(nodes) if n.kind != nw.RESERVOIR]
         reservoirs = [i for i, n in enumerate(nodes) if n.kind == nw.RESERVOIR]
-        n_dyn = 2 * n_body + 2 * len(volumes)
+        inertial = [e for e, edge in enumerate(self.edges) if edge.inertia]
+        n_dyn = 2 * n_body + 2 * len(volumes) + len(inertial)
         n_state = n_dyn + 2 * len(reservoirs) + 2 * len(volumes) + 2 * n_body
         y0 = np.zeros(n_state)
         scale = np.ones(n_state)
@@ -360,6 +369,16 @@ class NetworkBuilder:
             units[aux : aux + 2] = ["J", "J"]
             scale[aux] = scale[aux + 1] = p_ref * V_max
             aux += 2
+        # the mass flows of the segments with gas inertia follow the volumes' states
+        flow_state = {e: state + j for j, e in enumerate(inertial)}
+        T_ref = min([n.T for n in nodes] + [self.T0])
+        for e, s in flow_state.items():
+            edge = self.edges[e]
+            area = 0.25 * np.pi * edge.diameter**2
+            # a flow scale: a tenth of the bore's flow at p_ref and the speed of sound
+            scale[s] = 0.1 * area * p_ref / np.sqrt(self.R * T_ref)
+            names[s] = f"{edge.name}.q"
+            units[s] = "kg/s"
         path_i, _ = PATH.empty(len(self.edges))
         # every law family keeps its parameters in a block of its own
         tables: dict[int, Table] = {LAW_ISO6358: ISO6358, LAW_NOZZLE: NOZZLE,
@@ -374,10 +393,11 @@ class NetworkBuilder:
             rows = blocks[family]
             PATH.pack_int(path_i[e], a=index[edge.a], b=index[edge.b], law=edge.law,
                           one_way=1 if edge.one_way else 0, driver=edge.driver,
-                          spear=edge.spear, block=len(rows))
+                          spear=edge.spear, block=len(rows), state=flow_state.get(e, -1))
             row = np.zeros(tables[family].n_float)
             if family == LAW_PIPE:
-                PIPE.pack_float(row, length=edge.length, diameter=edge.diameter)
+                PIPE.pack_float(row, length=edge.length, diameter=edge.diameter,
+                                roughness=edge.roughness)
             elif family == LAW_LINEAR:
                 LINEAR.pack_float(row, gain=edge.gain, dpc=edge.dpc)
             elif family == LAW_ISO6358:

@@ -148,6 +148,9 @@ PATH = Table("path", "a flow path between two nodes, with its law's parameter bl
     Field("spear", "int", "-", "row of the spear table whose piston position closes the "
           "opening (an air cushion's bore), -1 none"),
     Field("block", "int", "-", "row of the path in its law's parameter block"),
+    Field("state", "int", "-", "index of the path's mass flow in the state vector when the "
+          "gas in it has inertia (a segment of a distributed pipe), -1: the flow follows "
+          "the pressures at once"),
 ])
 
 #: parameter block of the ISO 6358 law
@@ -168,9 +171,11 @@ NOZZLE = Table("nozzle", "parameters of a restriction under the nozzle or the se
 ])
 
 #: parameter block of the lumped pipe law
-PIPE = Table("pipe", "parameters of a pipe segment (lumped compressible flow)", [
+PIPE = Table("pipe", "parameters of a pipe segment (isothermal compressible flow with "
+             "friction)", [
     Field("length", "float", "m", "length"),
     Field("diameter", "float", "m", "inner diameter"),
+    Field("roughness", "float", "m", "wall roughness (0: a smooth tube)"),
 ])
 
 #: parameter block of the linearised resistance

@@ -10,24 +10,62 @@ from pydantic import Field, PositiveInt, model_validator
 from pneumo.components.base import Builder, Component, Params, PortKind, ScenarioContext, Schedule
 from pneumo.components.thermal import ThermalParams, thermal_of
 from pneumo.components.valves import FlowPathParams, _check_complete, add_flow_path
-from pneumo.params.quantities import FlowGain, Length, LineLength, Pressure, PressureDrop, Volume
+from pneumo.params.quantities import (
+    FlowGain,
+    Length,
+    LengthOrZero,
+    LineLength,
+    Pressure,
+    PressureDrop,
+    Volume,
+)
 from pneumo.physics.flow import LAW_LINEAR, LAW_PIPE
+
+#: a distributed line's default segment length [m]: 12 segments per metre, enough
+#: for the wave tests' 5 % (docs/physics.md, section 7.3)
+SEGMENT_LENGTH = 0.25
+
+
+def default_segments(model: str, length: float) -> int:
+    """Number of segments of a pipe whose ``segments`` is not given.
+
+    A lumped pipe is one segment (its steady law does not depend on the number);
+    a distributed one a segment per :data:`SEGMENT_LENGTH`, at least 4, at most 50.
+    """
+    if model == "lumped":
+        return 1
+    return min(50, max(4, math.ceil(length / SEGMENT_LENGTH - 1e-9)))
 
 
 class PipeParams(ThermalParams):
-    """A straight pipe: inner ``diameter`` and ``length`` [m].
+    """A straight pipe: inner ``diameter``, ``length`` and wall ``roughness`` [m].
 
-    Lumped in ``segments`` equal pieces: the gas volume goes to the nodes between
-    them (half a piece at each end), the wall friction of each piece to a
-    restriction (:func:`pneumo.physics.lines.pipe_mass_flow`).  ``p_initial`` is the
-    initial pressure (default: ambient).
+    Cut in ``segments`` equal pieces: the gas volume goes to the nodes between them
+    (half a piece at each end), the wall friction of each piece to a path between
+    them with the isothermal compressible law
+    (:func:`pneumo.physics.pipeflow.isothermal_pipe_flow`).  ``model`` is
+    ``"lumped"`` (default: the flow follows the pressures at once, one segment unless
+    ``segments`` says more) or ``"distributed"`` (the mass flow of each segment is a
+    state that the pressures accelerate: pressure waves at the speed of sound,
+    reflected at closed ends; one segment per 0.25 m unless ``segments`` says,
+    :func:`default_segments`).  ``p_initial`` is the initial pressure (default:
+    ambient).
     """
 
     type: Literal["pipe"]
     diameter: Length
     length: LineLength
-    segments: PositiveInt = Field(default=1, le=50)
+    roughness: LengthOrZero = 0.0
+    model: Literal["lumped", "distributed"] = "lumped"
+    segments: PositiveInt | None = Field(default=None, le=50)
     p_initial: Pressure | None = None
+
+    @property
+    def n_segments(self) -> int:
+        """The number of segments, given or by default (:func:`default_segments`)."""
+        if self.segments is not None:
+            return self.segments
+        return default_segments(self.model, self.length)
 
 
 class Pipe(Component[PipeParams]):
@@ -39,7 +77,7 @@ class Pipe(Component[PipeParams]):
 
     def build_volumes(self, b: Builder, ctx: ScenarioContext) -> dict[str, int]:
         p = self.params
-        n = p.segments
+        n = p.n_segments
         piece = 0.25 * math.pi * p.diameter**2 * p.length / n
         code, hA, T_wall = thermal_of(p, ctx, ctx.T_ambient)
         p_start = p.p_initial if p.p_initial is not None else ctx.p_ambient
@@ -56,12 +94,13 @@ class Pipe(Component[PipeParams]):
         schedule: Schedule | None,
     ) -> None:
         p = self.params
-        n = p.segments
+        n = p.n_segments
         nodes = [node_of["a"], *[b.node_index(i) for i in self._nodes[1:-1]], node_of["b"]]
         for k in range(n):
             b.add_restriction(f"{self.name}.friction{k + 1 if n > 1 else ''}", nodes[k],
                               nodes[k + 1], LAW_PIPE, 0.0, 0.0, 0.5, 0.0, 0.0, ctx.b_laminar,
-                              [], length=p.length / n, diameter=p.diameter)
+                              [], length=p.length / n, diameter=p.diameter,
+                              roughness=p.roughness, inertia=p.model == "distributed")
 
 
 class TeeParams(ThermalParams):

@@ -36,6 +36,7 @@ _KERNEL_SOURCES = (
     "physics/gas.py",
     "physics/lines.py",
     "physics/mechanics.py",
+    "physics/pipeflow.py",
     "solvers/kernel.py",
     "solvers/rodas.py",
 )

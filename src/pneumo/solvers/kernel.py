@@ -47,7 +47,7 @@ from pneumo.physics.gas import (
     temperature_from_energy,
     wall_heat_flow,
 )
-from pneumo.physics.lines import linear_mass_flow, pipe_mass_flow
+from pneumo.physics.lines import air_viscosity, linear_mass_flow
 from pneumo.physics.mechanics import (
     breakaway_direction,
     driving_force,
@@ -55,6 +55,7 @@ from pneumo.physics.mechanics import (
     spring_force,
     stribeck_friction,
 )
+from pneumo.physics.pipeflow import isothermal_pipe_flow, segment_flow_rate
 
 #: column indices, by field name, of the layout's tables (named tuples of ints that
 #: numba freezes into literals)
@@ -154,8 +155,9 @@ def edge_flow(e: int, opening: float, pa: float, Ta: float, pb: float, Tb: float
         if pa < pb:
             up, T_up, down, sign = pb, Tb, pa, -1.0
         if law == LAW_PIPE:
-            q = pipe_mass_flow(up, T_up, down, P.pipe_f[row, PF.diameter],
-                               P.pipe_f[row, PF.length], gas[GF.k], gas[GF.R])
+            pf = P.pipe_f
+            q = isothermal_pipe_flow(up, down, T_up, pf[row, PF.diameter], pf[row, PF.length],
+                                     pf[row, PF.roughness], air_viscosity(T_up), gas[GF.R])
         else:
             q = linear_mass_flow(up, down, P.linear_f[row, LF.gain], P.linear_f[row, LF.dpc])
         return sign * opening * q, T_up
@@ -229,13 +231,24 @@ def evaluate(seg: int, t: float, y: np.ndarray, mode: np.ndarray, P: PlantArrays
             T[i] = temperature_from_energy(U, m, cv)
     # flows through the paths, accumulated into mass and enthalpy rates
     for e in range(P.path_i.shape[0]):
-        opening = edge_opening(seg, e, t, y, P, u)
-        if opening <= 0.0:
-            q[e] = 0.0
-            continue
         a = P.path_i[e, PI.a]
         b = P.path_i[e, PI.b]
-        qe, Te = edge_flow(e, opening, p[a], T[a], p[b], T[b], P)
+        sq = P.path_i[e, PI.state]
+        if sq >= 0:
+            # a segment with gas inertia: its flow is a state, the pressures accelerate it
+            qe = y[sq]
+            Te = T[a] if qe >= 0.0 else T[b]
+            row = P.path_i[e, PI.block]
+            pf = P.pipe_f
+            dy[sq] = segment_flow_rate(qe, p[a], p[b], Te, pf[row, PF.diameter],
+                                       pf[row, PF.length], pf[row, PF.roughness],
+                                       air_viscosity(Te), R)
+        else:
+            opening = edge_opening(seg, e, t, y, P, u)
+            if opening <= 0.0:
+                q[e] = 0.0
+                continue
+            qe, Te = edge_flow(e, opening, p[a], T[a], p[b], T[b], P)
         q[e] = qe
         h = cp * Te * qe
         _deposit(a, -qe, -h, node_i, dy)
