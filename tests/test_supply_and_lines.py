@@ -15,7 +15,6 @@ import pytest
 
 import pneumo
 from helpers import (
-    K_AIR,
     R_AIR,
     RHO0,
     T0,
@@ -29,13 +28,11 @@ from helpers import (
 from pneumo.circuit import network as nw
 from pneumo.cli import main
 from pneumo.physics.flow import LAW_ISO6358, LAW_PIPE, LAW_SEED, iso6358_mass_flow
-from pneumo.physics.lines import pipe_mass_flow
+from pneumo.physics.lines import air_viscosity
+from pneumo.physics.pipeflow import isothermal_pipe_flow
 from pneumo.solvers.kernel import edge_flow
 
 T_AMB = 293.15
-PSI = (2.0 / (K_AIR + 1.0)) ** ((K_AIR + 1.0) / (2.0 * (K_AIR - 1.0)))
-#: Reynolds number where 64/Re (Hagen-Poiseuille) meets Blasius' 0.3164 Re^-1/4
-RE_CROSS = (64.0 / 0.3164) ** (4.0 / 3.0)
 
 HEAD = """
 [scenario]
@@ -157,55 +154,26 @@ def test_air_consumption_in_kg_and_normal_litres(bottle_run: pneumo.Result) -> N
 
 # --------------------------------------------------------------------------- pipe law
 
-def test_pipe_laminar_is_hagen_poiseuille() -> None:
+def test_pipe_laminar_is_compressible_hagen_poiseuille() -> None:
+    # a small drop in a thin tube: laminar, the acceleration term 2 ln(p1/p2) next to
+    # f L/d = 64 L mu/(G d^2) is what the isothermal law adds to Hagen-Poiseuille
     d, L, p1, p2, T = 4e-3, 2.0, 2.0e5, 1.999e5, 300.0
     mu = sutherland(T)
-    expected = math.pi * d**4 * (p1**2 - p2**2) / (256.0 * mu * L * R_AIR * T)
-    q = pipe_mass_flow(p1, T, p2, d, L, K_AIR, R_AIR)
-    assert 4.0 * q / (math.pi * d * mu) < RE_CROSS
-    assert q == pytest.approx(expected, rel=1e-12)
-
-
-def test_pipe_turbulent_is_blasius() -> None:
-    d, L, p1, p2, T = 10e-3, 2.0, 7.0e5, 6.95e5, T_AMB
-    mu = sutherland(T)
-    q = pipe_mass_flow(p1, T, p2, d, L, K_AIR, R_AIR)
+    q = isothermal_pipe_flow(p1, p2, T, d, L, 0.0, mu, R_AIR)
     A = 0.25 * math.pi * d * d
-    Re = 4.0 * q / (math.pi * d * mu)
-    assert RE_CROSS < Re < 1e5
-    rho = (p1 + p2) / (2.0 * R_AIR * T)
-    f = 0.3164 * Re**-0.25
-    # Darcy-Weisbach with the returned flow gives back the pressure drop
-    assert f * (L / d) * q * q / (2.0 * rho * A * A) == pytest.approx(p1 - p2, rel=1e-10)
-    laminar = math.pi * d**4 * (p1**2 - p2**2) / (256.0 * mu * L * R_AIR * T)
-    assert q < laminar
+    G = q / A
+    assert G * d / mu < 2300.0
+    rhs = G * G * R_AIR * T * (64.0 * mu / (G * d) * L / d + 2.0 * math.log(p1 / p2))
+    assert rhs == pytest.approx(p1**2 - p2**2, rel=1e-10)
+    hagen = math.pi * d**4 * (p1**2 - p2**2) / (256.0 * mu * L * R_AIR * T)
+    assert q == pytest.approx(hagen, rel=1e-3)
+    assert q < hagen
 
 
-def test_pipe_laws_meet_at_the_crossover() -> None:
-    d, L, p1, T = 6e-3, 1.5, 3.0e5, T_AMB
-    mu = sutherland(T)
-    q_star = RE_CROSS * math.pi * d * mu / 4.0
-    p2 = math.sqrt(p1**2 - q_star * 256.0 * mu * L * R_AIR * T / (math.pi * d**4))
-    at = pipe_mass_flow(p1, T, p2, d, L, K_AIR, R_AIR)
-    assert at == pytest.approx(q_star, rel=1e-9)
-    eps = 1e-7 * (p1 - p2)
-    below = pipe_mass_flow(p1, T, p2 + eps, d, L, K_AIR, R_AIR)
-    above = pipe_mass_flow(p1, T, p2 - eps, d, L, K_AIR, R_AIR)
-    assert below < at < above
-    assert above - below < 1e-6 * at
-    # either side of the crossover the other law gives the larger flow
-    far_lam = pipe_mass_flow(p1, T, p2 + 0.5 * (p1 - p2), d, L, K_AIR, R_AIR)
-    lam = math.pi * d**4 * (p1**2 - (p2 + 0.5 * (p1 - p2)) ** 2) / (256.0 * mu * L * R_AIR * T)
-    assert far_lam == pytest.approx(lam, rel=1e-12)
-
-
-def test_pipe_flow_is_capped_by_choking() -> None:
-    d, L, p1, p2, T = 10e-3, 0.01, 7.0e5, 1.0e5, 320.0
-    A = 0.25 * math.pi * d * d
-    expected = A * p1 * math.sqrt(K_AIR / (R_AIR * T)) * PSI
-    assert pipe_mass_flow(p1, T, p2, d, L, K_AIR, R_AIR) == pytest.approx(expected, rel=1e-12)
-    assert pipe_mass_flow(p2, T, p1, d, L, K_AIR, R_AIR) == 0.0
-    assert pipe_mass_flow(p1, T, p1, d, L, K_AIR, R_AIR) == 0.0
+def test_pipe_flow_is_zero_or_reverses_with_the_pressures() -> None:
+    mu = sutherland(T_AMB)
+    assert isothermal_pipe_flow(1e5, 7e5, T_AMB, 0.01, 2.0, 0.0, mu, R_AIR) == 0.0
+    assert isothermal_pipe_flow(7e5, 7e5, T_AMB, 0.01, 2.0, 0.0, mu, R_AIR) == 0.0
 
 
 # --------------------------------------------------------------------------- two tanks
@@ -247,7 +215,8 @@ def test_pipe_edge_flow_is_antisymmetric(tmp_path: Path) -> None:
             assert T_ab == T_ba == (300.0 if pa > pb else 280.0)
             p_up, p_dn = max(pa, pb), min(pa, pb)
             T_up = 300.0 if pa > pb else 280.0
-            assert abs(q_ab) == pipe_mass_flow(p_up, T_up, p_dn, 6e-3, 1.0 / 3.0, K_AIR, R_AIR)
+            assert abs(q_ab) == isothermal_pipe_flow(p_up, p_dn, T_up, 6e-3, 1.0 / 3.0, 0.0,
+                                                     air_viscosity(T_up), R_AIR)
             half, _ = edge_flow(e, 0.5, pa, 300.0, pb, 280.0, *args)
             assert half == pytest.approx(0.5 * q_ab, rel=1e-15)
 

@@ -21,20 +21,21 @@ from pneumo.params.quantities import (
 )
 from pneumo.physics.flow import LAW_LINEAR, LAW_PIPE
 
-#: a distributed line's default segment length [m]: 12 segments per metre, enough
-#: for the wave tests' 5 % (docs/physics.md, section 7.3)
-SEGMENT_LENGTH = 0.25
+#: a distributed line's default segment length [m]: enough for the peak pressures of the
+#: paper scenario (within 0.1 % of 4 segments per metre) at about twice a lumped pipe's
+#: cost; a wave front's timing needs 20 segments or more (docs/physics.md, section 7.3)
+SEGMENT_LENGTH = 1.0
 
 
 def default_segments(model: str, length: float) -> int:
     """Number of segments of a pipe whose ``segments`` is not given.
 
     A lumped pipe is one segment (its steady law does not depend on the number);
-    a distributed one a segment per :data:`SEGMENT_LENGTH`, at least 4, at most 50.
+    a distributed one a segment per :data:`SEGMENT_LENGTH` (rounded up), at most 50.
     """
     if model == "lumped":
         return 1
-    return min(50, max(4, math.ceil(length / SEGMENT_LENGTH - 1e-9)))
+    return min(50, max(1, math.ceil(length / SEGMENT_LENGTH - 1e-9)))
 
 
 class PipeParams(ThermalParams):
@@ -47,7 +48,7 @@ class PipeParams(ThermalParams):
     ``"lumped"`` (default: the flow follows the pressures at once, one segment unless
     ``segments`` says more) or ``"distributed"`` (the mass flow of each segment is a
     state that the pressures accelerate: pressure waves at the speed of sound,
-    reflected at closed ends; one segment per 0.25 m unless ``segments`` says,
+    reflected at closed ends; one segment per metre unless ``segments`` says,
     :func:`default_segments`).  ``p_initial`` is the initial pressure (default:
     ambient).
     """
