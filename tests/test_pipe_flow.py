@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from fluids import friction_factor as fluids_friction
 from fluids.compressible import P_isothermal_critical_flow, isothermal_gas
-from helpers import energy_balance, load_text, mass_balance, relative_drift
 
+from helpers import energy_balance, load_text, mass_balance, relative_drift
 from pneumo.components.lines import default_segments
 from pneumo.physics.lines import air_viscosity
 from pneumo.physics.pipeflow import (
@@ -204,13 +204,13 @@ def wave(tmp_path: Path, segments: int) -> tuple[float, float]:
     period (between the rises through the source pressure) [s]."""
     r = load_text(tmp_path, closed_line(segments)).run()
     t, p = r["t"], r["end.p"]
-    p0, ps = 1e5, 1.01e5
+    ps = 1.01e5  # the source; the line starts at 1e5
     arrival = t[np.argmax(p > ps)]  # the reflection doubles the step: half of it is ps
     up = [t[j] for j in range(1, t.size) if p[j - 1] < ps <= p[j]]
     return float(arrival), float(up[1] - up[0]) if len(up) > 1 else math.nan
 
 
-def test_wave_arrives_at_a_closed_end_after_L_over_c_and_rings_at_4L_over_c(
+def test_wave_arrives_after_l_over_c_and_rings_at_4l_over_c(
         tmp_path: Path) -> None:
     L_c = 10.0 / C_SOUND
     errors = []

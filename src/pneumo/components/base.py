@@ -77,7 +77,8 @@ class Builder(Protocol):
                         m: float, dpc: float, area: float, b_lam: float,
                         opening: Breakpoints, one_way: bool = False, driver: int = -1,
                         length: float = 0.0, diameter: float = 0.0, gain: float = 0.0,
-                        full_lift: float = 0.0, spear: int = -1) -> int:
+                        full_lift: float = 0.0, spear: int = -1, roughness: float = 0.0,
+                        inertia: bool = False) -> int:
         """A flow path between nodes ``a`` and ``b``; returns its index."""
         ...
 

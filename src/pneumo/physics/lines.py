@@ -7,8 +7,6 @@ the friction of each segment to a path between them whose flow law is in
 
 from __future__ import annotations
 
-import math
-
 from pneumo._jit import jitable
 
 #: Sutherland's law for air: reference viscosity [Pa s] at the reference temperature [K],
