@@ -18,6 +18,7 @@ from fluids.compressible import P_isothermal_critical_flow, isothermal_gas
 
 from helpers import energy_balance, load_text, mass_balance, relative_drift
 from pneumo.components.lines import default_segments
+from pneumo.physics.fanno import fanno_length, fanno_pipe_flow, mach_squared
 from pneumo.physics.lines import air_viscosity
 from pneumo.physics.pipeflow import (
     RE_LAMINAR,
@@ -253,3 +254,58 @@ def test_bad_pipe_model_names_key_value_and_choices(tmp_path: Path) -> None:
     from pneumo.errors import InputError
     with pytest.raises(InputError, match=r"components\.line\.model.*'wavy'.*lumped"):
         load_text(tmp_path, blowdown("10 mm", "wavy", None))
+
+
+# --------------------------------------------------------------------------- Fanno
+
+def test_fanno_length_is_shapiros_table() -> None:
+    # Shapiro (1953), Table B.3, k = 1.4: 4 f L*/D (Darcy f L*/D) at M = 0.2, 0.5, 0.8
+    for M, table in ((0.2, 14.533), (0.5, 1.0691), (0.8, 0.07229)):
+        assert fanno_length(M * M, 1.4)[0] == pytest.approx(table, rel=2e-4)
+    assert fanno_length(1.0, 1.4)[0] == pytest.approx(0.0, abs=1e-15)
+
+
+def test_fanno_flow_solves_its_equation_and_chokes() -> None:
+    k, d, L = 1.4, 10e-3, 2.0
+    A = 0.25 * math.pi * d * d
+    q = fanno_pipe_flow(7e5, 5e5, T_AMB, d, L, 0.0, MU, k, R_AIR)
+    G = q / A
+    F1 = fanno_length(mach_squared(G, 7e5, T_AMB, k, R_AIR)[0], k)[0]
+    F2 = fanno_length(mach_squared(G, 5e5, T_AMB, k, R_AIR)[0], k)[0]
+    friction_length = F1 - F2
+    assert friction_length == pytest.approx(friction_factor(G * d / MU, 0.0) * L / d, rel=1e-10)
+    # choked: the outlet is sonic, and a lower back pressure passes no more
+    choked = fanno_pipe_flow(7e5, 1e5, T_AMB, d, L, 0.0, MU, k, R_AIR)
+    G = choked / A
+    assert fanno_length(mach_squared(G, 7e5, T_AMB, k, R_AIR)[0], k)[0] == pytest.approx(
+        friction_factor(G * d / MU, 0.0) * L / d, rel=1e-10)
+    assert fanno_pipe_flow(7e5, 0.5e5, T_AMB, d, L, 0.0, MU, k, R_AIR) == pytest.approx(
+        choked, rel=1e-10)
+    # 2 m of 10 mm from 7 bar abs: 6 % above the isothermal choking (sonic at M = 1, not
+    # at 1/sqrt(k))
+    iso = isothermal_pipe_flow(7e5, 1e5, T_AMB, d, L, 0.0, MU, R_AIR)
+    assert 1.03 < choked / iso < 1.08
+
+
+@pytest.mark.parametrize("p2", [6.9e5, 6e5])
+def test_fanno_meets_isothermal_at_low_mach(p2: float) -> None:
+    # at low Mach numbers the static temperature barely falls: the two laws agree
+    fanno = fanno_pipe_flow(7e5, p2, T_AMB, 6e-3, 10.0, 0.0, MU, 1.4, R_AIR)
+    iso = isothermal_pipe_flow(7e5, p2, T_AMB, 6e-3, 10.0, 0.0, MU, R_AIR)
+    assert fanno == pytest.approx(iso, rel=0.003)
+
+
+def test_adiabatic_lumped_pipe_is_segment_independent(tmp_path: Path) -> None:
+    law = fanno_pipe_flow(7e5, 1e5, T_AMB, 10e-3, 2.0, 0.0, MU, 1.4, R_AIR)
+    for n in (1, 3, 10):
+        text = blowdown("10 mm", "lumped", n).replace('model = "lumped"',
+                                                     'model = "lumped"\nflow = "adiabatic"')
+        assert steady_flow(tmp_path, text) == pytest.approx(law, rel=1e-9)
+
+
+def test_adiabatic_distributed_pipe_is_refused(tmp_path: Path) -> None:
+    from pneumo.errors import InputError
+    text = blowdown("10 mm", "distributed", None).replace(
+        'model = "distributed"', 'model = "distributed"\nflow = "adiabatic"')
+    with pytest.raises(InputError, match=r"components\.line.*adiabatic"):
+        load_text(tmp_path, text)

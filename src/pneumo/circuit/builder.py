@@ -66,6 +66,7 @@ class _Edge:
     spear: int = -1
     roughness: float = 0.0
     inertia: bool = False
+    adiabatic: bool = False
 
 
 @dataclass
@@ -232,7 +233,7 @@ class NetworkBuilder:
         dpc: float, area: float, b_lam: float, opening: Breakpoints, one_way: bool = False,
         driver: int = -1, length: float = 0.0, diameter: float = 0.0, gain: float = 0.0,
         full_lift: float = 0.0, spear: int = -1, roughness: float = 0.0,
-        inertia: bool = False,
+        inertia: bool = False, adiabatic: bool = False,
     ) -> int:
         """A flow path between nodes ``a`` and ``b`` whose opening follows ``opening``.
 
@@ -241,13 +242,14 @@ class NetworkBuilder:
         :meth:`add_spear` whose piston position closes it; ``length``,
         ``diameter``, ``roughness`` [m] and ``gain`` [kg/(s Pa)] belong to the pipe and
         linear laws; ``inertia`` makes a pipe path's mass flow a state (the momentum of
-        the gas in a segment of a distributed line).
+        the gas in a segment of a distributed line); ``adiabatic`` gives a pipe path the
+        Fanno law instead of the isothermal one.
         """
         if inertia and law != LAW_PIPE:
             raise ValueError(f"path {name}: only a pipe segment has gas inertia")
         self.edges.append(_Edge(name, a, b, law, C, b_crit, m, dpc, area, b_lam, opening,
                                 one_way, driver, length, diameter, gain, full_lift, spear,
-                                roughness, inertia))
+                                roughness, inertia, adiabatic))
         return len(self.edges) - 1
 
     def node_index(self, i: int) -> int:
@@ -397,7 +399,8 @@ class NetworkBuilder:
             row = np.zeros(tables[family].n_float)
             if family == LAW_PIPE:
                 PIPE.pack_float(row, length=edge.length, diameter=edge.diameter,
-                                roughness=edge.roughness)
+                                roughness=edge.roughness,
+                                adiabatic=1.0 if edge.adiabatic else 0.0)
             elif family == LAW_LINEAR:
                 LINEAR.pack_float(row, gain=edge.gain, dpc=edge.dpc)
             elif family == LAW_ISO6358:

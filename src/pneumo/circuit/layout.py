@@ -171,11 +171,11 @@ NOZZLE = Table("nozzle", "parameters of a restriction under the nozzle or the se
 ])
 
 #: parameter block of the lumped pipe law
-PIPE = Table("pipe", "parameters of a pipe segment (isothermal compressible flow with "
-             "friction)", [
+PIPE = Table("pipe", "parameters of a pipe segment (compressible flow with friction)", [
     Field("length", "float", "m", "length"),
     Field("diameter", "float", "m", "inner diameter"),
     Field("roughness", "float", "m", "wall roughness (0: a smooth tube)"),
+    Field("adiabatic", "float", "-", "1: adiabatic (Fanno) steady law, 0: isothermal"),
 ])
 
 #: parameter block of the linearised resistance

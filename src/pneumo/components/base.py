@@ -78,7 +78,7 @@ class Builder(Protocol):
                         opening: Breakpoints, one_way: bool = False, driver: int = -1,
                         length: float = 0.0, diameter: float = 0.0, gain: float = 0.0,
                         full_lift: float = 0.0, spear: int = -1, roughness: float = 0.0,
-                        inertia: bool = False) -> int:
+                        inertia: bool = False, adiabatic: bool = False) -> int:
         """A flow path between nodes ``a`` and ``b``; returns its index."""
         ...
 

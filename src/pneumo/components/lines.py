@@ -45,12 +45,15 @@ class PipeParams(ThermalParams):
     (half a piece at each end), the wall friction of each piece to a path between
     them with the isothermal compressible law
     (:func:`pneumo.physics.pipeflow.isothermal_pipe_flow`).  ``model`` is
-    ``"lumped"`` (default: the flow follows the pressures at once, one segment unless
-    ``segments`` says more) or ``"distributed"`` (the mass flow of each segment is a
-    state that the pressures accelerate: pressure waves at the speed of sound,
-    reflected at closed ends; one segment per metre unless ``segments`` says,
-    :func:`default_segments`).  ``p_initial`` is the initial pressure (default:
-    ambient).
+
+    * ``"lumped"`` (default): the flow follows the pressures at once; one segment
+      unless ``segments`` says more; ``flow = "adiabatic"`` takes the Fanno law
+      (:func:`pneumo.physics.fanno.fanno_pipe_flow`) instead of the isothermal one;
+    * ``"distributed"``: the mass flow of each segment is a state that the pressures
+      accelerate (pressure waves at the speed of sound, reflected at closed ends); one
+      segment per metre unless ``segments`` says (:func:`default_segments`).
+
+    ``p_initial`` is the initial pressure (default: ambient).
     """
 
     type: Literal["pipe"]
@@ -58,8 +61,17 @@ class PipeParams(ThermalParams):
     length: LineLength
     roughness: LengthOrZero = 0.0
     model: Literal["lumped", "distributed"] = "lumped"
+    flow: Literal["isothermal", "adiabatic"] = "isothermal"
     segments: PositiveInt | None = Field(default=None, le=50)
     p_initial: Pressure | None = None
+
+    @model_validator(mode="after")
+    def _flow_of_a_lumped_pipe(self) -> PipeParams:
+        if self.flow == "adiabatic" and self.model == "distributed":
+            raise ValueError("flow = 'adiabatic' is a lumped pipe's steady law; a "
+                             "distributed pipe's segments follow their momentum balance "
+                             "(use model = 'lumped' or flow = 'isothermal')")
+        return self
 
     @property
     def n_segments(self) -> int:
@@ -101,7 +113,8 @@ class Pipe(Component[PipeParams]):
             b.add_restriction(f"{self.name}.friction{k + 1 if n > 1 else ''}", nodes[k],
                               nodes[k + 1], LAW_PIPE, 0.0, 0.0, 0.5, 0.0, 0.0, ctx.b_laminar,
                               [], length=p.length / n, diameter=p.diameter,
-                              roughness=p.roughness, inertia=p.model == "distributed")
+                              roughness=p.roughness, inertia=p.model == "distributed",
+                              adiabatic=p.flow == "adiabatic")
 
 
 class TeeParams(ThermalParams):

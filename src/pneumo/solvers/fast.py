@@ -32,6 +32,7 @@ _KERNEL_SOURCES = (
     "circuit/layout.py",
     "physics/constants.py",
     "physics/cushion.py",
+    "physics/fanno.py",
     "physics/flow.py",
     "physics/gas.py",
     "physics/lines.py",

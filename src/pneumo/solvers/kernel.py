@@ -40,6 +40,7 @@ from pneumo.circuit.layout import (
     PlantArrays,
 )
 from pneumo.physics.cushion import bumper_force, spear_opening
+from pneumo.physics.fanno import fanno_pipe_flow
 from pneumo.physics.flow import LAW_ISO6358, LAW_LINEAR, LAW_PIPE, restriction_flow
 from pneumo.physics.gas import (
     internal_energy_rate,
@@ -156,8 +157,14 @@ def edge_flow(e: int, opening: float, pa: float, Ta: float, pb: float, Tb: float
             up, T_up, down, sign = pb, Tb, pa, -1.0
         if law == LAW_PIPE:
             pf = P.pipe_f
-            q = isothermal_pipe_flow(up, down, T_up, pf[row, PF.diameter], pf[row, PF.length],
-                                     pf[row, PF.roughness], air_viscosity(T_up), gas[GF.R])
+            if pf[row, PF.adiabatic] > 0.5:
+                q = fanno_pipe_flow(up, down, T_up, pf[row, PF.diameter], pf[row, PF.length],
+                                    pf[row, PF.roughness], air_viscosity(T_up), gas[GF.k],
+                                    gas[GF.R])
+            else:
+                q = isothermal_pipe_flow(up, down, T_up, pf[row, PF.diameter],
+                                         pf[row, PF.length], pf[row, PF.roughness],
+                                         air_viscosity(T_up), gas[GF.R])
         else:
             q = linear_mass_flow(up, down, P.linear_f[row, LF.gain], P.linear_f[row, LF.dpc])
         return sign * opening * q, T_up
