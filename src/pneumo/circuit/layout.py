@@ -170,7 +170,7 @@ NOZZLE = Table("nozzle", "parameters of a restriction under the nozzle or the se
           "poppet drives the path)"),
 ])
 
-#: parameter block of the lumped pipe law
+#: parameter block of the pipe laws (lumped and distributed segments)
 PIPE = Table("pipe", "parameters of a pipe segment (compressible flow with friction)", [
     Field("length", "float", "m", "length"),
     Field("diameter", "float", "m", "inner diameter"),
