@@ -67,7 +67,7 @@ def colebrook(Re: float, rel_roughness: float) -> tuple[float, float]:
         arg = a + b * x
         step = (x + 2.0 * math.log10(arg)) / (1.0 + c * b / arg)
         x -= step
-        if abs(step) < 1e-9 * x:
+        if abs(step) < 1e-6 * x:
             break
     arg = a + b * x
     dx = c * b * x / arg / (1.0 + c * b / arg)  # dx/d ln Re
@@ -175,7 +175,7 @@ def choking_z(K: float, z: float) -> float:
     for _ in range(60):
         step = (z - 1.0 - math.log(z) - K) / (1.0 - 1.0 / z)
         z -= step
-        if abs(step) < 1e-9 * z:
+        if abs(step) < 1e-6 * z:
             break
     return z
 
@@ -269,8 +269,8 @@ def isothermal_pipe_flow(p1: float, p2: float, T: float, d: float, L: float,
             phi = half_ln_N - 0.5 * math.log(K + A)
         step = (u - phi) / (1.0 + 0.5 * K * slope / (K + A))
         u -= step
-        # Newton converges quadratically: after a step of 1e-8 the error is round-off
-        if abs(step) < 1e-8:
+        # Newton converges quadratically: after a step of 1e-6 the error is below 1e-12
+        if abs(step) < 1e-6:
             break
     return math.exp(u) * 0.25 * math.pi * d * d
 
