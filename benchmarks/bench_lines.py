@@ -70,12 +70,14 @@ def peak_pb(overrides: list[str]) -> tuple[float, float]:
 def exhaust_path() -> None:
     print("seed: chamber B's peak pressure while extending [bar abs] (stroke end [s]) "
           "against pipe_B's length")
-    for length in (0.5, 1.0, 2.0, 3.0, 5.0):
-        key = [f"components.pipe_B.length='{length} m'"]
-        lp, lt = peak_pb(key)
-        dp, dt = peak_pb(key + distributed(("pipe_B",)))
-        print(f"  {length:3.1f} m  lumped {lp / 1e5:5.3f} ({lt:.3f})  distributed "
-              f"{dp / 1e5:5.3f} ({dt:.3f})")
+    for diameter in ("10 mm", "4 mm"):
+        for length in (0.5, 1.0, 2.0, 3.0, 5.0):
+            key = [f"components.pipe_B.length='{length} m'",
+                   f"components.pipe_B.diameter='{diameter}'"]
+            lp, lt = peak_pb(key)
+            dp, dt = peak_pb(key + distributed(("pipe_B",)))
+            print(f"  {diameter} {length:3.1f} m  lumped {lp / 1e5:5.3f} ({lt:.3f})  "
+                  f"distributed {dp / 1e5:5.3f} ({dt:.3f})")
 
 
 def long_lines() -> None:

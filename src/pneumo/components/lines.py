@@ -22,7 +22,7 @@ from pneumo.params.quantities import (
 from pneumo.physics.flow import LAW_LINEAR, LAW_PIPE
 
 #: a distributed line's default segment length [m]: enough for the peak pressures of the
-#: paper scenario (within 0.1 % of 4 segments per metre) at about twice a lumped pipe's
+#: paper scenario (within 0.6 % of 4 segments per metre) at about twice a lumped pipe's
 #: cost; a wave front's timing needs 20 segments or more (docs/physics.md, section 7.4)
 SEGMENT_LENGTH = 1.0
 
