@@ -148,6 +148,9 @@ PATH = Table("path", "a flow path between two nodes, with its law's parameter bl
     Field("spear", "int", "-", "row of the spear table whose piston position closes the "
           "opening (an air cushion's bore), -1 none"),
     Field("block", "int", "-", "row of the path in its law's parameter block"),
+    Field("state", "int", "-", "index of the path's mass flow in the state vector when the "
+          "gas in it has inertia (a segment of a distributed pipe), -1: the flow follows "
+          "the pressures at once"),
 ])
 
 #: parameter block of the ISO 6358 law
@@ -167,10 +170,12 @@ NOZZLE = Table("nozzle", "parameters of a restriction under the nozzle or the se
           "poppet drives the path)"),
 ])
 
-#: parameter block of the lumped pipe law
-PIPE = Table("pipe", "parameters of a pipe segment (lumped compressible flow)", [
+#: parameter block of the pipe laws (lumped and distributed segments)
+PIPE = Table("pipe", "parameters of a pipe segment (compressible flow with friction)", [
     Field("length", "float", "m", "length"),
     Field("diameter", "float", "m", "inner diameter"),
+    Field("roughness", "float", "m", "wall roughness (0: a smooth tube)"),
+    Field("adiabatic", "float", "-", "1: adiabatic (Fanno) steady law, 0: isothermal"),
 ])
 
 #: parameter block of the linearised resistance

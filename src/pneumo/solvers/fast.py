@@ -39,10 +39,12 @@ _KERNEL_SOURCES = (
     "control/track.py",
     "physics/constants.py",
     "physics/cushion.py",
+    "physics/fanno.py",
     "physics/flow.py",
     "physics/gas.py",
     "physics/lines.py",
     "physics/mechanics.py",
+    "physics/pipeflow.py",
     "solvers/kernel.py",
     "solvers/rodas.py",
 )
