@@ -75,14 +75,35 @@ def closed_rows(repeat: int) -> list[str]:
     return rows
 
 
+def integration_only(sim: pneumo.Simulation, repeat: int) -> float:
+    """Median time of the compiled integration of an open-loop run alone [s]: no
+    recording, no derived signals."""
+    from pneumo.components.valves import Valve
+    from pneumo.plant.reversal import run_with_reversals
+    from pneumo.solvers import get_solver
+
+    settings = sim.scenario.simulation
+    max_step = sim.check()
+    valves = {n: c for n, c in sim.scenario.components.items() if isinstance(c, Valve)}
+    solver = get_solver("fast")
+
+    def integrate() -> None:
+        run_with_reversals(sim.network, sim.scenario.schedule, valves, solver, settings.rtol,
+                           max_step, settings.max_steps)
+
+    return timed(integrate, repeat)[1]
+
+
 def open_rows(repeat: int) -> list[str]:
-    rows = ["| scenario | first run | warm median | records | target |", "|---|---|---|---|---|"]
+    rows = ["| scenario | first run | warm median | integration alone | run / integration "
+            "| records | target |", "|---|---|---|---|---|---|---|"]
     for k in range(1, 10):
         sim = pneumo.load(f"S{k}")
         result = sim.run()
         first, warm = timed(sim.run, repeat * 4)
-        rows.append(f"| S{k} | {first * 1e3:.2f} ms | {warm * 1e3:.3f} ms | {result.t.size} "
-                    f"| <= 0.6 ms |")
+        alone = integration_only(sim, repeat * 4)
+        rows.append(f"| S{k} | {first * 1e3:.2f} ms | {warm * 1e3:.3f} ms | "
+                    f"{alone * 1e3:.3f} ms | {warm / alone:.2f} | {result.t.size} | <= 0.6 ms |")
     return rows
 
 
