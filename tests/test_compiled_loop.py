@@ -63,8 +63,8 @@ def test_noise_is_standard_normal_and_seeded() -> None:
     assert noise.new_state(0)[0] != 0
 
 
-@pytest.mark.parametrize("x", [0.5, 1.5, 2.5, -0.5, -1.5, -2.5, 2.4999999999999996, 0.49999999999999994,
-                               1e15 + 0.5, 123.456, -7.5, 0.0, 3.0])
+@pytest.mark.parametrize("x", [0.5, 1.5, 2.5, -0.5, -1.5, -2.5, 2.4999999999999996,
+                               0.49999999999999994, 1e15 + 0.5, 123.456, -7.5, 0.0, 3.0])
 def test_rounding_is_pythons(x: float) -> None:
     assert sensing.round_half_even(x) == float(round(x))
 
@@ -107,7 +107,7 @@ def test_both_loops_stop_on_the_step_budget_alike() -> None:
     sim = pneumo.load(EXAMPLES[0], ["simulation.max_steps=2100"])
     messages = []
     for loop in ("compiled", "python"):
-        with pytest.raises(SolverError, match="whole budget of simulation.max_steps = 2100") \
+        with pytest.raises(SolverError, match=r"whole budget of simulation\.max_steps = 2100") \
                 as caught:
             sim.run(loop=loop)
         messages.append(caught.value.t)
