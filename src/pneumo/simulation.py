@@ -21,6 +21,7 @@ from pneumo.budget import Budgeted, check_before
 from pneumo.circuit.assembly import assemble
 from pneumo.circuit.network import Network
 from pneumo.components.valves import Valve
+from pneumo.control.closed_loop import choose_loop, run_closed_loop
 from pneumo.control.loop import ControlledRun
 from pneumo.control.signals import add_control_signals
 from pneumo.errors import InputError
@@ -153,7 +154,7 @@ class Simulation:
         started = time.perf_counter()
         chosen: Solver = Budgeted(get_solver(solver_name), settings.max_steps)
         if self.control is not None:
-            kind = self.control.loop_kind(solver_name, loop)
+            kind = choose_loop(self.control, solver_name, loop)
             return self._run_controlled(chosen, rtol, max_step, started, kind)
         valves = {n: c for n, c in self.scenario.components.items() if isinstance(c, Valve)}
         pieces, schedules = run_with_reversals(self.network, self.scenario.schedule, valves,
@@ -176,8 +177,8 @@ class Simulation:
                         started: float, loop: str) -> Result:
         control = self.control
         assert control is not None
-        raw, signals, forces, log = control.run_joined(
-            solver, rtol, max_step, self.scenario.simulation.max_steps, loop)
+        raw, signals, forces, log = run_closed_loop(
+            control, solver, rtol, max_step, self.scenario.simulation.max_steps, loop)
         elapsed = time.perf_counter() - started
         controlled = {d.valve.name for d in control.drivers}
         schedules = {n: s for n, s in self.scenario.schedule.items() if n not in controlled}

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import types
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -17,13 +17,11 @@ from pneumo.circuit import network as nw
 from pneumo.circuit.layout import Inputs
 from pneumo.circuit.openings import OpeningTrack
 from pneumo.control import scan as sc
+from pneumo.control.loop import ControlledRun, SampleLog, scan_count
 from pneumo.control.noise import new_state
 from pneumo.errors import InputError, SolverError
 from pneumo.solvers import rodas
 from pneumo.solvers.base import RawSolution, failure_state
-
-if TYPE_CHECKING:
-    from pneumo.control.loop import ControlledRun, SampleLog
 
 #: room for breakpoints planned ahead on every path, beyond its schedule's own
 _TRACK_ROOM = 256
@@ -50,8 +48,8 @@ def compiled_step(step: Callable[..., None]) -> Any:
     if key not in _STEPS:
         import numba
 
-        from pneumo.solvers.aot import STEP
         from pneumo.solvers.fast import cache_dir
+        from pneumo.solvers.signatures import STEP
 
         namespace = dict(step.__globals__)
         options: dict[str, Any] = {"cache": True, "error_model": "numpy"}
@@ -105,7 +103,6 @@ def run_compiled(run: ControlledRun, rtol: float, max_step: float, max_steps: in
                  ) -> tuple[RawSolution, tuple[np.ndarray, ...], np.ndarray, SampleLog]:
     """Run ``run``'s closed loop compiled whole: the joined solution, its signals, the load
     force at every record and the sample log, as the reference loop gives them."""
-    from pneumo.control.loop import SampleLog, scan_count
     from pneumo.solvers.fast import compiled
 
     net, s = run.net, run.settings

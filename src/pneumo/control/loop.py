@@ -48,12 +48,7 @@ from pneumo.control.sensing import (
     measured_pressure,
     period_starts,
 )
-from pneumo.errors import InputError
-from pneumo.plant.reversal import joined, joined_forces
 from pneumo.solvers.base import RawSolution, Solver
-
-#: the two ways the closed loop runs
-LOOPS = ("compiled", "python")
 
 
 @dataclasses.dataclass
@@ -133,35 +128,6 @@ class ControlledRun:
         return -1
 
     # ------------------------------------------------------------------ running
-    def loop_kind(self, solver: str, loop: str | None) -> str:
-        """The loop that runs: ``"compiled"`` (the default where it can) or ``"python"``
-        (the reference; also the only one for single precision and the reference solver).
-        """
-        can_compile = solver == "fast" and self.settings.precision == "double"
-        if loop is None:
-            return "compiled" if can_compile else "python"
-        if loop not in LOOPS:
-            raise InputError("loop", loop, "compiled or python")
-        if loop == "compiled" and not can_compile:
-            why = ("single precision runs in Python (as float32, like the Arduino)"
-                   if self.settings.precision == "single" else
-                   f"the {solver} solver runs scan by scan in Python")
-            raise InputError("loop", loop, f"python here: {why}")
-        return loop
-
-    def run_joined(self, solver: Solver, rtol: float, max_step: float, max_steps: int,
-                   loop: str) -> tuple[RawSolution, tuple[np.ndarray, ...], np.ndarray,
-                                       SampleLog]:
-        """Run the closed loop, compiled or in Python: the joined solution, its signals, the
-        load force on every piston at every record [N] and the sample log."""
-        if loop == "compiled":
-            from pneumo.control.compiled import run_compiled
-
-            return run_compiled(self, rtol, max_step, max_steps)
-        pieces, log = self.run(solver, rtol, max_step, max_steps)
-        raw, signals = joined([(raw, solver.signals(self.net, u, raw)) for u, raw in pieces])
-        return raw, signals, joined_forces(pieces), log
-
     def run(self, solver: Solver, rtol: float, max_step: float, max_steps: int
             ) -> tuple[list[tuple[Inputs, RawSolution]], SampleLog]:
         """Integrate scan by scan; the pieces of the solution and the sample log.

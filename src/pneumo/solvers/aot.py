@@ -16,39 +16,10 @@ import tempfile
 import warnings
 from typing import Any
 
+from pneumo.solvers.signatures import SIGNATURES
+
 MODULE = "_kernel_aot"
 
-_NET = ("float64[::1], int64[:, ::1], float64[:, ::1], int64[:, ::1], float64[:, ::1], "
-        "float64[:, ::1], float64[:, ::1], float64[:, ::1], int64[:, ::1], float64[:, ::1], "
-        "int64[:, ::1], float64[:, ::1], int64[:, ::1], float64[:, ::1], float64[::1], "
-        "float64[:, :, ::1], float64[::1]")
-#: a controller's step(p, s, i, o) as a first-class function type
-STEP = "void(float64[::1], float64[::1], float64[::1], float64[::1])"
-#: the plant's tables: the network's arguments without the runtime inputs
-_PLANT = _NET.removesuffix(", float64[::1], float64[:, :, ::1], float64[::1]")
-_TABLE = "float64[:, ::1]"
-SIGNATURES = {
-    "integrate": (
-        "Tuple((int64, float64, float64, float64[:, ::1], float64[:, ::1], int64[:, ::1], "
-        "float64[:, ::1], int64[::1]))"
-        "(float64[::1], int64[::1], float64, float64, float64, int64, int64, float64, "
-        "float64[::1], float64, int64, int64, " + _NET + ")"
-    ),
-    "signals": (
-        "UniTuple(float64[:, ::1], 9)(float64[::1], float64[:, ::1], int64[:, ::1], "
-        + _NET + ")"
-    ),
-    "closed_loop": (
-        "Tuple((int64, float64, float64[::1], float64[::1], float64[:, ::1], int64[:, ::1], "
-        + ", ".join([_TABLE] * 11) + ", float64[::1], float64[:, ::1], float64[:, ::1], "
-        "float64[:, ::1], int64[::1]))"
-        f"(FunctionType({STEP}), float64[::1], float64[::1], float64[::1], int64[::1], "
-        "uint64[::1], float64[::1], int64, float64[::1], float64[::1], float64[::1], "
-        "float64[::1], float64[::1], int64[:, ::1], int64[::1], float64[:, :, ::1], "
-        "float64[:, ::1], int64[:, ::1], int64[::1], float64[:, ::1], float64[:, ::1], "
-        "int64[::1], " + _PLANT + ")"
-    ),
-}
 
 
 def build(output_dir: str) -> str:

@@ -105,7 +105,7 @@ def compiled(name: str) -> Callable[..., Any]:
         from pneumo._jit import compile_graph
         from pneumo.control import scan
         from pneumo.solvers import kernel
-        from pneumo.solvers.aot import SIGNATURES
+        from pneumo.solvers.signatures import SIGNATURES
 
         funcs: dict[str, Callable[..., Any]] = {
             "integrate": rodas.integrate_flat,
