@@ -30,7 +30,8 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 from pneumo.components.actuators import Piston
 from pneumo.components.base import Params
 from pneumo.components.valves import Valve
-from pneumo.control.controllers import CONTROLLERS
+from pneumo.control.interface import ControllerSpec
+from pneumo.control.registry import ControllerNotFoundError, find_controller, resolve
 from pneumo.params.quantities import (
     Duration,
     Force,
@@ -154,10 +155,17 @@ class ControlSettings(Params):
 
     @field_validator("controller")
     @classmethod
-    def _known_controller(cls, name: str) -> str:
-        if name not in CONTROLLERS:
-            raise ValueError("one of " + ", ".join(CONTROLLERS))
-        return name
+    def _known_controller(cls, name: str, info: ValidationInfo) -> str:
+        """A built-in's name, or ``FILE.py:FUNCTION`` (made absolute, loaded and checked)."""
+        try:
+            return resolve(name, (info.context or {}).get("scenario_dir"))
+        except ControllerNotFoundError as exc:
+            raise ValueError(str(exc)) from None
+
+    @property
+    def spec(self) -> ControllerSpec:
+        """The controller's spec (a built-in's, or the one of the file named)."""
+        return find_controller(self.controller)
 
     @field_validator("cylinder")
     @classmethod
@@ -186,7 +194,7 @@ class ControlSettings(Params):
     @field_validator("setpoint", mode="before")
     @classmethod
     def _setpoints(cls, raw: Any, info: ValidationInfo) -> Any:
-        spec = CONTROLLERS.get(info.data.get("controller", ""))
+        spec = _spec_or_none(info)
         if spec is None:
             return raw  # the controller's own error is the one reported
         if spec.setpoint == "none":
@@ -215,7 +223,7 @@ class ControlSettings(Params):
     @field_validator("gains", mode="before")
     @classmethod
     def _gains(cls, raw: Any, info: ValidationInfo) -> Any:
-        spec = CONTROLLERS.get(info.data.get("controller", ""))
+        spec = _spec_or_none(info)
         if spec is None or not isinstance(raw, dict):
             return raw
         p_ambient = (info.context or {}).get("p_ambient")
@@ -248,7 +256,7 @@ class ControlSettings(Params):
         if (self.valve is None) == (self.valves is None):
             raise ValueError("name the commanded valve: 'valve = NAME', or one per chamber "
                              "'valves = { A = NAME, B = NAME }'")
-        spec = CONTROLLERS[self.controller]
+        spec = self.spec
         if spec.arrangement == "pair" and set(self.valves or {}) != {"A", "B"}:
             raise invalid("control", [(("valves",), self.valve, f"{spec.name} commands one "
                                        "valve per chamber: valves = { A = NAME, B = NAME }")])
@@ -268,7 +276,7 @@ class ControlSettings(Params):
 
     def _commandable(self, components: Mapping[str, Any]) -> None:
         """Each commanded valve has positions for the commands, and PWM can open it."""
-        spec, actuation = CONTROLLERS[self.controller], self.actuation
+        spec, actuation = self.spec, self.actuation
         for chamber, name in sorted(self.commanded().items()):
             loc: tuple[str, ...] = ("valve",) if self.valve is not None else ("valves", chamber)
             valve = components[name]
@@ -297,6 +305,12 @@ class ControlSettings(Params):
         if self.valve is not None:
             return {"A": self.valve}
         return {str(chamber): name for chamber, name in sorted((self.valves or {}).items())}
+
+
+def _spec_or_none(info: ValidationInfo) -> ControllerSpec | None:
+    """The spec of the controller validated before (None when it was refused)."""
+    name = info.data.get("controller")
+    return find_controller(name) if isinstance(name, str) else None
 
 
 def command_codes(valve: Valve[Any]) -> dict[int, str] | None:

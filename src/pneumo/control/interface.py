@@ -1,44 +1,84 @@
-"""What every controller sees and gives: fixed-size numeric inputs, outputs and state.
+"""What every controller sees and gives: named slots of fixed-size numeric arrays.
 
 A controller is a step function ``step(p, s, i, o)`` over four float arrays: its
-parameters ``p`` (constants, baked in when exported), its state ``s`` (kept from
-scan to scan), the inputs ``i`` of this scan and the outputs ``o`` it writes.  The
-step uses only arithmetic, comparisons, ``abs``/``min``/``max``/``sqrt`` and
-indexing by constants: no Python objects, no allocation, no recursion, so that it
-can be translated to C and IEC 61131-3 Structured Text line by line.
+parameters ``p`` (tunables, the scenario's values at the start), its state ``s``
+(kept from scan to scan, zero at the start), the inputs ``i`` of this scan and the
+outputs ``o`` it writes.  Every slot has a name: the step indexes by the fields of
+module-level slot tuples (``p[P.kp]``, ``s[S.integral]``, ``i[I.x]``,
+``o[O.command_A]``), which are plain ints, so the step reads like the algorithm and
+still compiles to a fixed array index (numba freezes a module-level named tuple of
+ints into literals; the exporters resolve it to a constant).
+
+The step uses only arithmetic, comparisons, ``abs``/``min``/``max``/``math.sqrt``/
+``math.exp``, if/else and calls of helper functions of its own module: no loops, no
+Python objects, no allocation, so that it can be translated to C and IEC 61131-3
+Structured Text line by line.  :func:`controller` declares a step's spec.
 """
 
 from __future__ import annotations
 
+from collections import namedtuple
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from pneumo.units import DIMENSIONS
 
-# inputs of one scan
-I_T = 0  # time [s]
-I_DT = 1  # scan period [s]
-I_X = 2  # measured piston position [m]
-I_PA = 3  # measured chamber A pressure [Pa abs]
-I_PB = 4  # measured chamber B pressure [Pa abs]
-I_PS = 5  # measured supply pressure [Pa abs]
-I_SP = 6  # set-point (m, m/s or N)
-I_LIM_RET = 7  # retracted limit switch, 1 closed
-I_LIM_EXT = 8  # extended limit switch, 1 closed
-N_INPUTS = 9
-INPUT_NAMES = ("t", "dt", "x", "pA", "pB", "p_supply", "setpoint", "limit_retracted",
-               "limit_extended")
+#: the inputs of one scan, each with its meaning and SI unit
+INPUTS = {
+    "t": "time since the start [s]",
+    "dt": "scan period [s]",
+    "x": "measured piston position [m]",
+    "pA": "measured chamber A pressure [Pa abs]",
+    "pB": "measured chamber B pressure [Pa abs]",
+    "p_supply": "measured supply pressure [Pa abs]",
+    "setpoint": "set-point (m, m/s or N: the controller's set-point dimension)",
+    "limit_retracted": "retracted limit switch (1 closed)",
+    "limit_extended": "extended limit switch (1 closed)",
+}
+#: the outputs of one scan
+OUTPUTS = {
+    "command_A": "command of the valve (or of chamber A's valve): +1, 0 or -1",
+    "command_B": "command of chamber B's valve, for a pair: +1 charge, 0 hold, -1 exhaust",
+    "duty": "PWM duty of the command in [0, 1] (1: held all period)",
+}
+INPUT_NAMES = tuple(INPUTS)
+OUTPUT_NAMES = tuple(OUTPUTS)
+N_INPUTS = len(INPUTS)
+N_OUTPUTS = len(OUTPUTS)
 
-# outputs of one scan
-O_A = 0  # command of the valve (or of chamber A's valve): +1, 0, -1
-O_B = 1  # command of chamber B's valve, for a pair: +1 charge, 0 hold, -1 exhaust
-O_DUTY = 2  # PWM duty of the command in [0, 1] (1: held all period)
-N_OUTPUTS = 3
-OUTPUT_NAMES = ("command_A", "command_B", "duty")
+
+def slots(*names: str) -> Any:
+    """A named tuple of the indices ``0, 1, ...`` of ``names``: ``slots("kp", "kd").kd == 1``.
+
+    Declare one at module level for a controller's parameters and one for its
+    states; index the arrays by its fields.
+    """
+    bad = [n for n in names if not n.isidentifier() or n.startswith("_")]
+    if bad or len(set(names)) != len(names) or not names:
+        raise ValueError("slots are distinct names that are identifiers not starting with '_'"
+                         + (f" ({bad[0]!r} is not)" if bad else ""))
+    return namedtuple("Slots", names)(*range(len(names)))
+
+
+#: the input slots: ``i[I.x]`` is the measured position
+I = slots(*INPUT_NAMES)  # noqa: E741 - the inputs array is ``i``; its slots are ``I``
+#: the output slots: ``o[O.command_A]`` is the first valve's command
+O = slots(*OUTPUT_NAMES)  # noqa: E741
+
+# the same indices as plain ints, for the loop that fills the arrays
+I_T, I_DT, I_X, I_PA, I_PB, I_PS, I_SP, I_LIM_RET, I_LIM_EXT = I
+O_A, O_B, O_DUTY = O
 
 Step = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], None]
+
+#: what a controller may say about its set-point and its valves
+SETPOINTS = ("length", "velocity", "force", "none")
+ARRANGEMENTS = ("single", "pair")
+#: parameters the cylinder supplies when their default is None
+PLANT_PARAMS = {"A_cap": "area", "A_ann": "area", "A_rod": "area", "p0": "pressure"}
 
 
 @dataclass(frozen=True)
@@ -46,12 +86,13 @@ class ControllerSpec:
     """A controller: its step function and the names of its parameters and states.
 
     ``defaults`` gives every parameter's default (SI) or None when the plant supplies
-    it (areas, ambient pressure, stroke); ``setpoint`` is the set-point's dimension;
-    ``arrangement`` is ``"single"`` (one valve) or ``"pair"`` (one per chamber);
-    ``pwm`` says whether the duty output is used; ``positive`` names the parameters
-    that must be > 0 (every other one is >= 0); ``dimensions`` gives every
-    parameter's dimension (a key of :data:`pneumo.units.DIMENSIONS`), by which a
-    gain written with a unit (``t_lag = "7 ms"``) is read into SI once, at load.
+    it (:data:`PLANT_PARAMS`: areas, ambient pressure); ``setpoint`` is the
+    set-point's dimension; ``arrangement`` is ``"single"`` (one valve) or ``"pair"``
+    (one per chamber); ``pwm`` says whether the duty output is used; ``positive``
+    names the parameters that must be > 0 (every other one is >= 0); ``dimensions``
+    gives every parameter's dimension (a key of :data:`pneumo.units.DIMENSIONS`), by
+    which a gain written with a unit (``t_lag = "7 ms"``) is read into SI once, at
+    load.  ``source`` is the file of a controller of one's own (None for a built-in).
     """
 
     name: str
@@ -65,13 +106,103 @@ class ControllerSpec:
     pwm: bool
     positive: tuple[str, ...] = ()
     dimensions: Mapping[str, str] = field(default_factory=dict)
+    source: str | None = None
 
     def __post_init__(self) -> None:
         names = set(self.params)
         if set(self.dimensions) != names or set(self.defaults) != names:
+            missing = sorted(names - set(self.dimensions) or names - set(self.defaults))
+            extra = sorted((set(self.dimensions) | set(self.defaults)) - names)
             raise ValueError(f"controller {self.name}: give every parameter a default and "
-                             "a dimension, and no others")
+                             f"a dimension, and no others ("
+                             + (f"missing {missing[0]!r}" if missing else
+                                f"{extra[0]!r} is not a parameter") + ")")
         unknown = sorted(set(self.dimensions.values()) - set(DIMENSIONS))
-        if unknown or self.setpoint not in (*DIMENSIONS, "none"):
-            raise ValueError(f"controller {self.name}: unknown dimension "
-                             f"{(unknown or [self.setpoint])[0]!r}")
+        if unknown:
+            raise ValueError(f"controller {self.name}: unknown dimension {unknown[0]!r}; one "
+                             f"of {', '.join(DIMENSIONS)}")
+        if self.setpoint not in SETPOINTS:
+            raise ValueError(f"controller {self.name}: setpoint {self.setpoint!r}: one of "
+                             f"{', '.join(SETPOINTS)}")
+        if self.arrangement not in ARRANGEMENTS:
+            raise ValueError(f"controller {self.name}: arrangement {self.arrangement!r}: one "
+                             f"of {', '.join(ARRANGEMENTS)}")
+        plant = [n for n, v in self.defaults.items() if v is None and n not in PLANT_PARAMS]
+        if plant:
+            raise ValueError(f"controller {self.name}: parameter {plant[0]!r} has no default; "
+                             f"only the plant's {', '.join(PLANT_PARAMS)} may be None")
+        wrong = sorted(set(self.positive) - names)
+        if wrong:
+            raise ValueError(f"controller {self.name}: positive names {wrong[0]!r}, which is "
+                             "not a parameter")
+
+
+def controller(params: Any, states: Any, *, setpoint: str,
+               defaults: Mapping[str, float | str | None], dimensions: Mapping[str, str],
+               arrangement: str = "single", pwm: bool = False, positive: tuple[str, ...] = (),
+               name: str | None = None, description: str = "") -> Callable[[Step], Step]:
+    """Declare a step function a controller: a decorator that attaches its spec.
+
+    Parameters
+    ----------
+    params, states : named tuple of slots
+        The parameter and state slots (:func:`slots`), in array order.
+    setpoint : str
+        The set-point's dimension: ``"length"``, ``"velocity"``, ``"force"`` or
+        ``"none"``.
+    defaults : mapping
+        Every parameter's default: an SI number, a string with a unit (``"7 ms"``),
+        or None for a plant parameter (:data:`PLANT_PARAMS`).
+    dimensions : mapping
+        Every parameter's dimension (a key of :data:`pneumo.units.DIMENSIONS`).
+    arrangement : str
+        ``"single"`` (one valve, ``command_A``) or ``"pair"`` (one per chamber).
+    pwm : bool
+        Whether ``duty`` is used: the command is held ``duty * pwm_period``.
+    positive : tuple of str
+        The parameters that must be > 0 (the others >= 0).
+    name : str, optional
+        The controller's name (default: the function's, without ``_step``).
+    description : str
+        One line for listings (default: the first line of the docstring).
+
+    Returns
+    -------
+    callable
+        The decorator; the step itself is returned unchanged, with the spec as
+        ``step.controller_spec``.
+    """
+    from pneumo.params.quantities import to_si
+
+    def declare(step: Step) -> Step:
+        label = name or step.__name__.removesuffix("_step")
+        for kind, tup in (("params", params), ("states", states)):
+            if not (isinstance(tup, tuple) and hasattr(tup, "_fields")
+                    and list(tup) == list(range(len(tup)))):
+                raise ValueError(f"controller {label}: {kind} must be slots(...) of the "
+                                 "names in array order")
+        dims = dict(dimensions)
+        si: dict[str, float | None] = {}
+        for key, value in defaults.items():
+            if value is None or key not in dims:
+                si[key] = value if value is None else float(value)  # type: ignore[arg-type]
+                continue
+            try:
+                si[key] = to_si(value, dims[key])
+            except ValueError as exc:
+                raise ValueError(f"controller {label}: default {key} = {value!r}: {exc}"
+                                 ) from None
+        doc = (step.__doc__ or "").strip().splitlines()
+        spec = ControllerSpec(label, description or (doc[0] if doc else label), step,
+                              tuple(params._fields), si, tuple(states._fields), setpoint,
+                              arrangement, pwm, tuple(positive), dims)
+        step.controller_spec = spec  # type: ignore[attr-defined]
+        return step
+
+    return declare
+
+
+def spec_of(step: Callable[..., Any]) -> ControllerSpec | None:
+    """The spec :func:`controller` attached to ``step`` (None for an undeclared function)."""
+    spec = getattr(step, "controller_spec", None)
+    return spec if isinstance(spec, ControllerSpec) else None

@@ -22,7 +22,6 @@ from pneumo.components.base import Component, Schedule
 from pneumo.components.valves import Valve
 from pneumo.control.actuation import ValveDriver
 from pneumo.control.config import ControlSettings, command_codes
-from pneumo.control.controllers import CONTROLLERS
 from pneumo.control.interface import (
     I_DT,
     I_LIM_EXT,
@@ -66,7 +65,7 @@ class ControlledRun:
                  net: Network, settings: ControlSettings):
         self.components, self.schedule = components, schedule
         self.net, self.settings = net, settings
-        self.spec: ControllerSpec = CONTROLLERS[settings.controller]
+        self.spec: ControllerSpec = settings.spec
         cyl = components[settings.cylinder]
         assert isinstance(cyl, Piston)
         self.body = cyl.index

@@ -3,8 +3,9 @@
 The step functions of :mod:`pneumo.control.controllers` are written in a small
 subset of Python (see :mod:`pneumo.control.interface`).  This module reads
 their source, inlines the helper functions they call, resolves the module's
-index constants (``I_X``, ``O_A``) to integers, and checks that nothing outside
-the subset appears.  The result is a list of statements over four arrays (``p``,
+slot constants (``P.kp``, ``I.x``: fields of module-level named tuples of ints, or
+upper-case int constants such as ``I_X``) to integers, and checks that nothing
+outside the subset appears.  The result is a list of statements over four arrays (``p``,
 ``s``, ``i``, ``o``) and float locals that :mod:`pneumo.export.emit` prints as C99
 or as IEC 61131-3 Structured Text.
 """
@@ -23,7 +24,26 @@ FUNCTIONS = {"abs", "min", "max", "sqrt", "exp"}
 
 
 class ExportError(ValueError):
-    """A step function uses something the exporters cannot translate."""
+    """A step function uses something the exporters cannot translate.
+
+    ``file``, ``line`` and ``function`` say where (the line in the file, not in the
+    function); ``reason`` says what is not allowed.  ``str()`` is one line:
+    ``FILE:LINE: in FUNCTION: REASON``.
+    """
+
+    def __init__(self, reason: str, line: int | None = None, function: str | None = None,
+                 file: str | None = None):
+        self.reason, self.line, self.function, self.file = reason, line, function, file
+        where = ":".join(str(x) for x in (file, line) if x is not None)
+        inside = f"in {function}: " if function else ""
+        super().__init__(f"{where}: {inside}{reason}" if where else f"{inside}{reason}")
+
+    def at(self, line: int | None, function: str, file: str | None) -> ExportError:
+        """The same error placed in ``function`` of ``file`` (the first place kept)."""
+        if self.function is not None:
+            return self
+        return ExportError(self.reason, self.line if self.line is not None else line,
+                           function, file)
 
 
 @dataclass
@@ -38,20 +58,49 @@ def flatten(step: Callable[..., None]) -> Flat:
     """Parse, check and inline ``step``; raises :class:`ExportError` outside the subset."""
     tree = _parse(step)
     args = [a.arg for a in tree.args.args]
-    if args != list(ARRAYS):
-        raise ExportError(f"{step.__name__}: a step takes (p, s, i, o), not ({', '.join(args)})")
-    inliner = _Inliner(step.__globals__)
+    if args != list(ARRAYS) or tree.args.vararg or tree.args.kwarg or tree.args.kwonlyargs:
+        raise ExportError(f"a step takes (p, s, i, o), not ({', '.join(args)})",
+                          tree.lineno, step.__name__, _file(step))
+    inliner = _Inliner(step.__globals__, (step.__name__, _file(step)))
     body = inliner.statements(tree.body, {})
     names = sorted({n.id for stmt in body for n in ast.walk(stmt)
                     if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store)})
+    _check_reads(body, set(names), step)
     return Flat(body, [n for n in names if n not in ARRAYS])
 
 
+def _check_reads(body: list[ast.stmt], assigned: set[str], step: Callable[..., None]) -> None:
+    """Every name read is a local the step assigns (a module-level number is not: the
+    generated code would not know it; make it a parameter or a slot)."""
+    called = {id(n.func) for stmt in body for n in ast.walk(stmt) if isinstance(n, ast.Call)}
+    for stmt in body:
+        for node in ast.walk(stmt):
+            if isinstance(node, ast.Name) and isinstance(node.ctx, ast.Load) \
+                    and id(node) not in called and node.id not in assigned | set(ARRAYS):
+                raise ExportError(f"reads '{node.id}', which is not a local variable the step "
+                                  "assigns (module-level values other than slots(...) and "
+                                  "upper-case int constants: make them parameters)",
+                                  getattr(stmt, "lineno", None) or None, step.__name__,
+                                  _file(step))
+
+
+def _file(func: Callable[..., Any]) -> str | None:
+    code = getattr(func, "__code__", None)
+    return code.co_filename if code is not None else None
+
+
 def _parse(func: Callable[..., Any]) -> ast.FunctionDef:
-    source = textwrap.dedent(inspect.getsource(func))
-    tree = ast.parse(source).body[0]
+    """The function's definition, its line numbers those of its file."""
+    try:
+        lines, first = inspect.getsourcelines(func)
+    except (OSError, TypeError):
+        raise ExportError("its source cannot be read (define it in a .py file)", None,
+                          getattr(func, "__name__", repr(func)), _file(func)) from None
+    tree = ast.parse(textwrap.dedent("".join(lines))).body[0]
     if not isinstance(tree, ast.FunctionDef):
-        raise ExportError(f"{func.__name__} is not a plain function")
+        raise ExportError("not a plain function (def, no decorator that replaces it)",
+                          first, getattr(func, "__name__", repr(func)), _file(func))
+    ast.increment_lineno(tree, first - 1)
     return tree
 
 
@@ -78,9 +127,11 @@ def _structured(body: list[ast.stmt]) -> list[ast.stmt]:
 
 
 class _Inliner:
-    def __init__(self, module_globals: dict[str, Any]):
+    def __init__(self, module_globals: dict[str, Any], where: tuple[str, str | None]):
         self.globals = module_globals
         self.counter = 0
+        #: the function (and its file) whose statements are being inlined, innermost last
+        self.inside = [where]
 
     # -- statements -------------------------------------------------------------
     def statements(self, body: list[ast.stmt], env: dict[str, ast.expr],
@@ -92,18 +143,26 @@ class _Inliner:
 
     def statement(self, stmt: ast.stmt, env: dict[str, ast.expr],
                   result: str | None) -> list[ast.stmt]:
+        """``stmt`` flattened; an error is placed at its line (the innermost one kept)."""
+        try:
+            return self._statement(stmt, env, result)
+        except ExportError as exc:
+            function, file = self.inside[-1]
+            raise exc.at(getattr(stmt, "lineno", None) or None, function, file) from None
+
+    def _statement(self, stmt: ast.stmt, env: dict[str, ast.expr],
+                   result: str | None) -> list[ast.stmt]:
         if isinstance(stmt, ast.Assign) and len(stmt.targets) == 1:
             target = stmt.targets[0]
             if isinstance(target, ast.Tuple):
                 if not isinstance(stmt.value, ast.Tuple) or \
                         len(stmt.value.elts) != len(target.elts):
-                    raise ExportError(f"line {stmt.lineno}: unpack only a tuple of equal length")
+                    raise ExportError("unpack only a tuple of equal length")
                 stores = {t.id for t in target.elts if isinstance(t, ast.Name)}
                 loads = {n.id for v in stmt.value.elts for n in ast.walk(v)
                          if isinstance(n, ast.Name)}
                 if stores & loads:
-                    raise ExportError(f"line {stmt.lineno}: a tuple assignment that reads "
-                                      "what it writes")
+                    raise ExportError("a tuple assignment that reads what it writes")
                 out = []
                 for t, v in zip(target.elts, stmt.value.elts, strict=True):
                     out += self.statement(ast.Assign([t], v, lineno=stmt.lineno), env, result)
@@ -125,8 +184,8 @@ class _Inliner:
                                lineno=stmt.lineno)]
         if isinstance(stmt, ast.Pass):
             return []
-        raise ExportError(f"line {getattr(stmt, 'lineno', '?')}: {type(stmt).__name__} is "
-                          "outside the exportable subset")
+        raise ExportError(f"{_statement_name(stmt)} is outside the exportable subset "
+                          "(assignments, if/elif/else, return in a helper, pass)")
 
     def target(self, node: ast.expr, env: dict[str, ast.expr]) -> ast.expr:
         if isinstance(node, ast.Name):
@@ -146,7 +205,8 @@ class _Inliner:
         assert isinstance(call.func, ast.Name)
         func = self.globals.get(call.func.id)
         if func is None or not inspect.isfunction(func):
-            raise ExportError(f"call of '{call.func.id}', which is not a helper of the module")
+            raise ExportError(f"call of '{call.func.id}', which is not a function of the "
+                              "step's module")
         tree = _parse(func)
         params = [a.arg for a in tree.args.args]
         if len(params) != len(call.args) or call.keywords:
@@ -164,6 +224,15 @@ class _Inliner:
                 local = f"{prefix}{name}"
                 out.append(ast.Assign([ast.Name(local, ast.Store())], value, lineno=0))
                 inner[name] = ast.Name(local, ast.Load())
+        self.inside.append((func.__name__, _file(func)))
+        try:
+            return out + self._inline_body(tree, inner, prefix, target)
+        finally:
+            self.inside.pop()
+
+    def _inline_body(self, tree: ast.FunctionDef, inner: dict[str, ast.expr], prefix: str,
+                     target: ast.expr) -> list[ast.stmt]:
+        out: list[ast.stmt] = []
         body = _structured(_without_docstring(tree.body))
         locals_ = {n.id for stmt in body for n in ast.walk(stmt)
                    if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store)}
@@ -182,6 +251,18 @@ class _Inliner:
             if name in ARRAYS:
                 return ast.Name(name, ast.Load())
         raise ExportError(f"only the arrays p, s, i, o can be indexed, not {ast.unparse(node)}")
+
+    def slot(self, node: ast.Attribute) -> int:
+        """The int of ``NAME.field``, a field of a module-level named tuple of ints."""
+        owner = self.globals.get(node.value.id) if isinstance(node.value, ast.Name) else None
+        if not (isinstance(owner, tuple) and hasattr(owner, "_fields")
+                and all(isinstance(v, int) and not isinstance(v, bool) for v in owner)):
+            raise ExportError(f"{ast.unparse(node)}: only a field of a module-level slots(...) "
+                              "tuple (such as P.kp, I.x) may be read with a dot")
+        if node.attr not in owner._fields:
+            raise ExportError(f"{ast.unparse(node)}: {ast.unparse(node.value)} has no slot "
+                              f"'{node.attr}'; its slots: {', '.join(owner._fields)}")
+        return int(getattr(owner, node.attr))
 
     def index(self, node: ast.expr, env: dict[str, ast.expr]) -> ast.Constant:
         value = self.expr(node, env)
@@ -204,6 +285,8 @@ class _Inliner:
                     and node.id.isupper():
                 return ast.Constant(constant)
             return ast.Name(node.id, ast.Load())
+        if isinstance(node, ast.Attribute):
+            return ast.Constant(self.slot(node))
         if isinstance(node, ast.Subscript):
             return ast.Subscript(self.array(node.value, env), self.index(node.slice, env),
                                  ast.Load())
@@ -240,6 +323,17 @@ class _Inliner:
                 raise ExportError(f"{name} takes one argument")
             return ast.Call(ast.Name(name, ast.Load()), args, [])
         raise ExportError(f"{ast.unparse(node)} is outside the exportable subset")
+
+
+def _statement_name(stmt: ast.stmt) -> str:
+    """What a statement is, in the words of the language reference."""
+    names = {ast.For: "a for loop", ast.While: "a while loop", ast.Return: "return in a step",
+             ast.Expr: "an expression statement (a call whose result is dropped?)",
+             ast.Import: "import", ast.ImportFrom: "import", ast.With: "with",
+             ast.Try: "try", ast.FunctionDef: "a nested def", ast.Global: "global",
+             ast.Assign: "a chained assignment", ast.AnnAssign: "an annotated assignment",
+             ast.Raise: "raise", ast.Assert: "assert", ast.Delete: "del"}
+    return names.get(type(stmt), type(stmt).__name__)
 
 
 def _function_name(func: ast.expr) -> str:

@@ -381,7 +381,8 @@ def build_scenario(doc: dict[str, Any], source: str, set_keys: set[str] | None =
     control = None
     if "control" in doc:
         control = _validate(ControlSettings, doc["control"], "control", source, set_keys,
-                            {**ctx, "components": components}, reusable=False)
+                            {**ctx, "components": components,
+                             "scenario_dir": str(Path(source).parent)}, reusable=False)
         for name in control.commanded().values():
             if name in schedule and schedule[name].switch:
                 key = f"schedule.{name}.switch"

@@ -218,12 +218,12 @@ def schedule_groups(scenario: Scenario, controlled: set[str]) -> list[dict[str, 
 def control_group(scenario: Scenario) -> dict[str, Any] | None:
     """The ``[control]`` table's set-points, gains and scan as fields (None without one)."""
     from pneumo.control.config import ControlSettings
-    from pneumo.control.controllers import CONTROLLERS
 
     raw = scenario.document.get("control")
     if not isinstance(raw, dict):
         return None
-    spec = CONTROLLERS.get(str(raw.get("controller")))
+    # the validated table knows the controller, a built-in or one of the user's own files
+    spec = scenario.control.spec if scenario.control is not None else None
     fields = [f for f in model_fields(ControlSettings, "control", raw)
               if f["name"] in ("scan",)]
     if spec is not None and spec.setpoint != "none":
