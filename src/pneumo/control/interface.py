@@ -184,8 +184,8 @@ def controller(params: Any, states: Any, *, setpoint: str,
         dims = dict(dimensions)
         si: dict[str, float | None] = {}
         for key, value in defaults.items():
-            if value is None or key not in dims:
-                si[key] = value if value is None else float(value)  # type: ignore[arg-type]
+            if value is None or key not in dims:  # the spec says what is wrong with it
+                si[key] = None
                 continue
             try:
                 si[key] = to_si(value, dims[key])
