@@ -22,7 +22,7 @@ from pneumo.export.sil import GCC_FLAGS, c_step
 from pneumo.simulation import load
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "control"
-SCENARIOS = sorted(EXAMPLES.glob("*.toml"))
+SCENARIOS = sorted(EXAMPLES.rglob("*.toml"))
 IDS = [p.stem for p in SCENARIOS]
 
 
@@ -106,16 +106,16 @@ def test_structured_text_parses(path: Path) -> None:
 
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=IDS)
-def test_st_and_c_carry_the_same_constants_and_states(path: Path) -> None:
+def test_st_and_c_carry_the_same_tunables_and_states(path: Path) -> None:
     ctl = _controller(path)
     c = "".join(c_files(ctl).values())
     st = structured_text(ctl)
-    c_constants = re.search(r"p\[\d+\] = \{(.*?)\};", c, re.S)
-    st_constants = re.search(r"p : ARRAY\[0\.\.\d+\] OF LREAL := \[(.*?)\];", st)
-    assert c_constants and st_constants
-    c_values = [float(v.split("/*")[0]) for v in c_constants.group(1).split(",")]
-    st_values = [float(v) for v in st_constants.group(1).split(",")]
-    assert c_values == st_values == [float(v) for v in ctl.values]
+    c_values = {int(k): float(v) for k, v in
+                re.findall(r"state->p\[(\d+)\] = ([-+0-9.e]+);", c)}
+    st_values = dict(re.findall(r"par_(\w+) : LREAL := ([-+0-9.e]+);", st))
+    assert [c_values[k] for k in range(len(ctl.params))] == [float(v) for v in ctl.values]
+    assert list(st_values) == list(ctl.params)
+    assert [float(v) for v in st_values.values()] == [float(v) for v in ctl.values]
     n_state = max(1, len(ctl.states))
     assert f"pn_real s[{n_state}]" in c and f"s : ARRAY[0..{n_state - 1}] OF LREAL" in st
     # every state the step writes, both sides write

@@ -252,6 +252,18 @@ _QUANTITY = re.compile(
 _QUALIFIED = re.compile(r"(?P<base>.+?)(?:\((?P<paren>[A-Za-z]+)\)| (?P<word>[A-Za-z]+))")
 
 
+def si_unit(dimension: str) -> str:
+    """The SI unit of a dimension as :mod:`pneumo.units` spells it (``-`` for a ratio).
+
+    >>> si_unit("length"), si_unit("pressure"), si_unit("ratio")
+    ('m', 'Pa', '-')
+    """
+    for unit, factor in DIMENSIONS.get(dimension, {}).items():
+        if factor == 1.0:
+            return unit
+    return "-"
+
+
 def _canonical(unit: str) -> str:
     """Return ``unit`` with the tolerated variations (spaces, ``*``, µ, ²) removed."""
     text = unit.translate(_VARIANTS).strip()

@@ -24,9 +24,11 @@ def controller_of(sim: Any, key: str = "FILE") -> Controller:
     if control is None:
         raise InputError(key, sim.name, "a scenario with a [control] table (see "
                          "examples/control)", sim.scenario.source)
+    from pneumo.export.solenoids import stage_of
+
     spec = control.spec
     return Controller(spec.name, spec.step, spec.params, control.params.copy(), spec.states,
-                      control.settings.scan)
+                      control.settings.scan, spec.dimensions, spec.setpoint, stage_of(control))
 
 
 def add_commands(sub: Any) -> None:
@@ -34,8 +36,9 @@ def add_commands(sub: Any) -> None:
     exp = sub.add_parser(
         "export-controller", help="generate C, an Arduino sketch or Structured Text",
         description="Generate the scenario's controller as C99 (.h and .c), as an Arduino "
-        "Uno sketch, or as an IEC 61131-3 FUNCTION_BLOCK, with the scenario's parameters "
-        "baked in as constants.")
+        "Uno sketch, or as an IEC 61131-3 FUNCTION_BLOCK: the scenario's parameters are "
+        "the tunables' starting values, the solenoid outputs (with PWM) are done in the "
+        "block.")
     exp.add_argument("scenario", metavar="FILE", help="a scenario with a [control] table")
     exp.add_argument("--target", choices=TARGETS, required=True, help="c, arduino or st")
     exp.add_argument("-o", "--output", metavar="DIR", required=True,

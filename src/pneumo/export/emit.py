@@ -98,7 +98,8 @@ class _Emitter:
 class CEmitter(_Emitter):
     """C99 statements; arrays are ``p``, ``s``, ``i``, ``o`` (``pn_real`` elements)."""
 
-    FUNCTIONS: ClassVar[dict[str, str]] = {"abs": "fabs", "min": "pn_min", "max": "pn_max"}
+    FUNCTIONS: ClassVar[dict[str, str]] = {"abs": "fabs", "min": "pn_min", "max": "pn_max",
+                                           "floor": "floor"}
 
     def if_lines(self, test: str, body: list[str], orelse: list[str], indent: str
                  ) -> list[str]:
@@ -120,6 +121,14 @@ class STEmitter(_Emitter):
     AND, OR = " AND ", " OR "
     FUNCTIONS: ClassVar[dict[str, str]] = {"abs": "ABS", "min": "MIN", "max": "MAX",
                                            "sqrt": "SQRT", "exp": "EXP"}
+
+    def expr(self, node: ast.expr) -> str:
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) \
+                and node.func.id == "floor":
+            # IEC 61131-3 has TRUNC (towards zero), not floor: the same for x >= 0, the only
+            # values the exporters' stages floor
+            return f"DINT_TO_LREAL(TRUNC({self.expr(node.args[0])}))"
+        return super().expr(node)
 
     def if_lines(self, test: str, body: list[str], orelse: list[str], indent: str
                  ) -> list[str]:

@@ -20,6 +20,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 ARRAYS = ("p", "s", "i", "o")
+#: the arrays a step reads and never writes (the generated code passes them as const)
+READ_ONLY = ("p", "i")
 FUNCTIONS = {"abs", "min", "max", "sqrt", "exp"}
 
 
@@ -54,34 +56,23 @@ class Flat:
     locals: list[str] = field(default_factory=list)
 
 
-def flatten(step: Callable[..., None]) -> Flat:
-    """Parse, check and inline ``step``; raises :class:`ExportError` outside the subset."""
+def flatten(step: Callable[..., None], functions: frozenset[str] = frozenset()) -> Flat:
+    """Parse, check and inline ``step``; raises :class:`ExportError` outside the subset.
+
+    ``functions`` adds to :data:`FUNCTIONS` (the exporters' own stages use ``floor``).
+    """
     tree = _parse(step)
     args = [a.arg for a in tree.args.args]
     if args != list(ARRAYS) or tree.args.vararg or tree.args.kwarg or tree.args.kwonlyargs:
         raise ExportError(f"a step takes (p, s, i, o), not ({', '.join(args)})",
                           tree.lineno, step.__name__, _file(step))
-    inliner = _Inliner(step.__globals__, (step.__name__, _file(step)))
+    inliner = _Inliner(step.__globals__, (step.__name__, _file(step)), FUNCTIONS | functions)
+    inliner.assigned.append({n.id for n in ast.walk(tree)
+                             if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store)})
     body = inliner.statements(tree.body, {})
     names = sorted({n.id for stmt in body for n in ast.walk(stmt)
                     if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store)})
-    _check_reads(body, set(names), step)
     return Flat(body, [n for n in names if n not in ARRAYS])
-
-
-def _check_reads(body: list[ast.stmt], assigned: set[str], step: Callable[..., None]) -> None:
-    """Every name read is a local the step assigns (a module-level number is not: the
-    generated code would not know it; make it a parameter or a slot)."""
-    called = {id(n.func) for stmt in body for n in ast.walk(stmt) if isinstance(n, ast.Call)}
-    for stmt in body:
-        for node in ast.walk(stmt):
-            if isinstance(node, ast.Name) and isinstance(node.ctx, ast.Load) \
-                    and id(node) not in called and node.id not in assigned | set(ARRAYS):
-                raise ExportError(f"reads '{node.id}', which is not a local variable the step "
-                                  "assigns (module-level values other than slots(...) and "
-                                  "upper-case int constants: make them parameters)",
-                                  getattr(stmt, "lineno", None) or None, step.__name__,
-                                  _file(step))
 
 
 def _file(func: Callable[..., Any]) -> str | None:
@@ -127,11 +118,15 @@ def _structured(body: list[ast.stmt]) -> list[ast.stmt]:
 
 
 class _Inliner:
-    def __init__(self, module_globals: dict[str, Any], where: tuple[str, str | None]):
+    def __init__(self, module_globals: dict[str, Any], where: tuple[str, str | None],
+                 functions: frozenset[str] | set[str]):
         self.globals = module_globals
+        self.functions = functions
         self.counter = 0
         #: the function (and its file) whose statements are being inlined, innermost last
         self.inside = [where]
+        #: the names the function being inlined assigns (a helper's are all in its env)
+        self.assigned: list[set[str]] = []
 
     # -- statements -------------------------------------------------------------
     def statements(self, body: list[ast.stmt], env: dict[str, ast.expr],
@@ -168,7 +163,7 @@ class _Inliner:
                     out += self.statement(ast.Assign([t], v, lineno=stmt.lineno), env, result)
                 return out
             if isinstance(stmt.value, ast.Call) and isinstance(stmt.value.func, ast.Name) \
-                    and stmt.value.func.id not in FUNCTIONS:
+                    and stmt.value.func.id not in self.functions:
                 return self.inline_call(stmt.value, self.target(target, env), env)
             return [ast.Assign([self.target(target, env)], self.expr(stmt.value, env),
                                lineno=stmt.lineno)]
@@ -196,9 +191,12 @@ class _Inliner:
                 return ast.Name(renamed.id, ast.Store())
             return ast.Name(node.id, ast.Store())
         if isinstance(node, ast.Subscript):
-            return ast.Subscript(self.array(node.value, env), self.index(node.slice, env),
-                                 ast.Store())
-        raise ExportError(f"cannot assign to {ast.dump(node)}")
+            array = self.array(node.value, env)
+            if array.id in READ_ONLY:
+                raise ExportError(f"assignment to {ast.unparse(node)}: the parameters p and "
+                                  "the inputs i are read only (keep values in the state s)")
+            return ast.Subscript(array, self.index(node.slice, env), ast.Store())
+        raise ExportError(f"cannot assign to {ast.unparse(node)}")
 
     def inline_call(self, call: ast.Call, target: ast.expr,
                     env: dict[str, ast.expr]) -> list[ast.stmt]:
@@ -225,10 +223,12 @@ class _Inliner:
                 out.append(ast.Assign([ast.Name(local, ast.Store())], value, lineno=0))
                 inner[name] = ast.Name(local, ast.Load())
         self.inside.append((func.__name__, _file(func)))
+        self.assigned.append(set())
         try:
             return out + self._inline_body(tree, inner, prefix, target)
         finally:
             self.inside.pop()
+            self.assigned.pop()
 
     def _inline_body(self, tree: ast.FunctionDef, inner: dict[str, ast.expr], prefix: str,
                      target: ast.expr) -> list[ast.stmt]:
@@ -284,6 +284,10 @@ class _Inliner:
             if isinstance(constant, int) and not isinstance(constant, bool) \
                     and node.id.isupper():
                 return ast.Constant(constant)
+            if node.id not in self.assigned[-1]:
+                raise ExportError(f"reads '{node.id}', which is not a local variable (only "
+                                  "slots(...) fields and upper-case int constants of the "
+                                  "module may be read: make other values parameters)")
             return ast.Name(node.id, ast.Load())
         if isinstance(node, ast.Attribute):
             return ast.Constant(self.slot(node))
@@ -307,9 +311,9 @@ class _Inliner:
                              self.expr(node.orelse, env))
         if isinstance(node, ast.Call):
             name = _function_name(node.func)
-            if name not in FUNCTIONS or node.keywords:
+            if name not in self.functions or node.keywords:
                 raise ExportError(f"call of {ast.unparse(node.func)}: only "
-                                  f"{', '.join(sorted(FUNCTIONS))} and the module's helpers "
+                                  f"{', '.join(sorted(self.functions))} and the module's helpers "
                                   "(as a whole assignment) are exportable")
             args = [self.expr(a, env) for a in node.args]
             if name in ("min", "max"):

@@ -20,24 +20,12 @@ from pydantic.fields import FieldInfo
 
 from pneumo.io.scenario import AmbientSettings, Scenario, SimulationSettings
 from pneumo.params.quantities import QuantityValidator
-from pneumo.units import DIMENSIONS
+from pneumo.units import DIMENSIONS, si_unit
 
 #: the unit a teacher reads each dimension in, where it is not the SI unit
 DISPLAY_UNITS = {"length": "mm", "pressure": "bar abs", "pressure_difference": "bar",
                  "volume": "cm^3", "time": "s", "conductance": "dm^3/(s bar)", "area": "mm^2",
                  "standard_flow": "l/min"}
-
-
-def si_unit(dimension: str) -> str:
-    """The SI unit of a dimension as :mod:`pneumo.units` spells it (``-`` for a ratio).
-
-    >>> si_unit("length"), si_unit("pressure"), si_unit("ratio")
-    ('m', 'Pa', '-')
-    """
-    for unit, factor in DIMENSIONS.get(dimension, {}).items():
-        if factor == 1.0:
-            return unit
-    return "-"
 
 
 def _bounds(metadata: list[Any]) -> dict[str, float]:
