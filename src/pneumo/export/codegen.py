@@ -141,13 +141,17 @@ def _c_header(ctl: Controller) -> str:
         f"    pn_real stage_p[{len(STAGE_P)}];  /* the solenoid stage's settings */",
         f"    pn_real stage_s[{len(STAGE_S)}];  /* the solenoid stage's state */",
         f"}} {base}_state;", "",
+        "#ifdef __cplusplus",
+        'extern "C" {  /* an Arduino sketch is C++; this file is compiled as C */',
+        "#endif",
         f"void {base}_init({base}_state *state);",
         f"void {base}_step({base}_state *state, const pn_real i[{N_INPUTS}], "
         f"pn_real o[{N_OUTPUTS}]);",
         "/* the coils for this scan's outputs (PWM included); returns the PWM pulse's on-time "
         "[s] */",
         f"pn_real {base}_solenoids({base}_state *state, const pn_real i[{N_INPUTS}], "
-        f"const pn_real o[{N_OUTPUTS}], bool coil[{max(1, len(coils))}]);", "",
+        f"const pn_real o[{N_OUTPUTS}], bool coil[{max(1, len(coils))}]);",
+        "#ifdef __cplusplus", "}", "#endif", "",
         f"#endif /* {up}_H */", "",
     ])
 
