@@ -1,0 +1,196 @@
+"""A controller of one's own: a step in a .py beside the scenario, named from it, checked
+against the export subset at load, run, exported and proven like a built-in."""
+
+from __future__ import annotations
+
+import shutil
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pneumo import cli
+from pneumo.control.controllers import CONTROLLERS
+from pneumo.control.interface import I, O, controller, slots, spec_of
+from pneumo.errors import InputError
+from pneumo.export.commands import compare
+from pneumo.simulation import load
+
+CUSTOM = Path(__file__).resolve().parents[1] / "examples" / "control" / "custom"
+SCENARIO = CUSTOM / "pd_force.toml"
+
+GOOD = '''
+import numpy as np
+from pneumo.control import I, O, controller, slots
+
+P = slots("k", "band")
+S = slots("last",)
+
+
+@controller(P, S, setpoint="length", defaults={"k": 1.0, "band": "1 mm"},
+            dimensions={"k": "ratio", "band": "length"})
+def step(p, s, i, o):
+    """Extend below the set-point, retract above it."""
+    e = p[P.k] * (i[I.setpoint] - i[I.x])
+    o[O.command_A] = 1.0 if e > p[P.band] else (-1.0 if e < -p[P.band] else 0.0)
+    o[O.command_B] = 0.0
+    o[O.duty] = 1.0
+    s[S.last] = e
+'''
+
+
+def _scenario(tmp_path: Path, controller: str, source: str = GOOD, name: str = "mine.py",
+              gains: str = "") -> Path:
+    """A copy of the example's scenario in ``tmp_path`` naming ``controller``."""
+    (tmp_path / name).write_text(textwrap.dedent(source))
+    text = SCENARIO.read_text().replace('controller = "pd_force.py:pd_force_step"',
+                                        f'controller = "{controller}"')
+    if gains:
+        text = text.replace("[control.sensors.position]", f"[control.gains]\n{gains}\n\n"
+                            "[control.sensors.position]")
+    path = tmp_path / "scenario.toml"
+    path.write_text(text)
+    return path
+
+
+def _error(path: Path, capsys: pytest.CaptureFixture[str], *extra: str) -> str:
+    """The one line ``pneumo run`` prints for ``path`` (exit code 2, no traceback)."""
+    assert cli.main(["run", str(path), *extra]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    return err
+
+
+def test_slots_are_named_indices() -> None:
+    P = slots("kp", "kd", "tau")
+    assert (P.kp, P.kd, P.tau) == (0, 1, 2) and P._fields == ("kp", "kd", "tau")
+    assert (I.x, I.setpoint, I.limit_extended, O.command_A, O.duty) == (2, 6, 8, 0, 2)
+    for bad in (("kp", "kp"), ("2x",), ("_hidden",), ()):
+        with pytest.raises(ValueError):
+            slots(*bad)
+
+
+def test_the_builtins_are_declared_as_yours_are() -> None:
+    for name, spec in CONTROLLERS.items():
+        assert spec_of(spec.step) is spec and spec.source is None and spec.name == name
+
+
+def test_the_example_runs_from_any_folder(monkeypatch: pytest.MonkeyPatch,
+                                          tmp_path: Path) -> None:
+    monkeypatch.chdir(tmp_path)  # the .py is found beside the scenario, not in the cwd
+    sim = load(SCENARIO)
+    spec = sim.control.spec  # type: ignore[union-attr]
+    assert spec.name == "pd_force" and spec.source == str(CUSTOM / "pd_force.py")
+    assert sim.scenario.control.controller == f"{CUSTOM / 'pd_force.py'}:pd_force_step"
+    metrics = sim.run().metrics()
+    assert abs(metrics["x_final"] - 0.3) < 0.5e-3  # it reaches its last set-point
+    # the plant's parameters come from the cylinder, the others from the defaults (SI)
+    params = dict(zip(spec.params, sim.control.params, strict=True))  # type: ignore[union-attr]
+    assert params["kp"] == 20e3 and params["tol"] == 0.05e-3
+    assert params["A_cap"] == pytest.approx(np.pi / 4 * 0.08**2)
+
+
+def test_gains_of_your_own_controller_take_units(tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    path = _scenario(tmp_path, "mine.py:step", gains='band = "2 mm"')
+    sim = load(path)
+    assert list(sim.control.params) == [1.0, 2e-3]  # type: ignore[union-attr]
+    err = _error(path, capsys, "--set", 'control.gains.band="3 ms"')
+    assert "control.gains.band" in err and "length" in err
+    err = _error(path, capsys, "--set", "control.gains.kp=3")
+    assert "control.gains.kp" in err and "k, band" in err
+
+
+def test_sil_proves_your_own_controller(capsys: pytest.CaptureFixture[str]) -> None:
+    if shutil.which("gcc") is None:
+        pytest.skip("gcc not found: install the Debian package 'gcc'")
+    result = compare(str(SCENARIO), ["simulation.t_end=0.5"])
+    assert result.identical and result.samples == 500
+    assert cli.main(["sil", str(SCENARIO), "--set", "simulation.t_end=0.2"]) == 0
+    assert "identical" in capsys.readouterr().out
+
+
+def test_export_names_the_files_after_your_controller(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    assert cli.main(["export-controller", str(SCENARIO), "--target", "st", "-o", str(out)]) == 0
+    text = (out / "FB_pd_force.st").read_text()
+    assert "par_kp : LREAL := 20000.0; (* [N/m] *)" in text
+
+
+@pytest.mark.parametrize(("reference", "source", "expected"), [
+    ("nowhere.py:step", GOOD, "no such file"),
+    ("mine.py:other", GOOD, "mine.py has no function 'other'; its controllers: step"),
+    ("mine.py", GOOD, "FILE.py:FUNCTION"),
+    ("mine.py:step", GOOD.replace('@controller(P, S, setpoint="length", defaults={"k": 1.0, '
+                                  '"band": "1 mm"},\n            dimensions={"k": "ratio", '
+                                  '"band": "length"})\n', ""), "is not declared as a controller"),
+    ("mine.py:step", GOOD + "\nraise RuntimeError('boom')\n", "mine.py:19: importing it "
+     "failed: RuntimeError: boom"),
+    ("mine.py:step", GOOD.replace("def step(p, s, i, o):", "def step(p, s, i, o) :-"),
+     "mine.py:11: not valid Python"),
+    ("mine.py:step", GOOD.replace('"band": "length"}', '"band": "lenght"}'),
+     "unknown dimension 'lenght'"),
+    ("mine.py:step", GOOD.replace('"band": "1 mm"', '"band": "1 N"'), "default band = '1 N'"),
+    ("mine.py:step", GOOD.replace('defaults={"k": 1.0, ', 'defaults={'), "missing 'k'"),
+])
+def test_a_bad_controller_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                      reference: str, source: str, expected: str) -> None:
+    err = _error(_scenario(tmp_path, reference, source), capsys)
+    assert "control.controller" in err and expected in err, err
+
+
+@pytest.mark.parametrize(("body", "line", "what"), [
+    ("    for k in range(3):\n        o[k] = 0.0\n", 18, "a for loop"),
+    ("    o[O.duty] = np.sin(i[I.x])\n", 18, "call of np.sin"),
+    ("    o[O.duty] = GAIN * i[I.x]\n", 18, "reads 'GAIN'"),
+    ("    o[O.duty] = i[P.kp]\n", 18, "P has no slot 'kp'; its slots: k, band"),
+    ("    p[P.k] = 2.0\n", 18, "read only"),
+    ("    o[O.duty] = helper(i[I.x])\n", 24, "in helper: a while loop"),
+])
+def test_a_step_outside_the_subset_is_refused_at_load(tmp_path: Path,
+                                                      capsys: pytest.CaptureFixture[str],
+                                                      body: str, line: int, what: str) -> None:
+    source = GOOD.replace('    s[S.last] = e\n', '    s[S.last] = e\n' + body) + (
+        "\nGAIN = 2.0\n\n\ndef helper(x):\n    while x > 0.0:\n        x = x - 1.0\n"
+        "    return x\n")
+    err = _error(_scenario(tmp_path, "mine.py:step", source), capsys)
+    assert f"{tmp_path / 'mine.py'}:{line}: in " in err and what in err, err
+    assert "docs/control.md" in err
+
+
+def test_an_edited_file_is_read_again(tmp_path: Path) -> None:
+    path = _scenario(tmp_path, "mine.py:step")
+    assert load(path).control.spec.defaults["k"] == 1.0  # type: ignore[union-attr]
+    module = tmp_path / "mine.py"
+    module.write_text(module.read_text().replace('"k": 1.0', '"k": 2.0'))
+    import os
+
+    stat = module.stat()
+    os.utime(module, ns=(stat.st_atime_ns, stat.st_mtime_ns + 10**9))
+    assert load(path).control.spec.defaults["k"] == 2.0  # type: ignore[union-attr]
+
+
+def test_the_decorator_returns_the_step_itself() -> None:
+    P, S = slots("a"), slots("b")
+
+    def step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray) -> None:
+        o[O.command_A] = p[P.a]
+
+    declared = controller(P, S, setpoint="none", defaults={"a": 1.0},
+                          dimensions={"a": "count"})(step)
+    assert declared is step and spec_of(step).params == ("a",)  # type: ignore[union-attr]
+    with pytest.raises(ValueError, match="params must be slots"):
+        controller(("a",), S, setpoint="none", defaults={}, dimensions={})(step)
+    with pytest.raises(ValueError, match="arrangement 'triple'"):
+        controller(P, S, setpoint="none", defaults={"a": 1.0}, dimensions={"a": "count"},
+                   arrangement="triple")(step)
+    with pytest.raises(ValueError, match="only the plant's"):
+        controller(P, S, setpoint="none", defaults={"a": None}, dimensions={"a": "count"})(step)
+
+
+def test_input_error_names_the_file(tmp_path: Path) -> None:
+    path = _scenario(tmp_path, "nowhere.py:step")
+    with pytest.raises(InputError) as info:
+        load(path)
+    assert str(path) in str(info.value) and str(tmp_path / "nowhere.py") in str(info.value)
