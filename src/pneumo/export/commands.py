@@ -211,6 +211,7 @@ def _pil(args: argparse.Namespace) -> int:
         controller_size,
         run_trace,
     )
+    from pneumo.export.solenoids import STAGE_P, STAGE_S
 
     if not 1 <= args.samples <= 600:
         raise InputError("--samples", args.samples, "1 to 600 (the trace lives in the Uno's "
@@ -232,12 +233,14 @@ def _pil(args: argparse.Namespace) -> int:
     worst = int(run.cycles.max())
     print(f"processor in the loop: {ctl.name} on an ATmega328P at {F_CPU / 1e6:g} MHz "
           f"(simavr), {inputs.shape[0]} scans of a recorded trace")
-    state = 4 * max(1, len(ctl.states))  # float on the AVR
+    # float on the AVR: the state, the tunable parameters, the solenoid stage's settings and state
+    state = 4 * (max(1, len(ctl.states)) + max(1, len(ctl.params)) + len(STAGE_P) + len(STAGE_S))
     trace = 4 * inputs.size
     print(f"  controller code: {flash} bytes of flash; with the float routines, the UART "
           f"harness and the {trace}-byte trace the test program takes {run.flash} bytes "
           f"({100 * run.flash / FLASH_BYTES:.1f} % of 32 KB)")
-    print(f"  RAM: the controller's state is {state} bytes (+{ram} static); the whole test "
+    print(f"  RAM: the controller's state struct (state, tunables, solenoid stage) is {state} "
+          f"bytes (+{ram} static); the whole test "
           f"program uses {run.ram} bytes of static RAM ({100 * run.ram / RAM_BYTES:.1f} % of "
           "2 KB)")
     print(f"  cycles per step: mean {run.cycles.mean():.0f}, worst {worst} "
