@@ -101,8 +101,16 @@ def test_structured_text_parses(path: Path) -> None:
     text = structured_text(_controller(path))
     result = blark.parse_source_code(text)
     assert result.exception is None, result.exception
-    broken = blark.parse_source_code(text.replace("END_IF;", "END_IFF;", 1))
-    assert broken.exception is not None or "END_IF;" not in text
+
+
+def test_the_st_parser_refuses_broken_text() -> None:
+    """The parse above can fail: a misspelt keyword and a declaration without its ';'
+    are refused (once: a parse takes seconds)."""
+    blark = pytest.importorskip("blark.parse", reason="blark (a test dependency) parses ST")
+    text = structured_text(_controller(EXAMPLES / "position_pid.toml"))
+    broken = text.replace("END_IF;", "END_IFF;", 1).replace(
+        "in_limit_extended : BOOL;", "in_limit_extended : BOOL", 1)
+    assert broken != text and blark.parse_source_code(broken).exception is not None
 
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=IDS)

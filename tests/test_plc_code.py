@@ -60,13 +60,14 @@ def test_structured_text_is_ready_for_a_plc_project(path: Path) -> None:
     assert re.search(r"in_setpoint : LREAL; \(\* set-point \[", st)
 
 
-def test_structured_text_with_bool_switches_and_pwm_parses() -> None:
-    blark = pytest.importorskip("blark.parse", reason="blark (a test dependency) parses ST")
+def test_the_pwm_is_in_the_block() -> None:
+    """The PWM's settings are tunables of the block and its on-time is quantised there
+    (the whole text is parsed by test_export's ST test)."""
     st = structured_text(controller_of(load(EXAMPLES / "position_pid.toml")))
-    assert "DINT_TO_LREAL(TRUNC(" in st and "pwm_period : LREAL := 0.012;" in st
-    assert blark.parse_source_code(st).exception is None
-    broken = st.replace("in_limit_extended : BOOL;", "in_limit_extended : BOOL", 1)
-    assert blark.parse_source_code(broken).exception is not None
+    assert "pwm_period : LREAL := 0.012; (* [s] *)" in st
+    assert "pwm_resolution : LREAL := 0.0001; (* [s] *)" in st
+    assert "DINT_TO_LREAL(TRUNC(" in st and "out_on_time : LREAL;" in st
+    assert re.search(r"^    stage_short : BOOL;$", st, re.M)  # a truth value is a BOOL
 
 
 def test_tunables_change_at_run_time_in_the_c_api() -> None:

@@ -84,7 +84,7 @@ def _stage_flat() -> Flat:
             return ast.Name(arrays.get(node.id, renamed.get(node.id, node.id)), node.ctx)
 
     body = [Rename().visit(stmt) for stmt in flat.body]
-    return Flat(body, sorted(renamed.values()))
+    return Flat(body, sorted(renamed.values()), frozenset(renamed[n] for n in flat.bools))
 
 
 #: the stage's inputs, from the controller's inputs and outputs (C and ST spelling alike)
@@ -255,7 +255,9 @@ def structured_text(ctl: Controller) -> str:
         f"    stage_s : ARRAY[0..{len(STAGE_S) - 1}] OF LREAL;",
         f"    stage_i : ARRAY[0..{len(STAGE_I) - 1}] OF LREAL;",
         f"    stage_o : ARRAY[0..{len(STAGE_O) - 1}] OF LREAL;",
-        *[f"    {name} : LREAL;" for name in flat.locals + stage.locals],
+        *[f"    {name} : {'BOOL' if name in flat.bools else 'LREAL'};" for name in flat.locals],
+        *[f"    {name} : {'BOOL' if name in stage.bools else 'LREAL'};"
+          for name in stage.locals],
         "END_VAR",
         *[f"p[{k}] := par_{n};" for k, n in enumerate(ctl.params)],
         *[st_input(k, n) for k, n in enumerate(INPUTS)],

@@ -50,10 +50,12 @@ class ExportError(ValueError):
 
 @dataclass
 class Flat:
-    """The flattened step: statements (``ast`` nodes) and the float locals they use."""
+    """The flattened step: statements (``ast`` nodes), the locals they use, and which of
+    those hold truth values (BOOL in Structured Text; the others are floats)."""
 
     body: list[ast.stmt]
     locals: list[str] = field(default_factory=list)
+    bools: frozenset[str] = frozenset()
 
 
 def flatten(step: Callable[..., None], functions: frozenset[str] = frozenset()) -> Flat:
@@ -72,7 +74,37 @@ def flatten(step: Callable[..., None], functions: frozenset[str] = frozenset()) 
     body = inliner.statements(tree.body, {})
     names = sorted({n.id for stmt in body for n in ast.walk(stmt)
                     if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store)})
-    return Flat(body, [n for n in names if n not in ARRAYS])
+    local_names = [n for n in names if n not in ARRAYS]
+    return Flat(body, local_names, _truth_values(body, local_names, step))
+
+
+def _is_truth(node: ast.expr, bools: set[str]) -> bool:
+    if isinstance(node, ast.Compare | ast.BoolOp) or (
+            isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.Not)):
+        return True
+    if isinstance(node, ast.IfExp):
+        return _is_truth(node.body, bools) and _is_truth(node.orelse, bools)
+    return isinstance(node, ast.Name) and node.id in bools
+
+
+def _truth_values(body: list[ast.stmt], names: list[str], step: Callable[..., None]
+                  ) -> frozenset[str]:
+    """The locals every assignment gives a truth value (``at_end = a > 0 or b``): BOOL in
+    Structured Text, where a variable is one or the other."""
+    assigns = [(n.targets[0].id, n.value) for stmt in body for n in ast.walk(stmt)
+               if isinstance(n, ast.Assign) and isinstance(n.targets[0], ast.Name)]
+    bools: set[str] = set()
+    while True:  # a local copied from a truth value is one too
+        found = {name for name, value in assigns if _is_truth(value, bools)}
+        if found <= bools:
+            break
+        bools |= found
+    mixed = sorted({name for name, value in assigns
+                    if name in bools and not _is_truth(value, bools)})
+    if mixed:
+        raise ExportError(f"'{mixed[0]}' is given both a truth value and a number: use two "
+                          "variables", None, step.__name__, _file(step))
+    return frozenset(n for n in names if n in bools)
 
 
 def _file(func: Callable[..., Any]) -> str | None:

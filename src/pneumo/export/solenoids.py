@@ -38,29 +38,13 @@ STAGE_I = slots("t", "dt", "command_A", "command_B", "duty")
 #: its outputs: one per solenoid (1 energised), then the on-time of the PWM period [s]
 STAGE_O = slots("A_plus", "A_minus", "B_plus", "B_minus", "on_time")
 
-def _code(command: float) -> float:
-    """The command code +1, 0 or -1 of an output (as the loop rounds it)."""
-    if command > 0.5:
-        return 1.0
-    if command < -0.5:
-        return -1.0
-    return 0.0
-
-
-def _switch(code: float, current: float, since: float, t: float, min_on: float,
-            centre: float) -> float:
-    """The code a valve goes to: ``code``, unless it is held for ``min_on`` since its last
-    switch, or the code is 0 and the valve has no centre (it stays)."""
-    if code == 0.0 and centre < 0.5:
-        return current
-    if code != current and t - since < min_on:
-        return current
-    return code
-
-
 def solenoid_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray) -> None:
     """One scan of the solenoid stage (slots ``STAGE_P``, ``STAGE_S``, ``STAGE_I``,
-    ``STAGE_O``); ``floor`` is applied to non-negative values only (ST's TRUNC)."""
+    ``STAGE_O``); ``floor`` is applied to non-negative values only (ST's TRUNC).
+
+    Written with few statements: it is translated into every block, and a PLC's
+    compiler (and the tests' ST parser) reads it every time.
+    """
     t = i[STAGE_I.t]
     if s[STAGE_S.ready] == 0.0:
         s[STAGE_S.ready] = 1.0
@@ -69,41 +53,37 @@ def solenoid_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray) ->
         # never switched: the first command is not held back by the minimum on-time
         s[STAGE_S.since_A] = -1.0e9
         s[STAGE_S.since_B] = -1.0e9
-    code_A = _code(i[STAGE_I.command_A])
-    code_B = _code(i[STAGE_I.command_B])
+    # the command codes, as the loop rounds them
+    code_A = 1.0 if i[STAGE_I.command_A] > 0.5 else (-1.0 if i[STAGE_I.command_A] < -0.5
+                                                     else 0.0)
+    code_B = 1.0 if i[STAGE_I.command_B] > 0.5 else (-1.0 if i[STAGE_I.command_B] < -0.5
+                                                     else 0.0)
     on = 1.0
     if p[STAGE_P.pwm] < 0.5:
-        new_A = _switch(code_A, s[STAGE_S.code_A], s[STAGE_S.since_A], t, p[STAGE_P.min_on],
-                        p[STAGE_P.centre_A])
-        new_B = _switch(code_B, s[STAGE_S.code_B], s[STAGE_S.since_B], t, p[STAGE_P.min_on],
-                        p[STAGE_P.centre_B])
-        if new_A != s[STAGE_S.code_A]:
+        # a valve stays where it is on a 0 without a centre, or within its minimum on-time
+        if not ((code_A == 0.0 and p[STAGE_P.centre_A] < 0.5) or code_A == s[STAGE_S.code_A]
+                or t - s[STAGE_S.since_A] < p[STAGE_P.min_on]):
+            s[STAGE_S.code_A] = code_A
             s[STAGE_S.since_A] = t
-        if new_B != s[STAGE_S.code_B]:
+        if not ((code_B == 0.0 and p[STAGE_P.centre_B] < 0.5) or code_B == s[STAGE_S.code_B]
+                or t - s[STAGE_S.since_B] < p[STAGE_P.min_on]):
+            s[STAGE_S.code_B] = code_B
             s[STAGE_S.since_B] = t
-        s[STAGE_S.code_A] = new_A
-        s[STAGE_S.code_B] = new_B
-        s[STAGE_S.on_time] = 0.0
     else:
         # a period starts at the scan nearest each multiple of the period, as in the loop
         if t > s[STAGE_S.periods] * p[STAGE_P.period] - 0.5 * i[STAGE_I.dt]:
             s[STAGE_S.periods] = s[STAGE_S.periods] + 1.0
             s[STAGE_S.t_start] = t
-            duty = min(1.0, max(0.0, i[STAGE_I.duty]))
-            width = floor(duty * p[STAGE_P.period] / p[STAGE_P.resolution] + 0.5) * p[
-                STAGE_P.resolution]
-            if width < max(p[STAGE_P.resolution], p[STAGE_P.min_on]):
-                width = 0.0
-            s[STAGE_S.on_time] = width
-            s[STAGE_S.code_A] = code_A
-            s[STAGE_S.code_B] = code_B
-            if width == 0.0:
-                s[STAGE_S.code_A] = 0.0
-                s[STAGE_S.code_B] = 0.0
+            width = floor(min(1.0, max(0.0, i[STAGE_I.duty])) * p[STAGE_P.period]
+                          / p[STAGE_P.resolution] + 0.5) * p[STAGE_P.resolution]
+            # none shorter than a step or the minimum on-time: the closed centre instead
+            short = width < max(p[STAGE_P.resolution], p[STAGE_P.min_on])
+            s[STAGE_S.on_time] = 0.0 if short else width
+            s[STAGE_S.code_A] = 0.0 if short else code_A
+            s[STAGE_S.code_B] = 0.0 if short else code_B
         # a pulse that ends at a scan instant has ended at that scan (1e-6 of a scan allows
         # for the rounding of t - t_start)
-        elapsed = t - s[STAGE_S.t_start]
-        on = 1.0 if elapsed < s[STAGE_S.on_time] - 1e-6 * i[STAGE_I.dt] else 0.0
+        on = 1.0 if t - s[STAGE_S.t_start] < s[STAGE_S.on_time] - 1e-6 * i[STAGE_I.dt] else 0.0
     o[STAGE_O.A_plus] = 1.0 if s[STAGE_S.code_A] > 0.5 and on > 0.5 else 0.0
     o[STAGE_O.A_minus] = 1.0 if s[STAGE_S.code_A] < -0.5 and on > 0.5 else 0.0
     o[STAGE_O.B_plus] = 1.0 if s[STAGE_S.code_B] > 0.5 and on > 0.5 else 0.0
