@@ -3,7 +3,6 @@ separate process against serve-plant, reaches what the simulated closed loop rea
 
 from __future__ import annotations
 
-import math
 import shutil
 import subprocess
 from pathlib import Path
@@ -61,8 +60,6 @@ def settling(log: np.ndarray, t_step: float = 1.0, target: float = 0.3) -> float
     t, x = log[:, 0] * 1e-3, log[:, 1]
     after = t >= t_step
     outside = np.nonzero(np.abs(x[after] - target) > 0.5e-3)[0]
-    if outside.size and outside[-1] + 1 == np.count_nonzero(after):
-        return math.inf  # still outside at the end: never settled (a run slowed down)
     return float(t[after][outside[-1] + 1] - t_step) if outside.size else 0.0
 
 
