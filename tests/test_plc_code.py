@@ -5,6 +5,7 @@ simulated actuation does it, and an Arduino set-point that comes from the serial
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import re
 import shutil
 import subprocess
@@ -138,7 +139,11 @@ def test_solenoid_stage_is_the_simulated_actuation(name: str, overrides: list[st
 
     ctl = controller_of(sim)
     control.spec = dataclasses.replace(control.spec, step=recorded)
-    sim.run()
+    # the reference (Python) loop, whose drivers log every command they give; a compiled
+    # loop, where there is one, times the valves in its own arrays (and its tests prove
+    # its commands the same)
+    reference = {"loop": "python"} if "loop" in inspect.signature(sim.run).parameters else {}
+    sim.run(**reference)
     times = np.array([i[I.t] for i in ins])
     expected = np.hstack([_coils_simulated(d, times) for d in control.drivers])
     stage, scratch = c_solenoids(ctl)
