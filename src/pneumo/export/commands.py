@@ -24,9 +24,11 @@ def controller_of(sim: Any, key: str = "FILE") -> Controller:
     if control is None:
         raise InputError(key, sim.name, "a scenario with a [control] table (see "
                          "examples/control)", sim.scenario.source)
+    from pneumo.export.solenoids import stage_of
+
     spec = control.spec
     return Controller(spec.name, spec.step, spec.params, control.params.copy(), spec.states,
-                      control.settings.scan)
+                      control.settings.scan, spec.dimensions, spec.setpoint, stage_of(control))
 
 
 def add_commands(sub: Any) -> None:
@@ -34,8 +36,9 @@ def add_commands(sub: Any) -> None:
     exp = sub.add_parser(
         "export-controller", help="generate C, an Arduino sketch or Structured Text",
         description="Generate the scenario's controller as C99 (.h and .c), as an Arduino "
-        "Uno sketch, or as an IEC 61131-3 FUNCTION_BLOCK, with the scenario's parameters "
-        "baked in as constants.")
+        "Uno sketch, or as an IEC 61131-3 FUNCTION_BLOCK: the scenario's parameters are "
+        "the tunables' starting values, the solenoid outputs (with PWM) are done in the "
+        "block.")
     exp.add_argument("scenario", metavar="FILE", help="a scenario with a [control] table")
     exp.add_argument("--target", choices=TARGETS, required=True, help="c, arduino or st")
     exp.add_argument("-o", "--output", metavar="DIR", required=True,
@@ -209,6 +212,7 @@ def _pil(args: argparse.Namespace) -> int:
         controller_size,
         run_trace,
     )
+    from pneumo.export.solenoids import STAGE_P, STAGE_S
 
     if not 1 <= args.samples <= 600:
         raise InputError("--samples", args.samples, "1 to 600 (the trace lives in the Uno's "
@@ -230,12 +234,14 @@ def _pil(args: argparse.Namespace) -> int:
     worst = int(run.cycles.max())
     print(f"processor in the loop: {ctl.name} on an ATmega328P at {F_CPU / 1e6:g} MHz "
           f"(simavr), {inputs.shape[0]} scans of a recorded trace")
-    state = 4 * max(1, len(ctl.states))  # float on the AVR
+    # float on the AVR: the state, the tunable parameters, the solenoid stage's settings and state
+    state = 4 * (max(1, len(ctl.states)) + max(1, len(ctl.params)) + len(STAGE_P) + len(STAGE_S))
     trace = 4 * inputs.size
     print(f"  controller code: {flash} bytes of flash; with the float routines, the UART "
           f"harness and the {trace}-byte trace the test program takes {run.flash} bytes "
           f"({100 * run.flash / FLASH_BYTES:.1f} % of 32 KB)")
-    print(f"  RAM: the controller's state is {state} bytes (+{ram} static); the whole test "
+    print(f"  RAM: the controller's state struct (state, tunables, solenoid stage) is {state} "
+          f"bytes (+{ram} static); the whole test "
           f"program uses {run.ram} bytes of static RAM ({100 * run.ram / RAM_BYTES:.1f} % of "
           "2 KB)")
     print(f"  cycles per step: mean {run.cycles.mean():.0f}, worst {worst} "

@@ -20,24 +20,12 @@ from pydantic.fields import FieldInfo
 
 from pneumo.io.scenario import AmbientSettings, Scenario, SimulationSettings
 from pneumo.params.quantities import QuantityValidator
-from pneumo.units import DIMENSIONS
+from pneumo.units import DIMENSIONS, si_unit
 
 #: the unit a teacher reads each dimension in, where it is not the SI unit
 DISPLAY_UNITS = {"length": "mm", "pressure": "bar abs", "pressure_difference": "bar",
                  "volume": "cm^3", "time": "s", "conductance": "dm^3/(s bar)", "area": "mm^2",
                  "standard_flow": "l/min"}
-
-
-def si_unit(dimension: str) -> str:
-    """The SI unit of a dimension as :mod:`pneumo.units` spells it (``-`` for a ratio).
-
-    >>> si_unit("length"), si_unit("pressure"), si_unit("ratio")
-    ('m', 'Pa', '-')
-    """
-    for unit, factor in DIMENSIONS.get(dimension, {}).items():
-        if factor == 1.0:
-            return unit
-    return "-"
 
 
 def _bounds(metadata: list[Any]) -> dict[str, float]:
@@ -218,12 +206,12 @@ def schedule_groups(scenario: Scenario, controlled: set[str]) -> list[dict[str, 
 def control_group(scenario: Scenario) -> dict[str, Any] | None:
     """The ``[control]`` table's set-points, gains and scan as fields (None without one)."""
     from pneumo.control.config import ControlSettings
-    from pneumo.control.controllers import CONTROLLERS
 
     raw = scenario.document.get("control")
     if not isinstance(raw, dict):
         return None
-    spec = CONTROLLERS.get(str(raw.get("controller")))
+    # the validated table knows the controller, a built-in or one of the user's own files
+    spec = scenario.control.spec if scenario.control is not None else None
     fields = [f for f in model_fields(ControlSettings, "control", raw)
               if f["name"] in ("scan",)]
     if spec is not None and spec.setpoint != "none":
