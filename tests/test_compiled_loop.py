@@ -18,7 +18,10 @@ from pneumo.control import noise, sensing, track
 from pneumo.control.compiled import _track_tables
 from pneumo.errors import InputError, SolverError
 
-EXAMPLES = sorted((Path(__file__).resolve().parents[1] / "examples" / "control").glob("*.toml"))
+CONTROL = Path(__file__).resolve().parents[1] / "examples" / "control"
+#: every control example, one's own controller included
+EXAMPLES = sorted(CONTROL.rglob("*.toml"))
+POSITION = CONTROL / "position_bang_bang.toml"
 
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=[p.stem for p in EXAMPLES])
@@ -90,7 +93,7 @@ def test_the_track_arrays_are_the_opening_track() -> None:
 
 
 def test_the_loop_is_chosen_and_refused_with_reasons() -> None:
-    path = EXAMPLES[0]
+    path = POSITION
     sim = pneumo.load(path)
     with pytest.raises(InputError, match="compiled or python"):
         sim.run(loop="fast")
@@ -104,7 +107,7 @@ def test_the_loop_is_chosen_and_refused_with_reasons() -> None:
 
 def test_both_loops_stop_on_the_step_budget_alike() -> None:
     # 2 s at a 1 ms scan needs at least 2000 steps and takes about 2600
-    sim = pneumo.load(EXAMPLES[0], ["simulation.max_steps=2100"])
+    sim = pneumo.load(POSITION, ["simulation.max_steps=2100"])
     messages = []
     for loop in ("compiled", "python"):
         with pytest.raises(SolverError, match=r"whole budget of simulation\.max_steps = 2100") \
@@ -127,7 +130,7 @@ def test_a_step_numba_cannot_compile_is_a_one_line_error() -> None:
 
 
 def test_the_command_line_runs_either_loop(capsys: pytest.CaptureFixture[str]) -> None:
-    path = str(EXAMPLES[0])
+    path = str(POSITION)
     assert cli.main(["run", path, "--set", "simulation.t_end=0.1", "--loop", "python",
                      "-q"]) == 0
     with pytest.raises(SystemExit) as stop:
