@@ -14,18 +14,32 @@ import pytest
 pytest.importorskip("pymodbus")
 
 import pneumo
-from pneumo.commissioning.regmap import build
+from pneumo.budget import Budgeted
 from pneumo.commissioning.runtime import PlantRuntime
+from pneumo.commissioning.sensed import SensedPlant, build_sensed_map
 from pneumo.commissioning.softplc import HEADER, build_softplc
+from pneumo.control.interface import I_X, O_A
+from pneumo.control.loop import SampleLog
 from pneumo.export.commands import controller_of
+from pneumo.solvers import get_solver
 from test_commissioning import SCENARIO, free_port, serving
 
 SCANS = 2000  # the scenario's 2 s at its 1 ms scan
 
 
 @pytest.fixture(scope="module")
-def reference() -> dict[str, float | None]:
-    return pneumo.load(SCENARIO).run().metrics()
+def reference() -> tuple[dict[str, float | None], SampleLog]:
+    """The simulated closed loop's figures and its sample log (what it read and did at
+    every scan), as ``pneumo run`` runs it."""
+    sim = pneumo.load(SCENARIO)
+    metrics = sim.run().metrics()
+    settings = sim.scenario.simulation
+    control = sim.control
+    assert control is not None
+    _, _, _, log = control.run_joined(Budgeted(get_solver(settings.solver), settings.max_steps),
+                                      settings.rtol, sim.check(), settings.max_steps,
+                                      control.loop_kind(settings.solver, None))
+    return metrics, log
 
 
 @pytest.fixture(scope="module")
@@ -34,16 +48,16 @@ def softplc(tmp_path_factory: pytest.TempPathFactory) -> Path:
         pytest.skip("the soft PLC needs gcc and libmodbus: install the Debian packages 'gcc' "
                     "and 'libmodbus-dev'")
     sim = pneumo.load(SCENARIO)
-    plant = sim.plant(follow_schedule=False)
-    return build_softplc(controller_of(sim), sim, build(plant, "test"),
+    return build_softplc(controller_of(sim), sim, build_sensed_map(SensedPlant(sim), "test"),
                          tmp_path_factory.mktemp("softplc"))
 
 
-def run(exe: Path, lockstep: bool) -> np.ndarray:
-    """The soft PLC's log (scan, position read [m], command) against a served plant."""
-    plant = pneumo.load(SCENARIO).plant(follow_schedule=False)
-    # lockstep: two requests a scan (read the sensors, write the coils), half a scan each
-    rt = PlantRuntime(plant, build(plant, "test"), step=5e-4 if lockstep else 1e-3,
+def run(exe: Path, lockstep: bool) -> tuple[np.ndarray, PlantRuntime]:
+    """The soft PLC's log (scan, position read [m], command) against the plant served as
+    its controller reads it (``serve-plant --sensors control``), and the runtime."""
+    plant = SensedPlant(pneumo.load(SCENARIO))
+    # lockstep: one scan per read of the input registers
+    rt = PlantRuntime(plant, build_sensed_map(plant, "test"), step=plant.scan,
                       lockstep=lockstep)
     port = free_port()
     with serving(rt, modbus=port):
@@ -52,7 +66,7 @@ def run(exe: Path, lockstep: bool) -> np.ndarray:
                               timeout=120)
     assert done.returncode == 0, done.stderr
     assert rt.refusals == 0
-    return np.loadtxt(done.stdout.splitlines())
+    return np.loadtxt(done.stdout.splitlines()), rt
 
 
 def settling(log: np.ndarray, t_step: float = 1.0, target: float = 0.3) -> float:
@@ -63,27 +77,37 @@ def settling(log: np.ndarray, t_step: float = 1.0, target: float = 0.3) -> float
     return float(t[after][outside[-1] + 1] - t_step) if outside.size else 0.0
 
 
-def test_lockstep_is_reproducible_and_reaches_the_simulated_figures(
-        softplc: Path, reference: dict[str, float | None]) -> None:
-    first, again = run(softplc, True), run(softplc, True)
-    assert np.array_equal(first, again)  # scan by scan, command by command
-    assert abs(first[-1, 1] - reference["x_final"]) < 0.2e-3  # type: ignore[operator]
-    assert settling(first) == pytest.approx(reference["settling_s"], rel=0.10)
+def test_lockstep_commands_are_the_simulated_loops_scan_by_scan(
+        softplc: Path, reference: tuple[dict[str, float | None], SampleLog]) -> None:
+    metrics, log = reference
+    plc, rt = run(softplc, True)
+    # 2000 reads of the sensors, each after the first a scan on
+    assert plc.shape == (SCANS, 3) and rt.plant.t == pytest.approx((SCANS - 1) * 1e-3)
+    # what the PLC read: the simulated loop's position to the last bit, every scan
+    assert np.array_equal(plc[:, 1], log.inputs[:, I_X])
+    # what it commanded: the simulated loop's command, every scan
+    codes = np.round(log.outputs[:, O_A])
+    assert int(np.count_nonzero(plc[:, 2] != codes)) == 0
+    assert np.count_nonzero(np.diff(codes)) > 20  # a loop that switches, not one at rest
+    assert abs(plc[-1, 1] - metrics["x_final"]) < 0.05e-3  # type: ignore[operator]
 
 
-def test_real_time_reaches_the_simulated_figures(softplc: Path,
-                                                 reference: dict[str, float | None]) -> None:
+def test_real_time_reaches_the_simulated_figures(
+        softplc: Path, reference: tuple[dict[str, float | None], SampleLog]) -> None:
+    metrics = reference[0]
     # wall-clock timing on a shared machine: a run that another job slowed down may miss,
-    # so up to three runs, each judged whole (measured: 0.01 to 0.10 mm, 0 to 3.4 %)
+    # so up to three runs, each judged whole
     seen = []
     for _ in range(3):
-        log = run(softplc, False)
-        error = abs(log[-1, 1] - reference["x_final"])  # type: ignore[operator]
-        ratio = settling(log) / reference["settling_s"]  # type: ignore[operator]
-        seen.append((error * 1e3, ratio))
+        log, rt = run(softplc, False)
+        error = abs(log[-1, 1] - metrics["x_final"])  # type: ignore[operator]
+        ratio = settling(log) / metrics["settling_s"]  # type: ignore[operator]
+        stats = rt.stats.summary()
+        seen.append((error * 1e3, ratio, stats["overruns"], stats["jitter_p99"] * 1e6))
         if error < 0.2e-3 and abs(ratio - 1.0) <= 0.10:
             return
-    pytest.fail(f"final position error [mm] and settling-time ratio of each run: {seen}")
+    pytest.fail("final position error [mm], settling-time ratio, overruns and jitter p99 "
+                f"[us] of each run: {seen}")
 
 
 def test_cli_builds_it_and_refuses_what_it_cannot_drive(softplc: Path, pneumo_cli: Any,

@@ -16,6 +16,8 @@ from typing import Any
 from pneumo.errors import InputError
 
 DEFAULT_HOST = "127.0.0.1"
+#: the register maps served: every output on a 16-bit card, or the [control] sensors
+SENSORS = ("card", "control")
 
 
 def add_commands(sub: Any) -> None:
@@ -37,8 +39,14 @@ def add_commands(sub: Any) -> None:
                      help="serve OPC UA here (e.g. 4840): one variable per input and output")
     srv.add_argument("--map", nargs="?", const="table", choices=("table", "csv"),
                      help="print the register map (as a table, or as CSV) and exit")
-    srv.add_argument("--step", default="1 ms",
-                     help="the fixed plant step (default '1 ms'; 0.1 to 100 ms)")
+    srv.add_argument("--step", default=None,
+                     help="the fixed plant step (default '1 ms', with --sensors control the "
+                     "scenario's scan; 0.1 to 100 ms)")
+    srv.add_argument("--sensors", choices=SENSORS, default="card",
+                     help="card: every output as a 16-bit analog card's counts (default); "
+                     "control: what the scenario's [control] table's controller reads (its "
+                     "sensors' counts, noise and delays) and its valves' actuation, one scan "
+                     "per step; in lockstep one scan per read of the input registers")
     srv.add_argument("--speed", type=float, default=1.0,
                      help="plant seconds per wall-clock second, 0.1 to 10 (default 1)")
     srv.add_argument("--lockstep", action="store_true",
@@ -61,6 +69,9 @@ def add_commands(sub: Any) -> None:
     plc.add_argument("scenario", metavar="FILE", help="a scenario with a [control] table")
     plc.add_argument("-o", "--output", metavar="DIR", required=True,
                      help="folder to write into (created if missing)")
+    plc.add_argument("--sensors", choices=SENSORS, default="card",
+                     help="the register map of 'serve-plant --sensors' it will scan against "
+                     "(default card)")
     plc.add_argument("--set", dest="overrides", metavar="KEY=VALUE", action="append",
                      default=[], help="override a parameter, as for 'pneumo run'")
     plc.set_defaults(handler=_soft_plc)
@@ -69,7 +80,6 @@ def add_commands(sub: Any) -> None:
 def _soft_plc(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from pneumo.commissioning.regmap import build
     from pneumo.commissioning.softplc import build_softplc
     from pneumo.export.commands import controller_of
     from pneumo.simulation import load
@@ -82,12 +92,28 @@ def _soft_plc(args: argparse.Namespace) -> int:
     if not out.parent.is_dir():
         raise InputError("-o", args.output, f"a folder in an existing one ('{out.parent}' "
                          "does not exist)")
-    regmap = build(sim.plant(follow_schedule=False), sim.name)
+    regmap = served_map(sim, args.sensors)[1]
     out.mkdir(exist_ok=True)
     exe = build_softplc(ctl, sim, regmap, out)
-    print(f"wrote {exe}: run 'pneumo serve-plant {args.scenario} --modbus 5020' and then "
+    print(f"wrote {exe}: run 'pneumo serve-plant {args.scenario} --sensors {args.sensors} "
+          "--modbus 5020' and then "
           f"'{exe} 127.0.0.1 5020 {round(sim.scenario.simulation.t_end / ctl.scan)} 1'")
     return 0
+
+
+def served_map(sim: Any, sensors: str) -> tuple[Any, Any]:
+    """The plant to serve and its register map, for ``--sensors`` ``card`` or ``control``."""
+    from pneumo.commissioning.regmap import build
+    from pneumo.commissioning.sensed import SensedPlant, build_sensed_map
+
+    if sensors == "control":
+        if sim.control is None:
+            raise InputError("--sensors", sensors, "card for a scenario without a [control] "
+                             "table (control serves what its controller reads)")
+        sensed = SensedPlant(sim)
+        return sensed, build_sensed_map(sensed, sim.name)
+    plant = sim.plant(follow_schedule=False)
+    return plant, build(plant, sim.name)
 
 
 def parse_endpoint(option: str, text: str) -> tuple[str, int]:
@@ -143,16 +169,18 @@ def require(module: str, extra: str) -> None:
 
 
 def _serve(args: argparse.Namespace) -> int:
-    from pneumo.commissioning.regmap import build
     from pneumo.simulation import load
     from pneumo.units import UnitError, parse_quantity
 
     try:
-        step = parse_quantity(args.step, "time")
+        step = parse_quantity(args.step or "1 ms", "time")
     except UnitError as exc:
         raise InputError("--step", args.step, str(exc)) from None
     if not 1e-4 <= step <= 0.1:
         raise InputError("--step", args.step, "a step from 0.1 ms to 100 ms, such as '1 ms'")
+    if args.sensors == "control" and args.opcua:
+        raise InputError("--sensors", args.sensors, "card with --opcua (the control sensors' "
+                         "counts are served over Modbus only)")
     if not 0.1 <= args.speed <= 10.0:
         raise InputError("--speed", args.speed, "a speed factor from 0.1 to 10")
     if args.duration is not None and not args.duration > 0:
@@ -171,8 +199,13 @@ def _serve(args: argparse.Namespace) -> int:
         for option, (host, port) in endpoints.items():
             check_bind(option, host, port)
     sim = load(args.scenario, args.overrides)
-    plant = sim.plant(follow_schedule=False)
-    regmap = build(plant, sim.name)
+    plant, regmap = served_map(sim, args.sensors)
+    if args.sensors == "control":
+        scan = plant.scan
+        if args.step is not None and abs(step - scan) > 1e-9 * scan:
+            raise InputError("--step", args.step, f"the scenario's scan ({scan * 1e3:g} ms) "
+                             "with --sensors control, or no --step")
+        step = scan
     if args.map is not None:
         print(regmap.table() if args.map == "table" else regmap.csv(), end="\n"
               if args.map == "table" else "")

@@ -4,7 +4,8 @@ Every request is answered from :class:`~pneumo.commissioning.runtime.PlantRuntim
 a read outside the map gets the exception ILLEGAL DATA ADDRESS, a write outside
 it the same, a value outside a register's range ILLEGAL DATA VALUE; each refusal
 is counted and logged and the server goes on.  In lockstep mode the plant
-advances one step after each answered request.
+advances one step after each answered request (a plant stepped scan by scan: one scan
+at each read of the input registers, :class:`~pneumo.commissioning.runtime.PlantRuntime`).
 """
 
 from __future__ import annotations
@@ -71,7 +72,7 @@ def make_server(runtime: PlantRuntime, host: str, port: int) -> ModbusTcpServer:
     def trace_pdu(sending: bool, pdu: ModbusPDU) -> ModbusPDU:
         if sending:
             runtime.requests += 1
-            if runtime.lockstep and not runtime.stopped:
+            if runtime.lockstep and not runtime.scanned and not runtime.stopped:
                 runtime.step_once()
         return pdu
 

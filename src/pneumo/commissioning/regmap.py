@@ -220,8 +220,16 @@ def build(plant: Any, title: str = "the plant") -> RegisterMap:
     for name, ch in plant.inputs.items():
         if name.endswith(".F_load"):
             c = list(net.cyl_names).index(name.removesuffix(".F_load"))
-            force = p_full * float(net.cyl_f[c, nw.CF_ACAP])
-            scale = next(s for s in (1.0, 10.0, 100.0, 1000.0) if 2 * force < 32767 * s)
-            add(HOLDING, name, "N", 0.0, scale, -32767, 32767, True,
-                f"{ch.doc}; signed, {scale:g} N per count")
+            regs.append(force_register(net, c, name, ch.doc,
+                                       sum(1 for r in regs if r.table == HOLDING), p_full))
     return RegisterMap(regs, title)
+
+
+def force_register(net: Any, c: int, name: str, doc: str, address: int,
+                   p_full: float) -> Register:
+    """The holding register of cylinder ``c``'s load force: signed, 1 N per count, or 10,
+    100, 1000 N when twice the force of ``p_full`` [Pa] on the cap side needs it."""
+    force = p_full * float(net.cyl_f[c, nw.CF_ACAP])
+    scale = next(s for s in (1.0, 10.0, 100.0, 1000.0) if 2 * force < 32767 * s)
+    return Register(HOLDING, address, name, "N", 0.0, scale, -32767, 32767, True,
+                    f"{doc}; signed, {scale:g} N per count")

@@ -119,6 +119,10 @@ class PlantRuntime:
         self._thread: threading.Thread | None = None
         self._record_from = 0.0
         self._listeners: list[Callable[[], None]] = []
+        #: a plant stepped scan by scan (:class:`~pneumo.commissioning.sensed.SensedPlant`):
+        #: in lockstep a read of the input registers starts the next scan
+        self.scanned = bool(getattr(plant, "scanned", False))
+        self._sampled = False
         net = plant.net
         self._strokes = {c: float(net.cyl_f[i, nw.CF_STROKE]) for i, c in enumerate(net.cyl_names)}
         held = plant.held()
@@ -144,8 +148,14 @@ class PlantRuntime:
             self.refuse(f"read of {count} {table}(s) from address {address}: the map has "
                         f"{len(words)} (addresses 0 to {len(words) - 1})")
             return None
+        if table == INPUT and self.lockstep and self.scanned:
+            # the sample instant: the coils written since the last read act from the
+            # last instant on, and the plant advances one scan to this one
+            if self._sampled and not self.stopped:
+                self.step_once()
+            self._sampled = True
         with self.lock:
-            return list(words[address:address + count])
+            return list(self.words[table][address:address + count])
 
     def write(self, table: str, address: int, values: list[int]) -> Refusal | None:
         """Write words (or bits) to ``table``; why, when refused (nothing is applied)."""
@@ -202,6 +212,9 @@ class PlantRuntime:
     def _encode(self, out: Mapping[str, float]) -> None:
         t = self.plant.t
         words = self.words
+        if self.scanned:
+            words[INPUT], words[DISCRETE] = self.plant.encode(self.map)
+            return
         for k, reg in enumerate(self.map.by_table[INPUT]):
             if reg.name == "plant.t_ms.hi":
                 words[INPUT][k] = (round(t * 1e3) >> 16) & 0xFFFF
@@ -288,8 +301,9 @@ class PlantRuntime:
         lines = [f"plant time {self.plant.t:.3f} s; {self.requests} requests, "
                  f"{self.connections} connections, {self.refusals} refused"]
         if self.lockstep:
+            per = "read of the input registers" if self.scanned else "request"
             lines.append(f"lockstep: {int(self.plant.t / self.step + 0.5)} steps of "
-                         f"{self.step * 1e3:g} ms, one per request")
+                         f"{self.step * 1e3:g} ms, one per {per}")
         else:
             lines.append(
                 f"{int(s['steps'])} steps of {self.step * 1e3:g} ms at {self.speed:g}x: "

@@ -8,7 +8,7 @@ the extend solenoid, -1 the retract one, 0 neither (the spool centres).  At 1x i
 sleeps to the next scan on the monotonic clock; with ``realtime`` 0 it scans as fast
 as the server answers (against ``serve-plant --lockstep --step`` of half a scan, the
 plant advances one scan per scan).  It prints one line per scan: the scan, the
-position read [m] and the command code.
+position read [m, to 17 digits: the double] and the command code.
 
 Needs gcc and the Debian package ``libmodbus-dev``.
 """
@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from pneumo.circuit import network as nw
-from pneumo.commissioning.regmap import COIL, INPUT, RegisterMap
+from pneumo.commissioning.regmap import COIL, DISCRETE, INPUT, RegisterMap
 from pneumo.errors import InputError
 from pneumo.export.codegen import Controller, c_files, identifier
 
@@ -54,6 +54,27 @@ def softplc_source(ctl: Controller, sim: Any, regmap: RegisterMap) -> str:
     def reg(name: str) -> str:
         r = regmap.find(INPUT, name)
         return f"({r.offset!r} + {r.scale!r} * (double)r[{r.address}])"
+
+    # against serve-plant --sensors control (pneumo.commissioning.sensed): the sensors'
+    # own counts, turned into SI as the simulated loop's sensor models compute them, and
+    # the limit switches read from the discrete inputs
+    sensed = (INPUT, f"{cyl}.x.hi") in regmap.by_name
+    if sensed:
+        hi, lo = regmap.find(INPUT, f"{cyl}.x.hi"), regmap.find(INPUT, f"{cyl}.x.lo")
+        x_expr = (f"{lo.scale!r} * (double)(int32_t)(((uint32_t)r[{hi.address}] << 16) "
+                  f"| r[{lo.address}])")
+        p_a, p_b, p_s = (reg(r.name) for r in regmap.by_table[INPUT] if r.unit == "Pa")
+        limits = (f"""if (modbus_read_input_bits(ctx, 0, 2, lim) != 2) {{
+            fprintf(stderr, "softplc: read failed at scan %ld: %s\\n", k, modbus_strerror(errno));
+            return 1;
+        }}
+        in[7] = lim[{regmap.find(DISCRETE, f"{cyl}.retracted").address}] ? 1.0 : 0.0;
+        in[8] = lim[{regmap.find(DISCRETE, f"{cyl}.extended").address}] ? 1.0 : 0.0;""")
+    else:
+        x_expr = reg(f"{cyl}.x")
+        p_a, p_b, p_s = reg(f"{cyl}.A.p"), reg(f"{cyl}.B.p"), "P_SUPPLY"
+        limits = """in[7] = x <= BAND ? 1.0 : 0.0;
+        in[8] = x >= STROKE - BAND ? 1.0 : 0.0;"""
 
     sp = [(float(s.t), float(s.value)) for s in settings.setpoint]
     name = identifier(ctl.name)
@@ -94,7 +115,7 @@ int main(int argc, char **argv)
     pn_{name}_state state;
     pn_real in[PN_{name.upper()}_N_INPUT], out[PN_{name.upper()}_N_OUTPUT];
     uint16_t r[N_IR];
-    uint8_t bits[2];
+    uint8_t bits[2]{", lim[2]" if sensed else ""};
     long k, scans;
     int realtime;
     struct timespec next;
@@ -117,16 +138,15 @@ int main(int argc, char **argv)
             fprintf(stderr, "softplc: read failed at scan %ld: %s\\n", k, modbus_strerror(errno));
             return 1;
         }}
-        x = {reg(f"{cyl}.x")};
+        x = {x_expr};
         in[0] = k * SCAN;
         in[1] = SCAN;
         in[2] = x;
-        in[3] = {reg(f"{cyl}.A.p")};
-        in[4] = {reg(f"{cyl}.B.p")};
-        in[5] = P_SUPPLY;
+        in[3] = {p_a};
+        in[4] = {p_b};
+        in[5] = {p_s};
         in[6] = setpoint(k * SCAN);
-        in[7] = x <= BAND ? 1.0 : 0.0;
-        in[8] = x >= STROKE - BAND ? 1.0 : 0.0;
+        {limits}
         pn_{name}_step(&state, in, out);
         code = out[0] > 0.5 ? 1.0 : (out[0] < -0.5 ? -1.0 : 0.0);
         bits[COIL_EXTEND] = code > 0.0;
@@ -135,7 +155,7 @@ int main(int argc, char **argv)
             fprintf(stderr, "softplc: write failed at scan %ld: %s\\n", k, modbus_strerror(errno));
             return 1;
         }}
-        printf("%ld %.9g %d\\n", k, x, (int)code);
+        printf("%ld %.17g %d\\n", k, x, (int)code);
         if (realtime) {{
             next.tv_nsec += (long)(SCAN * 1e9 + 0.5);
             while (next.tv_nsec >= 1000000000L) {{

@@ -1,0 +1,338 @@
+"""The served plant as the ``[control]`` table's controller sees it: scan by scan.
+
+``serve-plant --sensors control`` serves this in place of the 16-bit card of every
+output.  :class:`SensedPlant` advances the plant one scan at a time as the simulated
+closed loop does (:meth:`pneumo.control.loop.ControlledRun.run`): at each sample
+instant ``t_k = k scan`` it measures with the scenario's sensor models
+(:mod:`pneumo.control.sensing`: resolution, noise from the scenario's seed drawn in
+the loop's order, ADC, delays in scans; limit switches from the true position),
+applies the coils through the scenario's actuation model
+(:class:`pneumo.control.actuation.ValveDriver`: solenoid delay, minimum on-time) at
+that instant, and integrates to the next instant with the loop's very solver calls.
+A PLC that computes what the controller computes from the published counts then
+commands what the simulated loop commands, scan by scan.
+
+The counts published (:func:`build_sensed_map`) are the sensors' own: the position
+as a signed 32-bit count of the resolution (two words, high first; ``x = resolution
+* count``), each pressure as its ADC's count ``n`` (``p = p0 + step * n``, ``step =
+full_scale / (2^bits - 1)``), exactly the doubles :func:`measured_position` and
+:func:`measured_pressure` return.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections import deque
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from pneumo.circuit import network as nw
+from pneumo.circuit.layout import Inputs
+from pneumo.circuit.openings import OpeningTrack
+from pneumo.commissioning.regmap import (
+    COIL,
+    DISCRETE,
+    HOLDING,
+    INPUT,
+    Register,
+    RegisterMap,
+    force_register,
+)
+from pneumo.components.valves import Valve
+from pneumo.control.actuation import ValveDriver
+from pneumo.control.config import command_codes
+from pneumo.control.noise import new_state
+from pneumo.control.sensing import measured_position, measured_pressure, round_half_even
+from pneumo.errors import InputError
+from pneumo.plant.stepping import Channel
+from pneumo.solvers import get_solver
+
+
+@dataclass
+class _ScanState:
+    """What changes from scan to scan (what a snapshot copies)."""
+
+    k: int
+    y: np.ndarray
+    mode: np.ndarray
+    h: float
+    track: OpeningTrack
+    drivers: list[ValveDriver]
+    noise: np.ndarray
+    history: deque[np.ndarray]
+    coils: dict[str, float]
+    positions: dict[str, str]
+    f_load: float
+    counts: list[int]
+    limits: list[int]
+
+
+class SensedPlant:
+    """A scenario's plant stepped one scan at a time, read through its ``[control]``
+    sensors and driven through its actuation model.
+
+    It offers what :class:`~pneumo.commissioning.runtime.PlantRuntime` uses of a
+    :class:`~pneumo.plant.stepping.Plant` (``step``, ``read``, ``t``, ``held``,
+    ``snapshot``, ``restore``, ``inputs``, ``outputs``), plus :meth:`encode`, the
+    published counts.
+
+    Parameters
+    ----------
+    sim : Simulation
+        A loaded scenario with a ``[control]`` table (``pneumo.load``).
+    """
+
+    #: lockstep advances one scan per read of the input registers (not per request)
+    scanned = True
+
+    def __init__(self, sim: Any):
+        control = sim.control
+        if control is None:
+            raise InputError("--sensors", "control", "a scenario with a [control] table "
+                             "(or --sensors card)", sim.scenario.source)
+        s = control.settings
+        self.settings = s
+        self.net = sim.network
+        self.scan = float(s.scan)
+        self.body = control.body
+        self.stroke = control.stroke
+        self.supply_node = control.supply_node
+        self.p0 = float(self.net.cyl_f[self.body, nw.CF_P0])
+        self.cylinder = s.cylinder
+        if not s.sensors.position.resolution > 0.0:
+            raise InputError("control.sensors.position.resolution",
+                             s.sensors.position.resolution, "a resolution > 0 for --sensors "
+                             "control (the position is served as a count of it)",
+                             sim.scenario.source)
+        if s.sensors.pressure.bits > 16:
+            raise InputError("control.sensors.pressure.bits", s.sensors.pressure.bits,
+                             "16 bits or fewer for --sensors control (one register per "
+                             "sensor)", sim.scenario.source)
+        sim_settings = sim.scenario.simulation
+        self.solver = get_solver(sim_settings.solver)
+        self.rtol = sim_settings.rtol
+        self.max_step = min(sim.check(), self.scan)
+        self.max_steps = sim_settings.max_steps
+        self.delay_x = round(s.sensors.position.delay / self.scan)
+        self.delay_p = round(s.sensors.pressure.delay / self.scan)
+        self.disturbance = [(d.t, d.value) for d in s.disturbance]
+        self.valves: dict[str, Valve[Any]] = {}
+        for _, name in sorted(s.commanded().items()):
+            valve = sim.scenario.components[name]
+            assert isinstance(valve, Valve)
+            self.valves[name] = valve
+        self._schedule = sim.scenario.schedule
+        self.inputs = {f"{name}.{sol}": Channel(f"{name}.{sol}", "-", f"solenoid of {name}: "
+                                                f"1 energised (selects {pos}), 0 off")
+                       for name, valve in self.valves.items()
+                       for sol, pos in valve.solenoids().items()}
+        self.inputs[f"{self.cylinder}.F_load"] = Channel(
+            f"{self.cylinder}.F_load", "N", f"external load force on {self.cylinder}'s rod, "
+            "against extension (the [control] disturbances add to it)")
+        self.outputs = {name: Channel(name, unit, doc) for name, unit, doc in self._signals()}
+        self._state = self._initial()
+
+    # ------------------------------------------------------------------ set-up
+    def _signals(self) -> list[tuple[str, str, str]]:
+        node = self.net.node_names
+        cyl = self.net.cyl_i[self.body]
+        supply = (f"{node[self.supply_node]}.p" if self.supply_node >= 0
+                  else "supply.p")
+        self.pressure_names = [f"{node[int(cyl[nw.CI_NODE_A])]}.p",
+                               f"{node[int(cyl[nw.CI_NODE_B])]}.p", supply]
+        return [(f"{self.cylinder}.x", "m", "piston position as the position sensor reads "
+                 "it (resolution, noise, delay)"),
+                *((name, "Pa", "absolute pressure as its sensor reads it (ADC, noise, "
+                   "delay)") for name in self.pressure_names)]
+
+    def _drivers(self) -> list[ValveDriver]:
+        s = self.settings
+        drivers = []
+        for name, valve in self.valves.items():
+            schedule = self._schedule.get(name)
+            codes = command_codes(valve)
+            assert codes is not None  # checked with the scenario
+            initial = valve.schedule_names()[schedule.initial] if schedule else codes[-1]
+            drivers.append(ValveDriver(valve, self.net.path_indices(name, valve.paths),
+                                       codes, initial, s.actuation.switching_delay,
+                                       s.actuation.min_on_time))
+        return drivers
+
+    def _initial(self) -> _ScanState:
+        net = self.net
+        track = OpeningTrack(net.openings)
+        drivers = self._drivers()
+        coils: dict[str, float] = {}
+        positions: dict[str, str] = {}
+        for driver in drivers:
+            driver.bind(track)
+            name = driver.valve.name
+            positions[name] = driver.initial
+            for sol, pos in driver.valve.solenoids().items():
+                coils[f"{name}.{sol}"] = float(pos == driver.initial)
+        depth = max(self.delay_x, self.delay_p) + 1
+        st = _ScanState(0, net.y0.copy(), net.initial_mode(), 0.0, track, drivers,
+                        new_state(self.settings.seed), deque(maxlen=depth), coils, positions,
+                        float(net.force[self.body]), [], [])
+        self._sample(st)
+        return st
+
+    # ------------------------------------------------------------------ the scan
+    def _truth(self, y: np.ndarray) -> np.ndarray:
+        """True position [m], pressures of chamber A, chamber B and the supply [Pa]."""
+        net, c = self.net, self.body
+        out = [float(y[net.cyl_i[c, nw.CI_STATE]])]
+        for node in (int(net.cyl_i[c, nw.CI_NODE_A]), int(net.cyl_i[c, nw.CI_NODE_B]),
+                     self.supply_node):
+            out.append(net.gas_state(node, y)[0] if node >= 0 else self.p0)
+        return np.array(out)
+
+    def _sample(self, st: _ScanState) -> None:
+        """Measure at the sample instant: the counts and the limit switches."""
+        truth = self._truth(st.y)
+        st.history.append(truth)
+        hist = st.history
+        x_true = hist[max(0, len(hist) - 1 - self.delay_x)][0]
+        p_true = hist[max(0, len(hist) - 1 - self.delay_p)][1:]
+        pos, pre = self.settings.sensors.position, self.settings.sensors.pressure
+        x = measured_position(x_true, pos.resolution, pos.noise, st.noise)
+        step = pre.full_scale / (2.0 ** pre.bits - 1.0)
+        counts = [int(round_half_even(x / pos.resolution))]
+        for p in p_true:
+            read = measured_pressure(p, self.p0, pre.full_scale, pre.bits, pre.noise, st.noise)
+            counts.append(int(round_half_even((read - self.p0) / step)))
+        st.counts = counts
+        band = self.settings.sensors.limits.band
+        st.limits = [int(truth[0] <= band), int(truth[0] >= self.stroke - band)]
+
+    def _actuate(self, st: _ScanState, t: float) -> None:
+        """Give every valve the position its coils select, at the sample instant ``t``;
+        every scan, as the loop commands every scan (a minimum on-time may defer it)."""
+        for driver in st.drivers:
+            name = driver.valve.name
+            on = {sol for sol in driver.valve.solenoids() if st.coils[f"{name}.{sol}"] >= 0.5}
+            st.positions[name] = driver.valve.position_of(on, st.positions[name])
+            driver.command(t, st.positions[name])
+
+    def step(self, dt: float, inputs: Mapping[str, float] | None = None) -> dict[str, float]:
+        """Apply ``inputs`` at this sample instant and advance one scan (``dt`` must be
+        the scan [s]); the readings at the next instant."""
+        if not math.isclose(dt, self.scan, rel_tol=1e-9):
+            raise InputError("--step", dt, f"the scenario's scan, {self.scan:g} s, with "
+                             "--sensors control")
+        st = self._state
+        for key, value in (inputs or {}).items():
+            if key not in self.inputs:
+                raise InputError(f"inputs.{key}", value, "an input of this plant: "
+                                 + ", ".join(self.inputs))
+            if key.endswith(".F_load"):
+                st.f_load = float(value)
+            else:
+                st.coils[key] = float(value)
+        t0, t1 = st.k * self.scan, (st.k + 1) * self.scan
+        self._actuate(st, t0)
+        force = self.net.force.copy()
+        force[self.body] = st.f_load
+        for t_dist, extra in self.disturbance:
+            if t0 >= t_dist:
+                force[self.body] = st.f_load + extra
+        st.track.forget_before(t0)
+        u = Inputs(*st.track.segments(t0, t1), force)
+        raw = self.solver.solve(self.net, u, st.y, st.mode, t0, t1, self.rtol, self.max_step,
+                                self.max_steps, h0=st.h, fresh=st.k == 0)
+        st.y, st.mode, st.h = raw.y[-1].copy(), raw.mode[-1].copy(), raw.h_next
+        st.k += 1
+        self._sample(st)
+        return self.read()
+
+    # ------------------------------------------------------------------ reading
+    @property
+    def t(self) -> float:
+        """The sample instant the plant is at [s]."""
+        return self._state.k * self.scan
+
+    def read(self) -> dict[str, float]:
+        """The readings at this sample instant in SI, as the controller computes them."""
+        st = self._state
+        pos, pre = self.settings.sensors.position, self.settings.sensors.pressure
+        step = pre.full_scale / (2.0 ** pre.bits - 1.0)
+        out = {f"{self.cylinder}.x": pos.resolution * st.counts[0]}
+        for name, n in zip(self.pressure_names, st.counts[1:], strict=True):
+            out[name] = self.p0 + step * n
+        return out
+
+    def encode(self, regmap: RegisterMap) -> tuple[list[int], list[int]]:
+        """The words of the input registers and the bits of the discrete inputs now."""
+        st = self._state
+        n = st.counts[0] & 0xFFFFFFFF
+        values = {f"{self.cylinder}.x.hi": n >> 16, f"{self.cylinder}.x.lo": n & 0xFFFF,
+                  **{name: c for name, c in zip(self.pressure_names, st.counts[1:],
+                                                strict=True)}}
+        t_ms = round(self.t * 1e3)
+        values["plant.t_ms.hi"], values["plant.t_ms.lo"] = (t_ms >> 16) & 0xFFFF, t_ms & 0xFFFF
+        return [values[r.name] & 0xFFFF for r in regmap.by_table[INPUT]], list(st.limits)
+
+    def held(self) -> dict[str, float]:
+        """The coils and the load force as last given."""
+        st = self._state
+        return {**st.coils, f"{self.cylinder}.F_load": st.f_load}
+
+    def snapshot(self) -> _ScanState:
+        """The state now, for :meth:`restore`."""
+        return copy.deepcopy(self._state)
+
+    def restore(self, snap: _ScanState) -> None:
+        """Back to a snapshot."""
+        self._state = copy.deepcopy(snap)
+
+    def discard_record(self) -> None:
+        """Nothing to forget: no record is kept (the opening track forgets as it goes)."""
+
+
+def build_sensed_map(plant: SensedPlant, title: str = "the plant") -> RegisterMap:
+    """The register map of a :class:`SensedPlant`: what its controller reads and writes."""
+    s = plant.settings
+    pos, pre = s.sensors.position, s.sensors.pressure
+    step = pre.full_scale / (2.0 ** pre.bits - 1.0)
+    full = 2 ** pre.bits - 1
+    cyl = plant.cylinder
+    regs: list[Register] = []
+
+    def add(table: str, name: str, unit: str, offset: float, scale: float, raw_min: int,
+            raw_max: int, signed: bool, doc: str) -> None:
+        address = sum(1 for r in regs if r.table == table)
+        regs.append(Register(table, address, name, unit, offset, scale, raw_min, raw_max,
+                             signed, doc))
+
+    for name, ch in plant.inputs.items():
+        if ch.unit == "-":
+            add(COIL, name, "-", 0.0, 1.0, 0, 1, False,
+                f"{ch.doc}; the spool moves {s.actuation.switching_delay * 1e3:g} ms after "
+                "the sample instant")
+    band = s.sensors.limits.band
+    add(DISCRETE, f"{cyl}.retracted", "-", 0.0, 1.0, 0, 1, False,
+        f"limit switch: on within {band * 1e3:g} mm of the retracted stop (true position)")
+    add(DISCRETE, f"{cyl}.extended", "-", 0.0, 1.0, 0, 1, False,
+        f"limit switch: on within {band * 1e3:g} mm of the extended stop (true position)")
+    add(INPUT, f"{cyl}.x.hi", "m", 0.0, 65536 * pos.resolution, -32768, 32767, True,
+        f"position count, high word of a signed 32-bit count n = 65536 hi + lo: x = "
+        f"{pos.resolution!r} m * n")
+    add(INPUT, f"{cyl}.x.lo", "m", 0.0, pos.resolution, 0, 65535, False,
+        "position count, low word")
+    for name in plant.pressure_names:
+        add(INPUT, name, "Pa", plant.p0, step, 0, full, False,
+            f"{pre.bits}-bit ADC count n over 0 to {pre.full_scale / 1e5:g} bar gauge: p = "
+            f"{plant.p0!r} Pa + {step!r} Pa * n (absolute)")
+    add(INPUT, "plant.t_ms.hi", "ms", 0.0, 65536.0, 0, 65535, False,
+        "sample instant in ms, high word (t = 65536 hi + lo)")
+    add(INPUT, "plant.t_ms.lo", "ms", 0.0, 1.0, 0, 65535, False, "sample instant in ms, low "
+        "word")
+    regs.append(force_register(plant.net, plant.body, f"{cyl}.F_load",
+                               plant.inputs[f"{cyl}.F_load"].doc,
+                               sum(1 for r in regs if r.table == HOLDING),
+                               plant.p0 + pre.full_scale))
+    return RegisterMap(regs, title)
