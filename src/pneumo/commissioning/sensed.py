@@ -272,6 +272,7 @@ class SensedPlant:
         values = {f"{self.cylinder}.x.hi": n >> 16, f"{self.cylinder}.x.lo": n & 0xFFFF,
                   **{name: c for name, c in zip(self.pressure_names, st.counts[1:],
                                                 strict=True)}}
+        values[f"{self.cylinder}.limits"] = st.limits[0] | (st.limits[1] << 1)
         t_ms = round(self.t * 1e3)
         values["plant.t_ms.hi"], values["plant.t_ms.lo"] = (t_ms >> 16) & 0xFFFF, t_ms & 0xFFFF
         return [values[r.name] & 0xFFFF for r in regmap.by_table[INPUT]], list(st.limits)
@@ -327,6 +328,9 @@ def build_sensed_map(plant: SensedPlant, title: str = "the plant") -> RegisterMa
         add(INPUT, name, "Pa", plant.p0, step, 0, full, False,
             f"{pre.bits}-bit ADC count n over 0 to {pre.full_scale / 1e5:g} bar gauge: p = "
             f"{plant.p0!r} Pa + {step!r} Pa * n (absolute)")
+    add(INPUT, f"{cyl}.limits", "-", 0.0, 1.0, 0, 3, False,
+        "the limit switches as bits of one word (1 retracted, 2 extended), to read with "
+        "the sensors in one request")
     add(INPUT, "plant.t_ms.hi", "ms", 0.0, 65536.0, 0, 65535, False,
         "sample instant in ms, high word (t = 65536 hi + lo)")
     add(INPUT, "plant.t_ms.lo", "ms", 0.0, 1.0, 0, 65535, False, "sample instant in ms, low "

@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from pneumo.circuit import network as nw
-from pneumo.commissioning.regmap import COIL, DISCRETE, INPUT, RegisterMap
+from pneumo.commissioning.regmap import COIL, INPUT, RegisterMap
 from pneumo.errors import InputError
 from pneumo.export.codegen import Controller, c_files, identifier
 
@@ -57,19 +57,16 @@ def softplc_source(ctl: Controller, sim: Any, regmap: RegisterMap) -> str:
 
     # against serve-plant --sensors control (pneumo.commissioning.sensed): the sensors'
     # own counts, turned into SI as the simulated loop's sensor models compute them, and
-    # the limit switches read from the discrete inputs
+    # the limit switches from their bits in the same read
     sensed = (INPUT, f"{cyl}.x.hi") in regmap.by_name
     if sensed:
         hi, lo = regmap.find(INPUT, f"{cyl}.x.hi"), regmap.find(INPUT, f"{cyl}.x.lo")
         x_expr = (f"{lo.scale!r} * (double)(int32_t)(((uint32_t)r[{hi.address}] << 16) "
                   f"| r[{lo.address}])")
         p_a, p_b, p_s = (reg(r.name) for r in regmap.by_table[INPUT] if r.unit == "Pa")
-        limits = (f"""if (modbus_read_input_bits(ctx, 0, 2, lim) != 2) {{
-            fprintf(stderr, "softplc: read failed at scan %ld: %s\\n", k, modbus_strerror(errno));
-            return 1;
-        }}
-        in[7] = lim[{regmap.find(DISCRETE, f"{cyl}.retracted").address}] ? 1.0 : 0.0;
-        in[8] = lim[{regmap.find(DISCRETE, f"{cyl}.extended").address}] ? 1.0 : 0.0;""")
+        word = f"r[{regmap.find(INPUT, f'{cyl}.limits').address}]"
+        limits = (f"in[7] = ({word} & 1) ? 1.0 : 0.0;\n"
+                  f"        in[8] = ({word} & 2) ? 1.0 : 0.0;")
     else:
         x_expr = reg(f"{cyl}.x")
         p_a, p_b, p_s = reg(f"{cyl}.A.p"), reg(f"{cyl}.B.p"), "P_SUPPLY"
@@ -115,7 +112,7 @@ int main(int argc, char **argv)
     pn_{name}_state state;
     pn_real in[PN_{name.upper()}_N_INPUT], out[PN_{name.upper()}_N_OUTPUT];
     uint16_t r[N_IR];
-    uint8_t bits[2]{", lim[2]" if sensed else ""};
+    uint8_t bits[2];
     long k, scans;
     int realtime;
     struct timespec next;
