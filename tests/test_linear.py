@@ -10,6 +10,7 @@ import pytest
 
 import pneumo
 from pneumo.circuit import network as nw
+from pneumo.commissioning.linear_command import held_plant
 from pneumo.plant.linear import linearize
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -50,6 +51,24 @@ def test_locked_chambers_give_the_gas_spring_frequency(overrides: list[str]) -> 
     assert "cylinder.F_load" in model.inputs and "cylinder.A.p" in model.outputs
 
 
+@pytest.mark.parametrize("x", [0.2, 0.37])
+def test_a_held_position_gives_the_gas_spring_frequency_there(x: float) -> None:
+    plant = held_plant(SCENARIO, [], x)
+    out = plant.read()
+    assert out["cylinder.x"] == x and out["cylinder.v"] == 0.0
+    f = plant.net.cyl_f[0]
+    # the chambers balance the load: pA A_cap = pB A_ann + p0 A_rod (+ F_load, 0 here)
+    assert out["cylinder.A.p"] * f[nw.CF_ACAP] == pytest.approx(
+        out["cylinder.B.p"] * f[nw.CF_AANN] + f[nw.CF_P0] * f[nw.CF_AROD], rel=1e-12)
+    model = linearize(plant)
+    (omega,) = model.natural_frequencies()
+    assert omega == pytest.approx(closed_form(plant), rel=0.01)
+    # not the frequency at the scenario's own 50 mm (104.2 rad/s): the position matters
+    assert abs(omega / 104.2359 - 1.0) > 0.1
+    # held: with every path shut the chambers' masses have no input but the openings
+    assert model.u0[[k for k, n in enumerate(model.inputs) if n.endswith(".opening")]].max() == 0
+
+
 def test_python_control_state_space_and_frequency_response() -> None:
     pytest.importorskip("control")
     plant = pneumo.load(SCENARIO).plant()
@@ -69,5 +88,11 @@ def test_cli_prints_the_matrices_and_plots(pneumo_cli: Any, tmp_path: Path) -> N
     assert done.returncode == 0, done.stderr
     assert "A (6 x 6)" in done.stdout and "natural frequencies: 104.2" in done.stdout
     assert (tmp_path / "bode.png").stat().st_size > 10_000
-    bad = pneumo_cli(["linearize", SCENARIO, "--at", "x=3"], tmp_path)
-    assert bad.returncode == 2 and "'t=TIME'" in bad.stderr and "Traceback" not in bad.stderr
+    held = pneumo_cli(["linearize", SCENARIO, "--at", "x=200 mm"], tmp_path)
+    assert held.returncode == 0, held.stderr
+    assert "at x = 0.2 m held, chambers shut in" in held.stdout
+    for at, message in (("y=3", "'t=TIME' or 'x=POSITION'"), ("x=3 s", "'x=POSITION'"),
+                        ("x=0.5 m", "inside cylinder's stroke, 0 to 0.4 m")):
+        bad = pneumo_cli(["linearize", SCENARIO, "--at", at], tmp_path)
+        assert bad.returncode == 2 and message in bad.stderr, bad.stderr
+        assert len(bad.stderr.strip().splitlines()) == 1 and "Traceback" not in bad.stderr

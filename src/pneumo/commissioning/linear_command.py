@@ -1,4 +1,5 @@
-"""``pneumo linearize``: A, B, C, D of the plant at an instant, a Bode and pole-zero plot."""
+"""``pneumo linearize``: A, B, C, D of the plant at an instant or a held position, a Bode
+and pole-zero plot."""
 
 from __future__ import annotations
 
@@ -14,15 +15,19 @@ from pneumo.errors import InputError
 def add_linear_command(sub: Any) -> None:
     """The ``linearize`` subcommand."""
     lin = sub.add_parser(
-        "linearize", help="the plant's linear model (A, B, C, D) at an instant",
+        "linearize", help="the plant's linear model (A, B, C, D) at an instant or a held "
+        "position",
         description="Run the scenario's plant (following its schedule) to the given time "
-        "and print its linear model there: A, B, C, D with named states, inputs (path "
+        "(or hold its first piston at a position, both chambers shut in at pressures that "
+        "balance the load: --at 'x=0.2 m') and print its linear model there: A, B, C, D with named states, inputs (path "
         "openings, load forces) and outputs, the poles and the natural frequencies.  A "
         "stuck piston is linearized as sliding.  --plot draws the Bode and pole-zero plot "
         "of one input to one output.")
     lin.add_argument("scenario", metavar="FILE", help="scenario file or built-in name")
-    lin.add_argument("--at", default="t=0 s", metavar="'t=TIME'",
-                     help="the operating point, e.g. 't=0.2 s' (default 't=0 s')")
+    lin.add_argument("--at", default="t=0 s", metavar="'t=TIME' | 'x=POSITION'",
+                     help="the operating point: the plant run to a time, e.g. 't=0.2 s' "
+                     "(default 't=0 s'), or the first piston held at a position with both "
+                     "chambers shut in at pressures that balance the load, e.g. 'x=0.2 m'")
     lin.add_argument("--plot", metavar="PATH",
                      help="write the Bode and pole-zero plot to a .png, .pdf or .svg file")
     lin.add_argument("--input", dest="input_name", metavar="NAME",
@@ -34,24 +39,62 @@ def add_linear_command(sub: Any) -> None:
     lin.set_defaults(handler=_linearize)
 
 
-def operating_time(text: str) -> float:
-    """The time of ``--at 't=0.2 s'`` [s].
+def operating_point(text: str) -> tuple[str, float]:
+    """``--at 't=0.2 s'`` as ("t", 0.2) [s], ``--at 'x=0.2 m'`` as ("x", 0.2) [m].
 
-    >>> operating_time("t=0.2 s")
-    0.2
+    >>> operating_point("t=0.2 s")
+    ('t', 0.2)
+    >>> operating_point("x = 150 mm")
+    ('x', 0.15)
     """
     from pneumo.units import UnitError, parse_quantity
 
-    match = re.fullmatch(r"\s*t\s*=\s*(.+)", text)
+    allowed = "'t=TIME' or 'x=POSITION', such as 't=0.2 s' or 'x=0.2 m'"
+    match = re.fullmatch(r"\s*([tx])\s*=\s*(.+)", text)
     if match is None:
-        raise InputError("--at", text, "'t=TIME', such as 't=0.2 s'")
+        raise InputError("--at", text, allowed)
+    key = match.group(1)
     try:
-        t = parse_quantity(match.group(1), "time")
+        value = parse_quantity(match.group(2), "time" if key == "t" else "length")
     except UnitError as exc:
-        raise InputError("--at", text, f"'t=TIME', such as 't=0.2 s' ({exc})") from None
-    if t < 0:
-        raise InputError("--at", text, "a time at or after 0 s")
-    return t
+        raise InputError("--at", text, f"{allowed} ({exc})") from None
+    if value < 0:
+        raise InputError("--at", text, f"a {'time' if key == 't' else 'position'} at or "
+                         "after 0")
+    return key, value
+
+
+def held_plant(scenario: str, overrides: list[str], x: float) -> Any:
+    """The scenario's plant with its first piston held at ``x`` [m] and both its chambers
+    shut in, at pressures that balance the load.
+
+    Chamber B keeps the scenario's initial pressure; chamber A takes the one that
+    balances it, the ambient pressure on the rod and the load force
+    (``pA A_cap = pB A_ann + p0 A_rod + F_load``: at rest friction carries nothing);
+    both at their initial temperatures.  Every valve path is closed (openings 0, the
+    inputs the model is taken about), whatever the valves' initial positions.
+    """
+    from pneumo.circuit import network as nw
+    from pneumo.simulation import load
+
+    sim = load(scenario, overrides)
+    net = sim.network
+    if not net.cyl_names:
+        raise InputError("--at", f"x={x:g} m", "'t=TIME' for a scenario without a cylinder")
+    cyl = str(net.cyl_names[0])
+    f = net.cyl_f[0]
+    stroke = float(f[nw.CF_STROKE])
+    if not 0.0 < x < stroke:
+        raise InputError("--at", f"x={x:g} m", f"a position inside {cyl}'s stroke, 0 to "
+                         f"{stroke:g} m")
+    p_b = sim.plant().read()[f"{cyl}.B.p"]
+    p_a = (p_b * f[nw.CF_AANN] + f[nw.CF_P0] * f[nw.CF_AROD] + net.force[0]) / f[nw.CF_ACAP]
+    held = load(scenario, [*overrides, f"components.{cyl}.x0={x!r}",
+                           f"components.{cyl}.pA0={float(p_a)!r} Pa abs",
+                           f"components.{cyl}.pB0={float(p_b)!r} Pa abs"])
+    plant = held.plant(follow_schedule=False)
+    plant.advance_to(0.0, {name: 0.0 for name in plant.inputs if name.endswith(".opening")})
+    return plant
 
 
 def _matrix(title: str, rows: list[str], cols: list[str], m: np.ndarray) -> list[str]:
@@ -70,17 +113,22 @@ def _linearize(args: argparse.Namespace) -> int:
     from pneumo.plant.linear import linearize
     from pneumo.simulation import load
 
-    t = operating_time(args.at)
+    key, value = operating_point(args.at)
     check_output("--plot", args.plot, ("png", "pdf", "svg"), stdout=False)
     sim = load(args.scenario, args.overrides)
-    plant = sim.plant()
-    plant.advance_to(t)
+    if key == "t":
+        plant = sim.plant()
+        plant.advance_to(value)
+    else:
+        plant = held_plant(args.scenario, args.overrides, value)
     model = linearize(plant)
     for option, name, pool in (("--input", args.input_name, model.inputs),
                                ("--output", args.output_name, model.outputs)):
         if name is not None and name not in pool:
             raise InputError(option, name, "one of " + ", ".join(pool))
-    print(f"linear model of {sim.name} at t = {model.t:g} s: {len(model.states)} states, "
+    where = (f"t = {model.t:g} s" if key == "t" else
+             f"x = {value:g} m held, chambers shut in")
+    print(f"linear model of {sim.name} at {where}: {len(model.states)} states, "
           f"{len(model.inputs)} inputs, {len(model.outputs)} outputs (SI units)")
     lines = _matrix("A", model.states, model.states, model.A)
     lines += _matrix("B", model.states, model.inputs, model.B)
