@@ -65,3 +65,50 @@ def test_fmu_inputs_drive_the_valve(tmp_path: Path) -> None:
     x = res["cylinder.x"]
     before = x[res["time"] <= 0.1]
     assert np.ptp(before) < 1e-6 and x[-1] > before[-1] + 0.05  # still, then extends
+
+
+def stroke_time(res: np.ndarray) -> float:
+    """When the piston first reaches 99 % of the stroke [s]."""
+    x = res["cylinder.x"]
+    return float(res["time"][np.argmax(x >= 0.99 * 0.4)])
+
+
+def test_scenario_values_as_parameters(tmp_path: Path) -> None:
+    from fmpy.validation import validate_fmu
+
+    fmu = str(build(SCENARIO, tmp_path / "plant.fmu",
+                    parameters=["components.load.mass", "components.line.p"]))
+    assert validate_fmu(fmu) == []
+    md = fmpy.read_model_description(fmu)
+    var = {v.name: v for v in md.modelVariables}
+    mass, supply = var["components.load.mass"], var["components.line.p"]
+    assert (mass.causality, mass.variability, mass.unit, float(mass.start)) == (
+        "parameter", "fixed", "kg", 5.0)
+    assert (supply.unit, float(supply.start)) == ("Pa", 9e5)
+    assert var["cylinder.x"].unit == "m" and var["cylinder.A.p"].unit == "Pa"
+
+    def run(**start: float) -> np.ndarray:
+        return fmpy.simulate_fmu(fmu, stop_time=0.5, step_size=1e-3, start_values=start,
+                                 output=["cylinder.x"])
+
+    base, heavy, weak = run(), run(**{"components.load.mass": 40.0}), run(
+        **{"components.line.p": 5e5})
+    # a heavier load, a lower supply: a slower stroke (measured: 5 kg at 9 bar 0.265 s,
+    # 40 kg 0.277 s, 5 bar 0.350 s; the stroke is mostly flow-limited)
+    assert stroke_time(base) == pytest.approx(0.265, abs=2e-3)
+    assert stroke_time(heavy) == pytest.approx(0.277, abs=2e-3)
+    assert stroke_time(weak) == pytest.approx(0.350, abs=2e-3)
+    # the value applied is the scenario's own, as --set gives it
+    plant = pneumo.load(SCENARIO, ["components.load.mass=40"]).plant()
+    for row in heavy[1::53]:
+        out = plant.advance_to(float(row["time"]))
+        assert row["cylinder.x"] == pytest.approx(out["cylinder.x"], rel=1e-9, abs=1e-12)
+
+
+def test_cli_refuses_a_parameter_that_is_not_a_number(pneumo_cli: Any, tmp_path: Path) -> None:
+    for key, message in (("components.load.colour", "a number of load: mass"),
+                         ("components.nothing.mass", "a component of the scenario"),
+                         ("simulation.t_end", "components.NAME.FIELD")):
+        bad = pneumo_cli(["export-fmu", SCENARIO, "-o", "p.fmu", "--parameter", key], tmp_path)
+        assert bad.returncode == 2 and message in bad.stderr, bad.stderr
+        assert len(bad.stderr.strip().splitlines()) == 1

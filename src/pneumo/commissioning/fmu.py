@@ -13,6 +13,7 @@ overrides from the step it changes on.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import shutil
 import tempfile
 from pathlib import Path
@@ -29,6 +30,8 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variab
 INPUTS = {inputs!r}
 OUTPUTS = {outputs!r}
 START = {start!r}
+#: scenario key, unit, start value [SI] and how to write it for --set, of every parameter
+PARAMETERS = {parameters!r}
 
 
 class PneumoPlant(Fmi2Slave):
@@ -46,6 +49,14 @@ class PneumoPlant(Fmi2Slave):
             "follow_schedule", causality=Fmi2Causality.parameter,
             variability=Fmi2Variability.fixed,
             description="run the scenario's own schedule (inputs override it once changed)"))
+        self._p = {{key: start for key, _, start, _ in PARAMETERS}}
+        for key, unit, start, _ in PARAMETERS:
+            self.register_variable(Real(
+                key, start=start, causality=Fmi2Causality.parameter,
+                variability=Fmi2Variability.fixed, initial=Fmi2Initial.exact,
+                description=f"scenario value {{key}} [{{unit}}], applied at initialisation",
+                getter=lambda k=key: self._p[k],
+                setter=lambda v, k=key: self._p.__setitem__(k, float(v))))
         for name, unit, _ in INPUTS:
             self.register_variable(Real(
                 name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
@@ -61,7 +72,9 @@ class PneumoPlant(Fmi2Slave):
             import pneumo
 
             scenario = Path(self.resources) / "scenario.toml"
-            self._plant = pneumo.load(str(scenario)).plant(
+            overrides = [f"{{key}}={{self._p[key]!r}}{{suffix}}"
+                         for key, _, _, suffix in PARAMETERS]
+            self._plant = pneumo.load(str(scenario), overrides).plant(
                 follow_schedule=bool(self.follow_schedule))
             self._y = self._plant.read()
 
@@ -77,8 +90,12 @@ class PneumoPlant(Fmi2Slave):
 '''
 
 
-def slave_source(path: str, overrides: list[str]) -> tuple[str, Any]:
-    """The slave's Python source for the scenario ``path``, and the loaded simulation."""
+def slave_source(path: str, overrides: list[str], parameters: list[str] | None = None
+                 ) -> tuple[str, Any]:
+    """The slave's Python source for the scenario ``path`` with the scenario values
+    ``parameters`` (keys such as ``components.load.mass``) as FMU parameters, and the
+    loaded simulation."""
+    from pneumo.commissioning.fmu_model import parameter_of
     from pneumo.commissioning.runtime import _initial_opening
     from pneumo.simulation import load
 
@@ -88,17 +105,23 @@ def slave_source(path: str, overrides: list[str]) -> tuple[str, Any]:
     inputs = [(n, c.unit, float(held.get(n, _initial_opening(plant, n))))
               for n, c in plant.inputs.items()]
     outputs = [(n, c.unit) for n, c in plant.outputs.items()]
+    params = [parameter_of(sim, key) for key in dict.fromkeys(parameters or [])]
     text = SLAVE.format(title=sim.name, inputs=inputs, outputs=outputs,
                         start={k: float(v) for k, v in plant.read().items()},
+                        parameters=[(p.key, p.unit, p.value, p.suffix) for p in params],
                         description=f"pneumo plant of {sim.name}")
     return text, sim
 
 
-def build(path: str, output: Path, overrides: list[str] | None = None) -> Path:
-    """Build the FMU of the scenario ``path`` at ``output`` (a ``.fmu`` file)."""
+def build(path: str, output: Path, overrides: list[str] | None = None,
+          parameters: list[str] | None = None) -> Path:
+    """Build the FMU of the scenario ``path`` at ``output`` (a ``.fmu`` file), with the
+    scenario values ``parameters`` as FMU parameters."""
     from pythonfmu import FmuBuilder
 
-    text, sim = slave_source(path, overrides or [])
+    from pneumo.commissioning.fmu_model import add_units
+
+    text, sim = slave_source(path, overrides or [], parameters)
     if overrides:
         raise InputError("--set", overrides[0], "no --set for an FMU yet: write the values "
                          "into the scenario file")
@@ -108,12 +131,28 @@ def build(path: str, output: Path, overrides: list[str] | None = None) -> Path:
                          "'pneumo presets' first)")
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
-        (work / "pneumo_plant.py").write_text(text)
+        # a module name of its own: FMUs of other scenarios (or parameters) imported into
+        # one Python process must not find each other's slave in sys.modules
+        module = f"pneumo_plant_{hashlib.sha1(text.encode()).hexdigest()[:12]}.py"
+        (work / module).write_text(text)
         shutil.copy(source, work / "scenario.toml")
-        built = FmuBuilder.build_FMU(work / "pneumo_plant.py", dest=work,
+        built = FmuBuilder.build_FMU(work / module, dest=work,
                                      project_files=[work / "scenario.toml"])
+        add_units(Path(built), {**{name: unit for name, unit, _ in _channels(sim)},
+                                **{key: unit for key, unit in _parameter_units(sim, parameters)}})
         shutil.move(str(built), output)
     return output
+
+
+def _channels(sim: Any) -> list[tuple[str, str, None]]:
+    plant = sim.plant()
+    return [(n, c.unit, None) for n, c in [*plant.inputs.items(), *plant.outputs.items()]]
+
+
+def _parameter_units(sim: Any, parameters: list[str] | None) -> list[tuple[str, str]]:
+    from pneumo.commissioning.fmu_model import parameter_of
+
+    return [(key, parameter_of(sim, key).unit) for key in parameters or []]
 
 
 def add_fmu_command(sub: Any) -> None:
@@ -126,6 +165,10 @@ def add_fmu_command(sub: Any) -> None:
         "where it is imported.")
     fmu.add_argument("scenario", metavar="FILE", help="a scenario file")
     fmu.add_argument("-o", "--output", metavar="PATH", required=True, help="the .fmu to write")
+    fmu.add_argument("--parameter", dest="parameters", metavar="KEY", action="append",
+                     default=[], help="a scenario value to offer as an FMU parameter (SI, "
+                     "start value from the scenario, applied at initialisation), e.g. "
+                     "components.load.mass; repeat for more")
     fmu.set_defaults(handler=_export_fmu)
 
 
@@ -136,6 +179,6 @@ def _export_fmu(args: argparse.Namespace) -> int:
     out = Path(args.output)
     if out.suffix != ".fmu" or not out.parent.is_dir():
         raise InputError("-o", args.output, "a file ending in .fmu in an existing folder")
-    build(args.scenario, out)
+    build(args.scenario, out, parameters=args.parameters)
     print(f"wrote {out}")
     return 0

@@ -19,10 +19,10 @@ def add_linear_command(sub: Any) -> None:
         "position",
         description="Run the scenario's plant (following its schedule) to the given time "
         "(or hold its first piston at a position, both chambers shut in at pressures that "
-        "balance the load: --at 'x=0.2 m') and print its linear model there: A, B, C, D with named states, inputs (path "
-        "openings, load forces) and outputs, the poles and the natural frequencies.  A "
-        "stuck piston is linearized as sliding.  --plot draws the Bode and pole-zero plot "
-        "of one input to one output.")
+        "balance the load: --at 'x=0.2 m') and print its linear model there: A, B, C, D "
+        "with named states, inputs (path openings, load forces) and outputs, the poles "
+        "and the natural frequencies.  A stuck piston is linearized as sliding.  --plot "
+        "draws the Bode and pole-zero plot of one input to one output.")
     lin.add_argument("scenario", metavar="FILE", help="scenario file or built-in name")
     lin.add_argument("--at", default="t=0 s", metavar="'t=TIME' | 'x=POSITION'",
                      help="the operating point: the plant run to a time, e.g. 't=0.2 s' "
