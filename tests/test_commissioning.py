@@ -14,6 +14,7 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from collections.abc import Iterator
@@ -209,16 +210,27 @@ def test_opcua_nodes_units_and_writes() -> None:
     assert rt.refusals == 1
 
 
-def test_opcua_beyond_loopback_takes_only_its_user(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_opcua_beyond_loopback_takes_only_its_user_over_basic256sha256(
+        monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     from asyncua import Client, ua
+    from asyncua.crypto.cert_gen import setup_self_signed_certificate
+    from asyncua.crypto.security_policies import SecurityPolicyBasic256Sha256
+    from cryptography.x509.oid import ExtendedKeyUsageOID
 
     monkeypatch.setenv("PNEUMO_OPCUA_USER", "plc")
     monkeypatch.setenv("PNEUMO_OPCUA_PASSWORD", "s3cret")
     rt = runtime(lockstep=True)
     port = free_port()
+    client_uri = "urn:pneumo:test:client"
+    cert, key = tmp_path / "client.der", tmp_path / "client.pem"
 
-    async def attempt(user: str | None, password: str | None) -> float | str:
-        client = Client(f"opc.tcp://127.0.0.1:{port}/pneumo/")
+    async def attempt(user: str | None, password: str | None,
+                      mode: ua.MessageSecurityMode | None) -> float | str:
+        client = Client(f"opc.tcp://127.0.0.1:{port}/pneumo/", timeout=10)
+        client.application_uri = client_uri
+        if mode is not None:
+            await client.set_security(SecurityPolicyBasic256Sha256, str(cert), str(key),
+                                      mode=mode)
         if user is not None:
             client.set_user(user)
             client.set_password(password or "")
@@ -229,20 +241,62 @@ def test_opcua_beyond_loopback_takes_only_its_user(monkeypatch: pytest.MonkeyPat
         except ua.UaError as exc:
             return type(exc).__name__
 
+    async def clear_login() -> str:
+        """A login over a channel without security, past the client's own checks: the
+        user and the password in clear, as a careless client would send them."""
+        url = f"opc.tcp://127.0.0.1:{port}/pneumo/"
+        client = Client(url, timeout=10)
+        await client.connect_socket()
+        await client.send_hello()
+        await client.open_secure_channel()  # None: what discovery uses
+        try:
+            await client.uaclient.create_session(ua.CreateSessionParameters(
+                ClientDescription=ua.ApplicationDescription(
+                    ApplicationUri=client_uri, ApplicationType=ua.ApplicationType.Client),
+                EndpointUrl=url, SessionName="clear", ClientNonce=b"n" * 32,
+                RequestedSessionTimeout=60000, MaxResponseMessageSize=0))
+            await client.uaclient.activate_session(ua.ActivateSessionParameters(
+                UserIdentityToken=ua.UserNameIdentityToken(
+                    PolicyId="username", UserName="plc", Password=b"s3cret")))
+            return "activated"
+        except ua.UaError as exc:
+            return type(exc).__name__
+        finally:
+            await client.close_secure_channel()
+            client.disconnect_socket()
+
     from pneumo.commissioning.opcua import start_server
 
-    async def run() -> list[float | str]:
+    async def run() -> tuple[list[float | str], list[str], bool]:
+        await setup_self_signed_certificate(key, cert, client_uri, "localhost",
+                                            [ExtendedKeyUsageOID.CLIENT_AUTH], {})
         handle, _ = await start_server(rt, "0.0.0.0", port)
+        made = sorted(Path(tempfile.gettempdir()).glob("pneumo-opcua-*"))
         try:
-            return [await attempt(None, None), await attempt("plc", "wrong"),
-                    await attempt("plc", "s3cret")]
+            endpoints = await Client(f"opc.tcp://127.0.0.1:{port}/pneumo/"
+                                     ).connect_and_get_server_endpoints()
+            policies = sorted({e.SecurityPolicyUri.rpartition("#")[2] + ":"
+                               + e.SecurityMode.name for e in endpoints})
+            enc, sign = ua.MessageSecurityMode.SignAndEncrypt, ua.MessageSecurityMode.Sign
+            seen = [await attempt("plc", "s3cret", None), await clear_login(),
+                    await attempt(None, None, enc),
+                    await attempt("plc", "wrong", enc), await attempt("plc", "s3cret", enc),
+                    await attempt("plc", "s3cret", sign)]
         finally:
             await handle.stop()
+        # the self-signed certificate's private folder is gone with the server
+        gone = all(not p.exists() for p in made) and bool(made)
+        return seen, policies, gone
 
-    anonymous, wrong, right = asyncio.run(run())
+    (plain, clear, anonymous, wrong, right, signed), policies, gone = asyncio.run(run())
+    # no None endpoint: a client without security finds none to log in to, and a login
+    # forced over a None channel is refused
+    assert policies == ["Basic256Sha256:Sign", "Basic256Sha256:SignAndEncrypt"]
+    assert plain == "UaError" and clear == "BadUserAccessDenied"
     assert anonymous == "BadIdentityTokenRejected"
     assert wrong == "BadUserAccessDenied"
-    assert right == pytest.approx(0.05)
+    assert right == pytest.approx(0.05) and signed == pytest.approx(0.05)
+    assert gone
 
 
 def _start_cli(args: list[str], env: dict[str, str]) -> subprocess.Popen[str]:
@@ -286,6 +340,11 @@ def test_cli_serves_in_real_time_and_reports_jitter(src_env: dict[str, str]) -> 
     (["--modbus", "5020", "--step", "1 kg"], "--step"),
     ([], "give --modbus"),
     (["--opcua", "0.0.0.0:0"], "PNEUMO_OPCUA_USER"),
+    (["--opcua", "0", "--cert", "server.der"], "give --cert and --key together"),
+    (["--opcua", "0", "--cert", "no.der", "--key", "no.pem"], "--cert = 'no.der': a readable"),
+    (["--modbus", "0", "--cert", "server.der"], "nothing without --opcua"),
+    (["--sensors", "control", "--opcua", "0"], "card with --opcua"),
+    (["--sensors", "control", "--modbus", "0", "--step", "0.5 ms"], "the scenario's scan"),
 ])
 def test_cli_bad_input_is_one_line(args: list[str], message: str, pneumo_cli: Any,
                                    tmp_path: Path) -> None:
@@ -301,3 +360,58 @@ def test_cli_map_table_and_csv(pneumo_cli: Any, tmp_path: Path) -> None:
     csv = pneumo_cli(["serve-plant", SCENARIO, "--map", "csv"], tmp_path)
     assert csv.returncode == 0 and csv.stdout.splitlines()[1].startswith(
         "coil,0,00001,valve.solenoid_extend,BOOL")
+
+
+def test_control_sensors_over_modbus_give_the_simulated_loops_readings() -> None:
+    """--sensors control: a Python client reading the counts, computing as the loop's sensor
+    models do and running the controller, reads and does what the simulated loop did."""
+    import numpy as np
+
+    from pneumo.budget import Budgeted
+    from pneumo.commissioning.sensed import SensedPlant, build_sensed_map
+    from pneumo.control import interface as io
+    from pneumo.solvers import get_solver
+
+    overrides = ["simulation.t_end=0.3 s"]
+    sim = pneumo.load(SCENARIO, overrides)
+    control, settings = sim.control, sim.scenario.simulation
+    assert control is not None
+    _, log = control.run(Budgeted(get_solver(settings.solver), settings.max_steps),
+                         settings.rtol, sim.check(), settings.max_steps)
+    plant = SensedPlant(pneumo.load(SCENARIO, overrides))
+    rt = PlantRuntime(plant, build_sensed_map(plant, "test"), step=plant.scan, lockstep=True)
+    regs = {r.name: r for r in rt.map.by_table[INPUT]}
+    state = np.zeros(len(control.spec.states))
+    inputs, outputs = np.zeros(io.N_INPUTS), np.zeros(io.N_OUTPUTS)
+    port = free_port()
+    with serving(rt, modbus=port):
+        client = ModbusTcpClient("127.0.0.1", port=port)
+        assert client.connect()
+        for k in range(log.t.size):
+            words = client.read_input_registers(0, count=len(regs)).registers
+            n = (words[0] << 16 | words[1]) - ((words[0] >> 15) << 32)  # signed 32-bit
+            inputs[:] = log.inputs[k]  # time, set-point: the PLC's own
+            inputs[io.I_X] = regs["cylinder.x.lo"].scale * n
+            for index, (name, word) in zip((io.I_PA, io.I_PB, io.I_PS),
+                                           list(zip(regs, words, strict=True))[2:5], strict=True):
+                inputs[index] = regs[name].offset + regs[name].scale * word
+            limits = words[5]
+            inputs[io.I_LIM_RET], inputs[io.I_LIM_EXT] = limits & 1, limits >> 1 & 1
+            assert np.array_equal(inputs, log.inputs[k]), k
+            control.spec.step(control.params, state, inputs, outputs)
+            assert outputs[io.O_A] == log.outputs[k, io.O_A], k
+            code = round(outputs[io.O_A])
+            assert not client.write_coils(0, [code > 0, code < 0]).isError()
+        client.close()
+    assert rt.refusals == 0 and plant.t == pytest.approx((log.t.size - 1) * 1e-3)
+    assert np.count_nonzero(np.diff(log.outputs[:, io.O_A])) > 5  # it switched
+
+
+def test_cli_map_of_the_control_sensors(pneumo_cli: Any, tmp_path: Path) -> None:
+    done = pneumo_cli(["serve-plant", SCENARIO, "--sensors", "control", "--map"], tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "cylinder.x.hi" in done.stdout and "244.200244" in done.stdout  # 10 bar / 4095
+    assert "cylinder.limits" in done.stdout and "supply.p" in done.stdout
+    plain = str(ROOT / "examples" / "seed" / "paper_cycling.toml")
+    bad = pneumo_cli(["serve-plant", plain, "--sensors", "control", "--map"], tmp_path)
+    assert bad.returncode == 2 and "without a [control] table" in bad.stderr

@@ -37,6 +37,10 @@ def add_commands(sub: Any) -> None:
                      help="serve Modbus TCP here (e.g. 5020 or 0.0.0.0:502)")
     srv.add_argument("--opcua", metavar="[HOST:]PORT",
                      help="serve OPC UA here (e.g. 4840): one variable per input and output")
+    srv.add_argument("--cert", metavar="PATH",
+                     help="the OPC UA server's certificate (DER or PEM) beyond loopback "
+                     "(default: a self-signed one made at start)")
+    srv.add_argument("--key", metavar="PATH", help="the private key (PEM) of --cert")
     srv.add_argument("--map", nargs="?", const="table", choices=("table", "csv"),
                      help="print the register map (as a table, or as CSV) and exit")
     srv.add_argument("--step", default=None,
@@ -213,10 +217,17 @@ def _serve(args: argparse.Namespace) -> int:
     for option, module in (("--modbus", "pymodbus"), ("--opcua", "asyncua")):
         if option in endpoints:
             require(module, "commissioning")
+    certificate = None
     if "--opcua" in endpoints:
         from pneumo.commissioning.opcua import check_credentials
+        from pneumo.commissioning.ua_security import given_certificate
 
         check_credentials(*endpoints["--opcua"])
+        certificate = given_certificate(args.cert, args.key)
+    elif args.cert or args.key:
+        raise InputError("--cert" if args.cert else "--key", args.cert or args.key,
+                         "nothing without --opcua (the certificate is the OPC UA server's)")
+    args.certificate = certificate
     return asyncio.run(_run(sim.name, plant, regmap, step, args, endpoints))
 
 
@@ -252,7 +263,7 @@ async def _run(name: str, plant: Any, regmap: Any, step: float, args: argparse.N
         from pneumo.commissioning.opcua import start_server
 
         host, port = endpoints["--opcua"]
-        ua, url = await start_server(runtime, host, port)
+        ua, url = await start_server(runtime, host, port, args.certificate)
         closers.append(ua.stop)
         lines.append(url)
     mode = "lockstep, one step per request" if args.lockstep else f"{args.speed:g}x real time"

@@ -9,7 +9,8 @@ each variable carries the standard ``EngineeringUnits`` (UNECE code) and
 
 On a loopback address the server takes anonymous sessions; bound elsewhere it takes
 only the user and password given in the environment variables
-``PNEUMO_OPCUA_USER`` and ``PNEUMO_OPCUA_PASSWORD``.
+``PNEUMO_OPCUA_USER`` and ``PNEUMO_OPCUA_PASSWORD``, over Basic256Sha256 endpoints only
+(:mod:`pneumo.commissioning.ua_security`).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from asyncua.server.user_managers import UserManager
 
 from pneumo.commissioning.regmap import COIL, DISCRETE, HOLDING, INPUT
 from pneumo.commissioning.runtime import PlantRuntime
+from pneumo.commissioning.ua_security import APP_URI, Certificate, secure
 from pneumo.errors import InputError
 from pneumo.io.addresses import is_loopback
 
@@ -59,13 +61,18 @@ def check_credentials(host: str, port: int) -> None:
 
 
 class _PasswordUsers(UserManager):
-    """asyncua's user manager: one user, one password."""
+    """asyncua's user manager: one user, one password, over a secured channel only."""
 
     def __init__(self, user: str, password: str):
         self.user, self.password = user, password
 
     def get_user(self, iserver: Any, username: str | None = None, password: str | None = None,
                  certificate: Any = None) -> User | None:
+        # a channel without security has no client certificate: no login there, whatever
+        # the client sent (no endpoint of the kind is offered beyond loopback)
+        if not certificate:
+            log.warning("refused an OPC UA login over a channel without security")
+            return None
         if username == self.user and password == self.password:
             return User(role=UserRole.User)
         return None
@@ -88,8 +95,13 @@ def _variables(runtime: PlantRuntime) -> tuple[list[tuple[str, str, float, float
     return inputs, outputs
 
 
-async def start_server(runtime: PlantRuntime, host: str, port: int) -> tuple[Any, str]:
-    """Start the OPC UA server; returns it (``await it.stop()``) and its endpoint URL."""
+async def start_server(runtime: PlantRuntime, host: str, port: int,
+                       certificate: Certificate | None = None) -> tuple[Any, str]:
+    """Start the OPC UA server; returns it (``await it.stop()``) and its endpoint URL.
+
+    Beyond loopback it serves Basic256Sha256 only, with ``certificate`` or a self-signed
+    one made for the run (:mod:`pneumo.commissioning.ua_security`).
+    """
     user, password = os.environ.get(USER_VAR), os.environ.get(PASSWORD_VAR)
     secured = not is_loopback(host)
     server = Server(user_manager=_PasswordUsers(user or "", password or "") if secured
@@ -98,7 +110,12 @@ async def start_server(runtime: PlantRuntime, host: str, port: int) -> tuple[Any
     url = f"opc.tcp://{host}:{port}/pneumo/"
     server.set_endpoint(url)
     server.set_server_name("pneumo plant")
-    server.set_security_policy([ua.SecurityPolicyType.NoSecurity])
+    used: Certificate | None = None
+    if secured:
+        await server.set_application_uri(APP_URI)
+        used = await secure(server, certificate)
+    else:
+        server.set_security_policy([ua.SecurityPolicyType.NoSecurity])
     server.set_identity_tokens([ua.UserNameIdentityToken] if secured
                                else [ua.AnonymousIdentityToken])
     idx = await server.register_namespace(NAMESPACE)
@@ -140,7 +157,11 @@ async def start_server(runtime: PlantRuntime, host: str, port: int) -> tuple[Any
     class _Handle:
         async def stop(self) -> None:
             task.cancel()
-            await server.stop()
+            try:
+                await server.stop()
+            finally:
+                if used is not None:
+                    used.remove()
 
     return _Handle(), url
 
