@@ -73,13 +73,17 @@ def stroke_time(res: np.ndarray) -> float:
     return float(res["time"][np.argmax(x >= 0.99 * 0.4)])
 
 
-def test_scenario_values_as_parameters(tmp_path: Path) -> None:
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_scenario_values_as_parameters(tmp_path: Path, fmi: int) -> None:
     from fmpy.validation import validate_fmu
 
+    if fmi == 3:
+        pytest.importorskip("pythonfmu3")
     fmu = str(build(SCENARIO, tmp_path / "plant.fmu",
-                    parameters=["components.load.mass", "components.line.p"]))
+                    parameters=["components.load.mass", "components.line.p"], fmi=fmi))
     assert validate_fmu(fmu) == []
     md = fmpy.read_model_description(fmu)
+    assert md.fmiVersion == f"{fmi}.0"
     var = {v.name: v for v in md.modelVariables}
     mass, supply = var["components.load.mass"], var["components.line.p"]
     assert (mass.causality, mass.variability, mass.unit, float(mass.start)) == (

@@ -90,8 +90,8 @@ class PneumoPlant(Fmi2Slave):
 '''
 
 
-def slave_source(path: str, overrides: list[str], parameters: list[str] | None = None
-                 ) -> tuple[str, Any]:
+def slave_source(path: str, overrides: list[str], parameters: list[str] | None = None,
+                 fmi: int = 2) -> tuple[str, Any]:
     """The slave's Python source for the scenario ``path`` with the scenario values
     ``parameters`` (keys such as ``components.load.mass``) as FMU parameters, and the
     loaded simulation."""
@@ -106,22 +106,35 @@ def slave_source(path: str, overrides: list[str], parameters: list[str] | None =
               for n, c in plant.inputs.items()]
     outputs = [(n, c.unit) for n, c in plant.outputs.items()]
     params = [parameter_of(sim, key) for key in dict.fromkeys(parameters or [])]
-    text = SLAVE.format(title=sim.name, inputs=inputs, outputs=outputs,
-                        start={k: float(v) for k, v in plant.read().items()},
-                        parameters=[(p.key, p.unit, p.value, p.suffix) for p in params],
-                        description=f"pneumo plant of {sim.name}")
-    return text, sim
+    fields: dict[str, Any] = dict(
+        title=sim.name, inputs=inputs, outputs=outputs,
+        start={k: float(v) for k, v in plant.read().items()},
+        parameters=[(p.key, p.unit, p.value, p.suffix) for p in params],
+        description=f"pneumo plant of {sim.name}")
+    if fmi == 3:
+        from pneumo.commissioning.fmu3 import SLAVE3
+        from pneumo.commissioning.fmu_model import BASE_UNITS
+
+        used = {u for _, u, *_ in [*inputs, *outputs, *fields["parameters"]]}
+        fields["units"] = {u: BASE_UNITS[u] for u in sorted(used)
+                           if u in BASE_UNITS and u != "-"}
+        return SLAVE3.format(**fields), sim
+    return SLAVE.format(**fields), sim
 
 
 def build(path: str, output: Path, overrides: list[str] | None = None,
-          parameters: list[str] | None = None) -> Path:
-    """Build the FMU of the scenario ``path`` at ``output`` (a ``.fmu`` file), with the
-    scenario values ``parameters`` as FMU parameters."""
-    from pythonfmu import FmuBuilder
-
+          parameters: list[str] | None = None, fmi: int = 2) -> Path:
+    """Build the FMU of the scenario ``path`` at ``output`` (a ``.fmu`` file), FMI 2.0
+    (pythonfmu) or 3.0 (pythonfmu3), with the scenario values ``parameters`` as FMU
+    parameters."""
     from pneumo.commissioning.fmu_model import add_units
 
-    text, sim = slave_source(path, overrides or [], parameters)
+    if fmi == 3:
+        from pythonfmu3 import FmuBuilder
+    else:
+        from pythonfmu import FmuBuilder
+
+    text, sim = slave_source(path, overrides or [], parameters, fmi)
     if overrides:
         raise InputError("--set", overrides[0], "no --set for an FMU yet: write the values "
                          "into the scenario file")
@@ -138,8 +151,9 @@ def build(path: str, output: Path, overrides: list[str] | None = None,
         shutil.copy(source, work / "scenario.toml")
         built = FmuBuilder.build_FMU(work / module, dest=work,
                                      project_files=[work / "scenario.toml"])
-        add_units(Path(built), {**{name: unit for name, unit, _ in _channels(sim)},
-                                **{key: unit for key, unit in _parameter_units(sim, parameters)}})
+        if fmi == 2:  # pythonfmu3 writes the units itself
+            add_units(Path(built), {**{name: unit for name, unit, _ in _channels(sim)},
+                                    **dict(_parameter_units(sim, parameters))})
         shutil.move(str(built), output)
     return output
 
@@ -165,6 +179,8 @@ def add_fmu_command(sub: Any) -> None:
         "where it is imported.")
     fmu.add_argument("scenario", metavar="FILE", help="a scenario file")
     fmu.add_argument("-o", "--output", metavar="PATH", required=True, help="the .fmu to write")
+    fmu.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                     help="FMI version: 2 (pythonfmu, default) or 3 (pythonfmu3)")
     fmu.add_argument("--parameter", dest="parameters", metavar="KEY", action="append",
                      default=[], help="a scenario value to offer as an FMU parameter (SI, "
                      "start value from the scenario, applied at initialisation), e.g. "
@@ -175,10 +191,10 @@ def add_fmu_command(sub: Any) -> None:
 def _export_fmu(args: argparse.Namespace) -> int:
     from pneumo.commissioning.commands import require
 
-    require("pythonfmu", "fmu")
+    require("pythonfmu3" if args.fmi == 3 else "pythonfmu", "fmu")
     out = Path(args.output)
     if out.suffix != ".fmu" or not out.parent.is_dir():
         raise InputError("-o", args.output, "a file ending in .fmu in an existing folder")
-    build(args.scenario, out, parameters=args.parameters)
+    build(args.scenario, out, parameters=args.parameters, fmi=args.fmi)
     print(f"wrote {out}")
     return 0
