@@ -1,4 +1,5 @@
-"""``pneumo export-fmu``: the plant as an FMI 2.0 co-simulation FMU (pythonfmu).
+"""``pneumo export-fmu``: the plant as an FMI 2.0 co-simulation FMU (pythonfmu), or 3.0
+(pythonfmu3, :mod:`pneumo.commissioning.fmu3`).
 
 The FMU carries a small Python slave (generated here) and the scenario file; the
 slave loads the scenario with pneumo and steps its plant with
@@ -172,11 +173,13 @@ def _parameter_units(sim: Any, parameters: list[str] | None) -> list[tuple[str, 
 def add_fmu_command(sub: Any) -> None:
     """The ``export-fmu`` subcommand."""
     fmu = sub.add_parser(
-        "export-fmu", help="the plant as an FMI 2.0 co-simulation FMU (pythonfmu)",
-        description="Package the scenario's plant as an FMI 2.0 co-simulation FMU: inputs "
-        "the solenoids, openings and load forces, outputs the sensors and chamber states, "
-        "the parameter follow_schedule.  The FMU runs Python: it needs Python and pneumo "
-        "where it is imported.")
+        "export-fmu", help="the plant as an FMI 2.0 (pythonfmu) or 3.0 (pythonfmu3) "
+        "co-simulation FMU",
+        description="Package the scenario's plant as an FMI 2.0 or 3.0 co-simulation FMU: "
+        "inputs the solenoids, openings and load forces, outputs the sensors and chamber "
+        "states, the parameter follow_schedule and the scenario values chosen with "
+        "--parameter.  The FMU runs Python: it needs Python and pneumo where it is "
+        "imported.")
     fmu.add_argument("scenario", metavar="FILE", help="a scenario file")
     fmu.add_argument("-o", "--output", metavar="PATH", required=True, help="the .fmu to write")
     fmu.add_argument("--fmi", type=int, choices=(2, 3), default=2,
