@@ -362,7 +362,15 @@ def test_cli_map_table_and_csv(pneumo_cli: Any, tmp_path: Path) -> None:
         "coil,0,00001,valve.solenoid_extend,BOOL")
 
 
-def test_control_sensors_over_modbus_give_the_simulated_loops_readings() -> None:
+@pytest.mark.parametrize("more", [
+    [],
+    # delayed sensors, a held command, a load step: the same scan for scan
+    ["control.sensors.position.delay=2 ms", "control.sensors.pressure.delay=1 ms",
+     "control.actuation.min_on_time=4 ms",
+     "control.disturbance=[{t = '0.1 s', value = '150 N'}]"],
+])
+def test_control_sensors_over_modbus_give_the_simulated_loops_readings(more: list[str]
+                                                                       ) -> None:
     """--sensors control: a Python client reading the counts, computing as the loop's sensor
     models do and running the controller, reads and does what the simulated loop did."""
     import numpy as np
@@ -372,7 +380,7 @@ def test_control_sensors_over_modbus_give_the_simulated_loops_readings() -> None
     from pneumo.control import interface as io
     from pneumo.solvers import get_solver
 
-    overrides = ["simulation.t_end=0.3 s"]
+    overrides = ["simulation.t_end=0.3 s", *more]
     sim = pneumo.load(SCENARIO, overrides)
     control, settings = sim.control, sim.scenario.simulation
     assert control is not None
