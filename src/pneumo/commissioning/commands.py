@@ -266,7 +266,10 @@ async def _run(name: str, plant: Any, regmap: Any, step: float, args: argparse.N
         ua, url = await start_server(runtime, host, port, args.certificate)
         closers.append(ua.stop)
         lines.append(url)
-    mode = "lockstep, one step per request" if args.lockstep else f"{args.speed:g}x real time"
+    per = "read of the input registers" if runtime.scanned else "request"
+    mode = f"lockstep, one step per {per}" if args.lockstep else f"{args.speed:g}x real time"
+    if runtime.scanned:
+        mode += "; the [control] sensors and actuation"
     print(f"serving the plant of {name} on {', '.join(lines)}; step {step * 1e3:g} ms, {mode}; "
           f"{len(regmap.registers)} registers (--map lists them); Ctrl-C stops", flush=True)
     runtime.start()

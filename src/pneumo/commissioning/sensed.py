@@ -133,17 +133,21 @@ class SensedPlant:
         self.inputs[f"{self.cylinder}.F_load"] = Channel(
             f"{self.cylinder}.F_load", "N", f"external load force on {self.cylinder}'s rod, "
             "against extension (the [control] disturbances add to it)")
+        #: the pressures read, as signal names: chamber A, chamber B, the supply
+        self.pressure_names = self._pressure_names()
         self.outputs = {name: Channel(name, unit, doc) for name, unit, doc in self._signals()}
         self._state = self._initial()
 
     # ------------------------------------------------------------------ set-up
-    def _signals(self) -> list[tuple[str, str, str]]:
+    def _pressure_names(self) -> list[str]:
+        """The signal names of the three pressures read: chamber A, chamber B, supply."""
         node = self.net.node_names
         cyl = self.net.cyl_i[self.body]
-        supply = (f"{node[self.supply_node]}.p" if self.supply_node >= 0
-                  else "supply.p")
-        self.pressure_names = [f"{node[int(cyl[nw.CI_NODE_A])]}.p",
-                               f"{node[int(cyl[nw.CI_NODE_B])]}.p", supply]
+        supply = f"{node[self.supply_node]}.p" if self.supply_node >= 0 else "supply.p"
+        return [f"{node[int(cyl[nw.CI_NODE_A])]}.p", f"{node[int(cyl[nw.CI_NODE_B])]}.p",
+                supply]
+
+    def _signals(self) -> list[tuple[str, str, str]]:
         return [(f"{self.cylinder}.x", "m", "piston position as the position sensor reads "
                  "it (resolution, noise, delay)"),
                 *((name, "Pa", "absolute pressure as its sensor reads it (ADC, noise, "
