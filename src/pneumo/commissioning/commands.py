@@ -27,7 +27,9 @@ def add_commands(sub: Any) -> None:
         description="Run the scenario's plant in real time at a fixed step and serve it: "
         "coils for the solenoids, discrete inputs for the reed switches, input registers "
         "for the sensors (16-bit counts), holding registers for the openings and the load "
-        "force (see --map and docs/virtual-commissioning.md).  Binds to 127.0.0.1 unless "
+        "force (see --map and docs/virtual-commissioning.md); with --sensors control what "
+        "the scenario's [control] controller reads instead, scan by scan.  Binds to "
+        "127.0.0.1 unless "
         "a host is given.  Stops on Ctrl-C (or after --duration) and reports the overruns "
         "and the step jitter.",
         epilog="Exit codes: 0 stopped; 2 bad input (port in use, bad address, bad option); "

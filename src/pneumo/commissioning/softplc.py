@@ -7,7 +7,11 @@ step, and writes the valve's two solenoid coils (a second request): code +1 ener
 the extend solenoid, -1 the retract one, 0 neither (the spool centres).  At 1x it
 sleeps to the next scan on the monotonic clock; with ``realtime`` 0 it scans as fast
 as the server answers (against ``serve-plant --lockstep --step`` of half a scan, the
-plant advances one scan per scan).  It prints one line per scan: the scan, the
+plant advances one scan per scan).  Built for the map of ``serve-plant --sensors
+control`` (:mod:`pneumo.commissioning.sensed`) it reads the sensors' counts and the
+limit-switch bits and computes the controller's inputs as the simulated loop's sensor
+models do; against ``--lockstep`` there its commands are the simulated loop's, scan by
+scan.  It prints one line per scan: the scan, the
 position read [m, to 17 digits: the double] and the command code.
 
 Needs gcc and the Debian package ``libmodbus-dev``.
