@@ -11,8 +11,8 @@ plant advances one scan per scan).  Built for the map of ``serve-plant --sensors
 control`` (:mod:`pneumo.commissioning.sensed`) it reads the sensors' counts and the
 limit-switch bits and computes the controller's inputs as the simulated loop's sensor
 models do; against ``--lockstep`` there its commands are the simulated loop's, scan by
-scan.  It prints one line per scan: the scan, the
-position read [m, to 17 digits: the double] and the command code.
+scan.  It prints one line per scan: the scan, the position read [m, to 17 digits: the
+double itself] and the command code.
 
 Needs gcc and the Debian package ``libmodbus-dev``.
 """
