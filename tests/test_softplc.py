@@ -125,21 +125,28 @@ def test_real_time_reaches_the_simulated_figures(
 ) -> None:
     metrics = reference[0]
     # wall-clock timing on a shared machine: a run that another job slowed down may miss,
-    # so up to three runs, each judged whole.  Against the 16-bit card (no sensor noise,
-    # no solenoid delay): the control sensors' real-time figures are in
-    # docs/virtual-commissioning.md, measured, not tested (on a loaded machine their
-    # extra scan of latency when a scan straddles a plant step unsettles the loop)
+    # so up to five runs, each judged whole; one within the figures passes.  A run with
+    # more than 10 % overruns had no real time to give: when every run was such, the
+    # machine is too busy to judge and the test is skipped, saying so.  Against the
+    # 16-bit card (no sensor noise, no solenoid delay): the control sensors' real-time
+    # figures are in docs/virtual-commissioning.md, measured, not tested (a scan that
+    # straddles a late plant step acts a scan late, which unsettles that loop sooner)
     seen = []
-    for _ in range(3):
+    for _ in range(5):
         log, rt = run(softplc["card"], False, "card")
         error = abs(log[-1, 1] - metrics["x_final"])  # type: ignore[operator]
         ratio = settling(log) / metrics["settling_s"]  # type: ignore[operator]
         stats = rt.stats.summary()
-        seen.append((error * 1e3, ratio, stats["overruns"], stats["jitter_p99"] * 1e6))
+        busy = stats["overruns"] > 0.1 * stats["steps"]
+        seen.append((round(error * 1e3, 3), round(ratio, 3), int(stats["overruns"]),
+                     int(stats["steps"]), round(stats["jitter_p99"] * 1e6), busy))
         if error < 0.2e-3 and abs(ratio - 1.0) <= 0.10:
             return
-    pytest.fail("final position error [mm], settling-time ratio, overruns and jitter p99 "
-                f"[us] of each run: {seen}")
+    report = ("final position error [mm], settling-time ratio, overruns, steps, jitter p99 "
+              f"[us] and too busy, of each run: {seen}")
+    if all(run_seen[-1] for run_seen in seen):
+        pytest.skip(f"no real time on this machine (over 10 % overruns in every run): {report}")
+    pytest.fail(report)
 
 
 def test_cli_builds_it_and_refuses_what_it_cannot_drive(
