@@ -1,4 +1,5 @@
-"""``pneumo export-fmu``: the plant as an FMI 2.0 co-simulation FMU (pythonfmu).
+"""``pneumo export-fmu``: the plant as an FMI 2.0 co-simulation FMU (pythonfmu), or 3.0
+(pythonfmu3, :mod:`pneumo.commissioning.fmu3`).
 
 The FMU carries a small Python slave (generated here) and the scenario file; the
 slave loads the scenario with pneumo and steps its plant with
@@ -13,6 +14,7 @@ overrides from the step it changes on.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import shutil
 import tempfile
 from pathlib import Path
@@ -29,6 +31,8 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variab
 INPUTS = {inputs!r}
 OUTPUTS = {outputs!r}
 START = {start!r}
+#: scenario key, unit, start value [SI] and how to write it for --set, of every parameter
+PARAMETERS = {parameters!r}
 
 
 class PneumoPlant(Fmi2Slave):
@@ -46,6 +50,14 @@ class PneumoPlant(Fmi2Slave):
             "follow_schedule", causality=Fmi2Causality.parameter,
             variability=Fmi2Variability.fixed,
             description="run the scenario's own schedule (inputs override it once changed)"))
+        self._p = {{key: start for key, _, start, _ in PARAMETERS}}
+        for key, unit, start, _ in PARAMETERS:
+            self.register_variable(Real(
+                key, start=start, causality=Fmi2Causality.parameter,
+                variability=Fmi2Variability.fixed, initial=Fmi2Initial.exact,
+                description=f"scenario value {{key}} [{{unit}}], applied at initialisation",
+                getter=lambda k=key: self._p[k],
+                setter=lambda v, k=key: self._p.__setitem__(k, float(v))))
         for name, unit, _ in INPUTS:
             self.register_variable(Real(
                 name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
@@ -61,7 +73,9 @@ class PneumoPlant(Fmi2Slave):
             import pneumo
 
             scenario = Path(self.resources) / "scenario.toml"
-            self._plant = pneumo.load(str(scenario)).plant(
+            overrides = [f"{{key}}={{self._p[key]!r}}{{suffix}}"
+                         for key, _, _, suffix in PARAMETERS]
+            self._plant = pneumo.load(str(scenario), overrides).plant(
                 follow_schedule=bool(self.follow_schedule))
             self._y = self._plant.read()
 
@@ -77,8 +91,12 @@ class PneumoPlant(Fmi2Slave):
 '''
 
 
-def slave_source(path: str, overrides: list[str]) -> tuple[str, Any]:
-    """The slave's Python source for the scenario ``path``, and the loaded simulation."""
+def slave_source(path: str, overrides: list[str], parameters: list[str] | None = None,
+                 fmi: int = 2) -> tuple[str, Any]:
+    """The slave's Python source for the scenario ``path`` with the scenario values
+    ``parameters`` (keys such as ``components.load.mass``) as FMU parameters, and the
+    loaded simulation."""
+    from pneumo.commissioning.fmu_model import parameter_of
     from pneumo.commissioning.runtime import _initial_opening
     from pneumo.simulation import load
 
@@ -88,17 +106,36 @@ def slave_source(path: str, overrides: list[str]) -> tuple[str, Any]:
     inputs = [(n, c.unit, float(held.get(n, _initial_opening(plant, n))))
               for n, c in plant.inputs.items()]
     outputs = [(n, c.unit) for n, c in plant.outputs.items()]
-    text = SLAVE.format(title=sim.name, inputs=inputs, outputs=outputs,
-                        start={k: float(v) for k, v in plant.read().items()},
-                        description=f"pneumo plant of {sim.name}")
-    return text, sim
+    params = [parameter_of(sim, key) for key in dict.fromkeys(parameters or [])]
+    fields: dict[str, Any] = dict(
+        title=sim.name, inputs=inputs, outputs=outputs,
+        start={k: float(v) for k, v in plant.read().items()},
+        parameters=[(p.key, p.unit, p.value, p.suffix) for p in params],
+        description=f"pneumo plant of {sim.name}")
+    if fmi == 3:
+        from pneumo.commissioning.fmu3 import SLAVE3
+        from pneumo.commissioning.fmu_model import BASE_UNITS
+
+        used = {u for _, u, *_ in [*inputs, *outputs, *fields["parameters"]]}
+        fields["units"] = {u: BASE_UNITS[u] for u in sorted(used)
+                           if u in BASE_UNITS and u != "-"}
+        return SLAVE3.format(**fields), sim
+    return SLAVE.format(**fields), sim
 
 
-def build(path: str, output: Path, overrides: list[str] | None = None) -> Path:
-    """Build the FMU of the scenario ``path`` at ``output`` (a ``.fmu`` file)."""
-    from pythonfmu import FmuBuilder
+def build(path: str, output: Path, overrides: list[str] | None = None,
+          parameters: list[str] | None = None, fmi: int = 2) -> Path:
+    """Build the FMU of the scenario ``path`` at ``output`` (a ``.fmu`` file), FMI 2.0
+    (pythonfmu) or 3.0 (pythonfmu3), with the scenario values ``parameters`` as FMU
+    parameters."""
+    from pneumo.commissioning.fmu_model import add_units
 
-    text, sim = slave_source(path, overrides or [])
+    if fmi == 3:
+        from pythonfmu3 import FmuBuilder
+    else:
+        from pythonfmu import FmuBuilder
+
+    text, sim = slave_source(path, overrides or [], parameters, fmi)
     if overrides:
         raise InputError("--set", overrides[0], "no --set for an FMU yet: write the values "
                          "into the scenario file")
@@ -108,34 +145,59 @@ def build(path: str, output: Path, overrides: list[str] | None = None) -> Path:
                          "'pneumo presets' first)")
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
-        (work / "pneumo_plant.py").write_text(text)
+        # a module name of its own: FMUs of other scenarios (or parameters) imported into
+        # one Python process must not find each other's slave in sys.modules
+        module = f"pneumo_plant_{hashlib.sha1(text.encode()).hexdigest()[:12]}.py"
+        (work / module).write_text(text)
         shutil.copy(source, work / "scenario.toml")
-        built = FmuBuilder.build_FMU(work / "pneumo_plant.py", dest=work,
+        built = FmuBuilder.build_FMU(work / module, dest=work,
                                      project_files=[work / "scenario.toml"])
+        if fmi == 2:  # pythonfmu3 writes the units itself
+            add_units(Path(built), {**{name: unit for name, unit, _ in _channels(sim)},
+                                    **dict(_parameter_units(sim, parameters))})
         shutil.move(str(built), output)
     return output
+
+
+def _channels(sim: Any) -> list[tuple[str, str, None]]:
+    plant = sim.plant()
+    return [(n, c.unit, None) for n, c in [*plant.inputs.items(), *plant.outputs.items()]]
+
+
+def _parameter_units(sim: Any, parameters: list[str] | None) -> list[tuple[str, str]]:
+    from pneumo.commissioning.fmu_model import parameter_of
+
+    return [(key, parameter_of(sim, key).unit) for key in parameters or []]
 
 
 def add_fmu_command(sub: Any) -> None:
     """The ``export-fmu`` subcommand."""
     fmu = sub.add_parser(
-        "export-fmu", help="the plant as an FMI 2.0 co-simulation FMU (pythonfmu)",
-        description="Package the scenario's plant as an FMI 2.0 co-simulation FMU: inputs "
-        "the solenoids, openings and load forces, outputs the sensors and chamber states, "
-        "the parameter follow_schedule.  The FMU runs Python: it needs Python and pneumo "
-        "where it is imported.")
+        "export-fmu", help="the plant as an FMI 2.0 (pythonfmu) or 3.0 (pythonfmu3) "
+        "co-simulation FMU",
+        description="Package the scenario's plant as an FMI 2.0 or 3.0 co-simulation FMU: "
+        "inputs the solenoids, openings and load forces, outputs the sensors and chamber "
+        "states, the parameter follow_schedule and the scenario values chosen with "
+        "--parameter.  The FMU runs Python: it needs Python and pneumo where it is "
+        "imported.")
     fmu.add_argument("scenario", metavar="FILE", help="a scenario file")
     fmu.add_argument("-o", "--output", metavar="PATH", required=True, help="the .fmu to write")
+    fmu.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                     help="FMI version: 2 (pythonfmu, default) or 3 (pythonfmu3)")
+    fmu.add_argument("--parameter", dest="parameters", metavar="KEY", action="append",
+                     default=[], help="a scenario value to offer as an FMU parameter (SI, "
+                     "start value from the scenario, applied at initialisation), e.g. "
+                     "components.load.mass; repeat for more")
     fmu.set_defaults(handler=_export_fmu)
 
 
 def _export_fmu(args: argparse.Namespace) -> int:
     from pneumo.commissioning.commands import require
 
-    require("pythonfmu", "fmu")
+    require("pythonfmu3" if args.fmi == 3 else "pythonfmu", "fmu")
     out = Path(args.output)
     if out.suffix != ".fmu" or not out.parent.is_dir():
         raise InputError("-o", args.output, "a file ending in .fmu in an existing folder")
-    build(args.scenario, out)
+    build(args.scenario, out, parameters=args.parameters, fmi=args.fmi)
     print(f"wrote {out}")
     return 0

@@ -7,8 +7,12 @@ step, and writes the valve's two solenoid coils (a second request): code +1 ener
 the extend solenoid, -1 the retract one, 0 neither (the spool centres).  At 1x it
 sleeps to the next scan on the monotonic clock; with ``realtime`` 0 it scans as fast
 as the server answers (against ``serve-plant --lockstep --step`` of half a scan, the
-plant advances one scan per scan).  It prints one line per scan: the scan, the
-position read [m] and the command code.
+plant advances one scan per scan).  Built for the map of ``serve-plant --sensors
+control`` (:mod:`pneumo.commissioning.sensed`) it reads the sensors' counts and the
+limit-switch bits and computes the controller's inputs as the simulated loop's sensor
+models do; against ``--lockstep`` there its commands are the simulated loop's, scan by
+scan.  It prints one line per scan: the scan, the position read [m, to 17 digits: the
+double itself] and the command code.
 
 Needs gcc and the Debian package ``libmodbus-dev``.
 """
@@ -54,6 +58,24 @@ def softplc_source(ctl: Controller, sim: Any, regmap: RegisterMap) -> str:
     def reg(name: str) -> str:
         r = regmap.find(INPUT, name)
         return f"({r.offset!r} + {r.scale!r} * (double)r[{r.address}])"
+
+    # against serve-plant --sensors control (pneumo.commissioning.sensed): the sensors'
+    # own counts, turned into SI as the simulated loop's sensor models compute them, and
+    # the limit switches from their bits in the same read
+    sensed = (INPUT, f"{cyl}.x.hi") in regmap.by_name
+    if sensed:
+        hi, lo = regmap.find(INPUT, f"{cyl}.x.hi"), regmap.find(INPUT, f"{cyl}.x.lo")
+        x_expr = (f"{lo.scale!r} * (double)(int32_t)(((uint32_t)r[{hi.address}] << 16) "
+                  f"| r[{lo.address}])")
+        p_a, p_b, p_s = (reg(r.name) for r in regmap.by_table[INPUT] if r.unit == "Pa")
+        word = f"r[{regmap.find(INPUT, f'{cyl}.limits').address}]"
+        limits = (f"in[7] = ({word} & 1) ? 1.0 : 0.0;\n"
+                  f"        in[8] = ({word} & 2) ? 1.0 : 0.0;")
+    else:
+        x_expr = reg(f"{cyl}.x")
+        p_a, p_b, p_s = reg(f"{cyl}.A.p"), reg(f"{cyl}.B.p"), "P_SUPPLY"
+        limits = """in[7] = x <= BAND ? 1.0 : 0.0;
+        in[8] = x >= STROKE - BAND ? 1.0 : 0.0;"""
 
     sp = [(float(s.t), float(s.value)) for s in settings.setpoint]
     name = identifier(ctl.name)
@@ -117,16 +139,15 @@ int main(int argc, char **argv)
             fprintf(stderr, "softplc: read failed at scan %ld: %s\\n", k, modbus_strerror(errno));
             return 1;
         }}
-        x = {reg(f"{cyl}.x")};
+        x = {x_expr};
         in[0] = k * SCAN;
         in[1] = SCAN;
         in[2] = x;
-        in[3] = {reg(f"{cyl}.A.p")};
-        in[4] = {reg(f"{cyl}.B.p")};
-        in[5] = P_SUPPLY;
+        in[3] = {p_a};
+        in[4] = {p_b};
+        in[5] = {p_s};
         in[6] = setpoint(k * SCAN);
-        in[7] = x <= BAND ? 1.0 : 0.0;
-        in[8] = x >= STROKE - BAND ? 1.0 : 0.0;
+        {limits}
         pn_{name}_step(&state, in, out);
         code = out[0] > 0.5 ? 1.0 : (out[0] < -0.5 ? -1.0 : 0.0);
         bits[COIL_EXTEND] = code > 0.0;
@@ -135,7 +156,7 @@ int main(int argc, char **argv)
             fprintf(stderr, "softplc: write failed at scan %ld: %s\\n", k, modbus_strerror(errno));
             return 1;
         }}
-        printf("%ld %.9g %d\\n", k, x, (int)code);
+        printf("%ld %.17g %d\\n", k, x, (int)code);
         if (realtime) {{
             next.tv_nsec += (long)(SCAN * 1e9 + 0.5);
             while (next.tv_nsec >= 1000000000L) {{
