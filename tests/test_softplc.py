@@ -19,6 +19,7 @@ from pneumo.commissioning.regmap import RegisterMap, build
 from pneumo.commissioning.runtime import PlantRuntime
 from pneumo.commissioning.sensed import SensedPlant, build_sensed_map
 from pneumo.commissioning.softplc import HEADER, build_softplc
+from pneumo.control.closed_loop import choose_loop, run_closed_loop
 from pneumo.control.interface import I_X, O_A
 from pneumo.control.loop import SampleLog
 from pneumo.export.commands import controller_of
@@ -37,9 +38,9 @@ def reference() -> tuple[dict[str, float | None], SampleLog]:
     settings = sim.scenario.simulation
     control = sim.control
     assert control is not None
-    _, _, _, log = control.run_joined(Budgeted(get_solver(settings.solver), settings.max_steps),
-                                      settings.rtol, sim.check(), settings.max_steps,
-                                      control.loop_kind(settings.solver, None))
+    _, _, _, log = run_closed_loop(
+        control, Budgeted(get_solver(settings.solver), settings.max_steps), settings.rtol,
+        sim.check(), settings.max_steps, choose_loop(control, settings.solver, None))
     return metrics, log
 
 
