@@ -18,6 +18,7 @@ from pneumo.circuit.layout import (
     PISTON,
     POPPET,
     SPEAR,
+    SPOOL,
     Table,
 )
 from pneumo.circuit.network import Breakpoints, opening_at
@@ -67,6 +68,18 @@ class _Edge:
     roughness: float = 0.0
     inertia: bool = False
     adiabatic: bool = False
+    spool: int = -1
+    spool_side: int = 0
+
+
+@dataclass
+class _Spool:
+    name: str
+    command: int
+    omega: float
+    zeta: float
+    overlap: float
+    leak: float
 
 
 @dataclass
@@ -131,6 +144,7 @@ class NetworkBuilder:
     cylinders: list[_Piston] = field(default_factory=list)
     poppets: list[_Poppet] = field(default_factory=list)
     spears: list[_Spear] = field(default_factory=list)
+    spools: list[_Spool] = field(default_factory=list)
     #: the moving bodies in the order they were added: their x, v come in this order
     bodies: list[tuple[bool, int]] = field(default_factory=list)
 
@@ -220,6 +234,19 @@ class NetworkBuilder:
         self.bodies.append((False, len(self.poppets) - 1))
         return len(self.poppets) - 1
 
+    def add_spool(self, name: str, command: int, omega: float, zeta: float, overlap: float,
+                  leak: float) -> int:
+        """The spool of a proportional valve, starting centred at rest; returns its row.
+
+        ``command`` is the path whose input opening carries the command (see
+        :func:`pneumo.physics.spool.command_of_opening`); ``omega`` [rad/s] and ``zeta``
+        [-] its response; ``overlap`` [-] (negative: underlap) and ``leak`` [-] the
+        characteristic of the paths given it (``spool=`` of :meth:`add_restriction`).
+        Its position and velocity are dynamic states after the moving bodies'.
+        """
+        self.spools.append(_Spool(name, command, omega, zeta, overlap, leak))
+        return len(self.spools) - 1
+
     def merge(self, keep: int, drop: int) -> None:
         """Join node ``drop`` into node ``keep``: one gas volume, mass and energy added.
 
@@ -233,7 +260,7 @@ class NetworkBuilder:
         dpc: float, area: float, b_lam: float, opening: Breakpoints, one_way: bool = False,
         driver: int = -1, length: float = 0.0, diameter: float = 0.0, gain: float = 0.0,
         full_lift: float = 0.0, spear: int = -1, roughness: float = 0.0,
-        inertia: bool = False, adiabatic: bool = False,
+        inertia: bool = False, adiabatic: bool = False, spool: int = -1, spool_side: int = 0,
     ) -> int:
         """A flow path between nodes ``a`` and ``b`` whose opening follows ``opening``.
 
@@ -243,13 +270,14 @@ class NetworkBuilder:
         ``diameter``, ``roughness`` [m] and ``gain`` [kg/(s Pa)] belong to the pipe and
         linear laws; ``inertia`` makes a pipe path's mass flow a state (the momentum of
         the gas in a segment of a distributed line); ``adiabatic`` gives a pipe path the
-        Fanno law instead of the isothermal one.
+        Fanno law instead of the isothermal one; ``spool`` a row of :meth:`add_spool` whose
+        position opens the path on its side ``spool_side`` (+1 or -1).
         """
         if inertia and law != LAW_PIPE:
             raise ValueError(f"path {name}: only a pipe segment has gas inertia")
         self.edges.append(_Edge(name, a, b, law, C, b_crit, m, dpc, area, b_lam, opening,
                                 one_way, driver, length, diameter, gain, full_lift, spear,
-                                roughness, inertia, adiabatic))
+                                roughness, inertia, adiabatic, spool, spool_side))
         return len(self.edges) - 1
 
     def node_index(self, i: int) -> int:
@@ -270,7 +298,8 @@ class NetworkBuilder:
         volumes = [i for i, n in enumerate(nodes) if n.kind != nw.RESERVOIR]
         reservoirs = [i for i, n in enumerate(nodes) if n.kind == nw.RESERVOIR]
         inertial = [e for e, edge in enumerate(self.edges) if edge.inertia]
-        n_dyn = 2 * n_body + 2 * len(volumes) + len(inertial)
+        n_spool = len(self.spools)
+        n_dyn = 2 * n_body + 2 * n_spool + 2 * len(volumes) + len(inertial)
         n_state = n_dyn + 2 * len(reservoirs) + 2 * len(volumes) + 2 * n_body
         y0 = np.zeros(n_state)
         scale = np.ones(n_state)
@@ -323,7 +352,18 @@ class NetworkBuilder:
             units[sx : sx + 2] = ["m", "m/s"]
             units[aux : aux + 2] = ["J", "J"]
             aux += 2
-        state = 2 * n_body
+        # the spools' positions and velocities follow the moving bodies'
+        spool_i, spool_f = SPOOL.empty(max(1, n_spool))
+        for r, spool in enumerate(self.spools):
+            sx = 2 * n_body + 2 * r
+            SPOOL.pack_int(spool_i[r], state=sx, command=spool.command)
+            SPOOL.pack_float(spool_f[r], omega=spool.omega, zeta=spool.zeta, overlap=spool.overlap,
+                             leak=spool.leak)
+            scale[sx] = 1.0
+            scale[sx + 1] = max(1.0, spool.omega)
+            names[sx : sx + 2] = [f"{spool.name}.spool", f"{spool.name}.spool_velocity"]
+            units[sx : sx + 2] = ["-", "1/s"]
+        state = 2 * n_body + 2 * n_spool
         for i, node in enumerate(nodes):
             if node.kind == nw.RESERVOIR:
                 NODE.pack_int(node_i[i], kind=node.kind, thermal=node.thermal, state=-1,
@@ -395,7 +435,8 @@ class NetworkBuilder:
             rows = blocks[family]
             PATH.pack_int(path_i[e], a=index[edge.a], b=index[edge.b], law=edge.law,
                           one_way=1 if edge.one_way else 0, driver=edge.driver,
-                          spear=edge.spear, block=len(rows), state=flow_state.get(e, -1))
+                          spear=edge.spear, block=len(rows), state=flow_state.get(e, -1),
+                          spool=edge.spool, spool_side=edge.spool_side)
             row = np.zeros(tables[family].n_float)
             if family == LAW_PIPE:
                 PIPE.pack_float(row, length=edge.length, diameter=edge.diameter,
@@ -428,6 +469,7 @@ class NetworkBuilder:
             pipe_f=block(LAW_PIPE, PIPE),
             linear_f=block(LAW_LINEAR, LINEAR), cyl_i=cyl_i, cyl_f=cyl_f,
             poppet_i=pop_i, poppet_f=pop_f, spear_i=spear_i, spear_f=spear_f,
+            spool_i=spool_i, spool_f=spool_f,
             openings=tuple(edge.opening for edge in self.edges), force=force, y0=y0,
             scale=scale, n_dyn=n_dyn, node_names=tuple(n.name for n in nodes),
             edge_names=tuple(e.name for e in self.edges),

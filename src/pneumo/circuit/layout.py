@@ -151,6 +151,10 @@ PATH = Table("path", "a flow path between two nodes, with its law's parameter bl
     Field("state", "int", "-", "index of the path's mass flow in the state vector when the "
           "gas in it has inertia (a segment of a distributed pipe), -1: the flow follows "
           "the pressures at once"),
+    Field("spool", "int", "-", "proportional spool whose position scales the opening "
+          "through its characteristic, -1 none"),
+    Field("spool_side", "int", "-", "+1: the path opens as the spool moves positive (P-A, "
+          "B-R), -1: as it moves negative (P-B, A-R); 0 without a spool"),
 ])
 
 #: parameter block of the ISO 6358 law
@@ -241,6 +245,20 @@ POPPET = Table("poppet", "the closing element of a pressure reducing valve: smoo
     Field("c_stop", "float", "N s/m", "contact damping at the stops"),
 ])
 
+SPOOL = Table("spool", "the spool of a proportional directional valve: a second-order "
+              "response of its position to the command, which sets the paths' openings", [
+    Field("state", "int", "-", "index of the spool position s (-1..1) in the state vector "
+          "(its velocity follows)"),
+    Field("command", "int", "-", "the valve's command channel: the path whose input opening "
+          "o gives the command u = 2 o - 1 (o = U/10 V)"),
+    Field("omega", "float", "rad/s", "natural frequency of the spool response"),
+    Field("zeta", "float", "-", "damping ratio of the spool response"),
+    Field("overlap", "float", "-", "overlap as a fraction of the spool travel (negative: "
+          "underlap); a path opens once the spool passes it"),
+    Field("leak", "float", "-", "leakage opening of a closed path (fraction of full "
+          "opening)"),
+])
+
 #: the runtime inputs the kernel reads at every step (not tables of the plant: the
 #: bundle :class:`pneumo.solvers.kernel.Inputs` carries them)
 INPUTS = (
@@ -252,13 +270,13 @@ INPUTS = (
           "extension"),
 )
 
-TABLES = (GAS, NODE, PATH, ISO6358, NOZZLE, PIPE, LINEAR, PISTON, POPPET, SPEAR)
+TABLES = (GAS, NODE, PATH, ISO6358, NOZZLE, PIPE, LINEAR, PISTON, POPPET, SPEAR, SPOOL)
 
 #: the plant's tables as the kernel takes them, one bundle
 PlantArrays = namedtuple("PlantArrays", ["gas", "node_i", "node_f", "path_i", "iso_f",
                                          "nozzle_f", "pipe_f", "linear_f", "piston_i",
                                          "piston_f", "poppet_i", "poppet_f", "spear_i",
-                                         "spear_f"])
+                                         "spear_f", "spool_i", "spool_f"])
 #: the runtime inputs, one bundle: the fields of :data:`INPUTS`
 Inputs = namedtuple("Inputs", ["seg_t", "seg_open", "force"])
 assert Inputs._fields == tuple(fl.name for fl in INPUTS), "INPUTS and Inputs disagree"

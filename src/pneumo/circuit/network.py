@@ -41,6 +41,7 @@ from pneumo.circuit.layout import (
     POPPET,
     RESERVOIR,
     SPEAR,
+    SPOOL,
     VOLUME,
     WALL,
     PlantArrays,
@@ -77,6 +78,8 @@ CF_BUMP_S_EXT, CF_BUMP_K_EXT, CF_BUMP_C_EXT = (PISTON.f.bump_s_ext, PISTON.f.bum
 QI_STATE, QI_AUX = POPPET.i.state, POPPET.i.aux
 EI_SPEAR = PATH.i.spear
 SI_PISTON, SF_X_OPEN, SF_X_SHUT = SPEAR.i.piston, SPEAR.f.x_open, SPEAR.f.x_shut
+OI_STATE, OI_COMMAND = SPOOL.i.state, SPOOL.i.command
+EI_SPOOL, EI_SPOOL_SIDE = PATH.i.spool, PATH.i.spool_side
 G_R, G_K, G_RHO0, G_T0 = GAS.f.R, GAS.f.k, GAS.f.rho0, GAS.f.T0
 
 
@@ -122,6 +125,9 @@ class Network:
     spear_i, spear_f : ndarray
         Int and float columns per air-cushion spear (layout table ``spear``); one row
         of -1 and 0 when the plant has none.
+    spool_i, spool_f : ndarray
+        Int and float columns per proportional valve spool (layout table ``spool``);
+        one row of -1 and 0 when the plant has none.
     openings : tuple of Breakpoints
         Openings of every path as its schedule gives them [-].
     force : ndarray
@@ -148,6 +154,8 @@ class Network:
     poppet_f: np.ndarray
     spear_i: np.ndarray
     spear_f: np.ndarray
+    spool_i: np.ndarray
+    spool_f: np.ndarray
     openings: tuple[Breakpoints, ...]
     force: np.ndarray
     y0: np.ndarray
@@ -185,7 +193,8 @@ class Network:
         return PlantArrays(self.gas, self.node_i, self.node_f, self.edge_i, self.iso_f,
                            self.nozzle_f,
                            self.pipe_f, self.linear_f, self.cyl_i, self.cyl_f, self.poppet_i,
-                           self.poppet_f, self.spear_i, self.spear_f)
+                           self.poppet_f, self.spear_i, self.spear_f, self.spool_i,
+                           self.spool_f)
 
     def scheduled_segments(self, t0: float, t1: float) -> tuple[np.ndarray, np.ndarray]:
         """The schedules' openings over ``[t0, t1]`` as the kernel's segment inputs."""

@@ -78,8 +78,16 @@ class Builder(Protocol):
                         opening: Breakpoints, one_way: bool = False, driver: int = -1,
                         length: float = 0.0, diameter: float = 0.0, gain: float = 0.0,
                         full_lift: float = 0.0, spear: int = -1, roughness: float = 0.0,
-                        inertia: bool = False, adiabatic: bool = False) -> int:
+                        inertia: bool = False, adiabatic: bool = False, spool: int = -1,
+                        spool_side: int = 0) -> int:
         """A flow path between nodes ``a`` and ``b``; returns its index."""
+        ...
+
+    def add_spool(self, name: str, command: int, omega: float, zeta: float, overlap: float,
+                  leak: float) -> int:
+        """A proportional valve's spool commanded by path ``command``'s input opening, with
+        natural frequency ``omega`` [rad/s], damping ratio ``zeta`` [-], ``overlap`` and
+        ``leak`` [-]; returns its row, for :meth:`add_restriction`'s ``spool``."""
         ...
 
     def add_spear(self, cyl: int, x_open: float, x_shut: float) -> int:

@@ -12,6 +12,7 @@ from __future__ import annotations
 from typing import Any, ClassVar
 
 from pneumo.components.base import PortKind
+from pneumo.components.proportional import ProportionalValve53
 from pneumo.components.valves import (
     VALVE_TYPES,
     SpringValve,
@@ -198,6 +199,7 @@ class ValvePair52(Valve[ValveParams]):
 VALVES: dict[str, type[Valve[Any]]] = {
     v.type_name: v
     for v in (Valve32, Valve33Closed, Valve42, Valve52, Valve43Closed, Valve43Exhaust,
-              Valve43Pressure, Valve53Closed, Valve53Exhaust, Valve53Pressure, ValvePair52)
+              Valve43Pressure, Valve53Closed, Valve53Exhaust, Valve53Pressure, ValvePair52,
+              ProportionalValve53)
 }
 VALVE_TYPES.update(VALVES)

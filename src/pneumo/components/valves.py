@@ -144,9 +144,11 @@ def _check_complete(flow: FlowPathParams, where: str) -> None:
 
 def add_flow_path(b: Builder, name: str, node_a: int, node_b: int,
                   flow: FlowPathParams, ctx: ScenarioContext, opening: Breakpoints,
-                  one_way: bool = False, key: str = "") -> int:
+                  one_way: bool = False, key: str = "", spool: int = -1,
+                  spool_side: int = 0) -> int:
     """A restriction from ``node_a`` to ``node_b`` with the flow law of ``flow``, or the
-    scenario's (``[flow_reference].law``) when the path names none."""
+    scenario's (``[flow_reference].law``) when the path names none; ``spool`` and
+    ``spool_side`` give it to a proportional valve's spool (see :meth:`Builder.add_spool`)."""
     law = flow.law or ctx.law
     if law == "iso6358" and (flow.C is None or flow.b is None):
         raise InputError(key, None, "the flow law here is iso6358 ([flow_reference].law): "
@@ -161,7 +163,7 @@ def add_flow_path(b: Builder, name: str, node_a: int, node_b: int,
         name, node_a, node_b, _LAWS[law], flow.C or 0.0, flow.b or 0.0,
         flow.m if flow.m is not None else 0.5, flow.cracking or 0.0, flow.area or 0.0,
         flow.b_laminar if flow.b_laminar is not None else ctx.b_laminar, opening,
-        one_way=one_way,
+        one_way=one_way, spool=spool, spool_side=spool_side,
     )
 
 
@@ -249,6 +251,10 @@ class Valve(Component[VP]):
     def rest(self) -> str | None:
         """The rest (spring) position of a monostable valve; None when it has none."""
         return None
+
+    def position_named(self, name: str) -> str:
+        """The position a schedule's ``name`` stands for (see :meth:`schedule_names`)."""
+        return self.schedule_names()[name]
 
     def switching_time_to(self, position: str) -> float:
         """Duration [s] of the opening ramps of a switch into ``position``."""

@@ -335,11 +335,11 @@ def closed_loop_flat(step: Step, y0: np.ndarray, atol: np.ndarray,
                      node_f: np.ndarray, path_i: np.ndarray, iso_f: np.ndarray,
                      nozzle_f: np.ndarray, pipe_f: np.ndarray, linear_f: np.ndarray,
                      piston_i: np.ndarray, piston_f: np.ndarray, poppet_i: np.ndarray,
-                     poppet_f: np.ndarray, spear_i: np.ndarray, spear_f: np.ndarray
-                     ) -> tuple[Any, ...]:
+                     poppet_f: np.ndarray, spear_i: np.ndarray, spear_f: np.ndarray,
+                     spool_i: np.ndarray, spool_f: np.ndarray) -> tuple[Any, ...]:
     """:func:`closed_loop` with flat arguments: the compiled entry point."""
     P = PlantArrays(gas, node_i, node_f, path_i, iso_f, nozzle_f, pipe_f, linear_f, piston_i,
-                    piston_f, poppet_i, poppet_f, spear_i, spear_f)
+                    piston_f, poppet_i, poppet_f, spear_i, spear_f, spool_i, spool_f)
     D = Drivers(edges, n_paths, pos_open, pos_tau, code_pos, initial)
     return closed_loop(step, P, y0, atol, cf, ci, noise, params, n_states, sp_t, sp_v, dist_t,
                        dist_v, force0, D, bp_t, bp_v, bp_n)

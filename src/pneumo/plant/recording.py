@@ -91,6 +91,9 @@ def record(scenario: Scenario, net: Network, raw: RawSolution,
         else:
             _poppet_signals(out, net, raw, FP, AP, c)
             roles.setdefault("lift", f"{net.poppet_names[c]}.lift")
+    for c in range(net.spool_i.shape[0]):
+        if int(net.spool_i[c, nw.OI_STATE]) >= 0:
+            _spool_signals(out, net, raw, OPEN, c)
     if pistons:
         first = net.cyl_names[pistons[0]]
         roles.update(actuator=first, x=f"{first}.x", v=f"{first}.v", a=f"{first}.a",
@@ -247,6 +250,19 @@ def _poppet_signals(out: _Signals, net: Network, raw: RawSolution, F: np.ndarray
             "opening force: set spring minus outlet pressure on the diaphragm and spring rate")
     aux = int(net.poppet_i[c, nw.QI_AUX])
     out.add(f"{name}.W_damping", "J", raw.y[:, aux], "work dissipated by the poppet's damping")
+
+
+def _spool_signals(out: _Signals, net: Network, raw: RawSolution, OPEN: np.ndarray,
+                   c: int) -> None:
+    sx = int(net.spool_i[c, nw.OI_STATE])
+    name = net.state_names[sx].removesuffix(".spool")
+    o = OPEN[:, int(net.spool_i[c, nw.OI_COMMAND])]
+    out.add(f"{name}.spool", "-", raw.y[:, sx], "spool position, -1 (fully P-B, A-RA) to 1 "
+            "(fully P-A, B-RB), 0 centred")
+    out.add(f"{name}.spool_velocity", "1/s", raw.y[:, sx + 1], "spool velocity")
+    out.add(f"{name}.command", "-", np.clip(2.0 * o - 1.0, -1.0, 1.0),
+            "spool command, -1 to 1")
+    out.add(f"{name}.voltage", "V", 10.0 * o, "the command as a 0-10 V signal (5 V centre)")
 
 
 def _edge_signals(out: _Signals, net: Network, P: np.ndarray, T: np.ndarray, Q: np.ndarray,

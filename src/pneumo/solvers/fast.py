@@ -45,6 +45,7 @@ _KERNEL_SOURCES = (
     "physics/lines.py",
     "physics/mechanics.py",
     "physics/pipeflow.py",
+    "physics/spool.py",
     "solvers/kernel.py",
     "solvers/rodas.py",
 )

@@ -35,6 +35,7 @@ from pneumo.circuit.layout import (
     POPPET,
     RESERVOIR,
     SPEAR,
+    SPOOL,
     WALL,
     Inputs,
     PlantArrays,
@@ -57,6 +58,7 @@ from pneumo.physics.mechanics import (
     stribeck_friction,
 )
 from pneumo.physics.pipeflow import isothermal_pipe_flow, segment_flow_rate
+from pneumo.physics.spool import command_of_opening, spool_acceleration, spool_opening
 
 #: column indices, by field name, of the layout's tables (named tuples of ints that
 #: numba freezes into literals)
@@ -64,6 +66,7 @@ GF, NI, NF, PI = GAS.f, NODE.i, NODE.f, PATH.i
 IF, ZF, PF, LF = ISO6358.f, NOZZLE.f, PIPE.f, LINEAR.f
 BI, BF, QI, QF = PISTON.i, PISTON.f, POPPET.i, POPPET.f
 SI, SF = SPEAR.i, SPEAR.f
+OI, OF = SPOOL.i, SPOOL.f
 
 #: the signals every evaluation fills: node pressure [Pa], temperature [K], volume
 #: [m^3], path mass flow [kg/s], driving force of every piston and of every poppet [N]
@@ -128,7 +131,8 @@ def _deposit(node: int, q_in: float, h_in: float, node_i: np.ndarray, dy: np.nda
 def edge_opening(seg: int, e: int, t: float, y: np.ndarray, P: PlantArrays, u: Inputs
                  ) -> float:
     """Opening of path ``e`` [-]: its input, times its driving poppet's lift fraction, times
-    the opening its spear leaves (an air cushion's bore)."""
+    the opening its spear leaves (an air cushion's bore), times the opening its
+    proportional spool's position gives it."""
     opening = segment_opening(seg, e, t, u)
     poppet = P.path_i[e, PI.driver]
     if poppet >= 0:
@@ -139,6 +143,11 @@ def edge_opening(seg: int, e: int, t: float, y: np.ndarray, P: PlantArrays, u: I
     if spear >= 0:
         x = y[P.piston_i[P.spear_i[spear, SI.piston], BI.state]]
         opening *= spear_opening(x, P.spear_f[spear, SF.x_open], P.spear_f[spear, SF.x_shut])
+    spool = P.path_i[e, PI.spool]
+    if spool >= 0:
+        side = float(P.path_i[e, PI.spool_side])
+        opening *= spool_opening(y[P.spool_i[spool, OI.state]], side,
+                                 P.spool_f[spool, OF.overlap], P.spool_f[spool, OF.leak])
     return opening
 
 
@@ -274,6 +283,15 @@ def evaluate(seg: int, t: float, y: np.ndarray, mode: np.ndarray, P: PlantArrays
         dy[sx + 1] = (w.Fp[c] - F_damp) / pop_f[c, QF.mass]
         dy[aux] = F_damp * vel
         dy[aux + 1] = 0.0
+    # the proportional valves' spools: a second-order response to the command
+    for c in range(P.spool_i.shape[0]):
+        sx = P.spool_i[c, OI.state]
+        if sx < 0:
+            continue
+        u_cmd = command_of_opening(segment_opening(seg, P.spool_i[c, OI.command], t, u))
+        dy[sx] = y[sx + 1]
+        dy[sx + 1] = spool_acceleration(y[sx], y[sx + 1], u_cmd, P.spool_f[c, OF.omega],
+                                        P.spool_f[c, OF.zeta])
     # the pistons: driving force and motion
     for c in range(body_i.shape[0]):
         na = body_i[c, BI.node_a]
@@ -499,12 +517,13 @@ def signals_flat(t_out: np.ndarray, y_out: np.ndarray, mode_out: np.ndarray, gas
                  linear_f: np.ndarray,
                  piston_i: np.ndarray, piston_f: np.ndarray, poppet_i: np.ndarray,
                  poppet_f: np.ndarray, spear_i: np.ndarray, spear_f: np.ndarray,
-                 seg_t: np.ndarray, seg_open: np.ndarray, force: np.ndarray
+                 spool_i: np.ndarray, spool_f: np.ndarray, seg_t: np.ndarray,
+                 seg_open: np.ndarray, force: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
                             np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`signals_pass` with flat arguments: the compiled entry point."""
     P = PlantArrays(gas, node_i, node_f, path_i, iso_f, nozzle_f, pipe_f, linear_f, piston_i,
-                    piston_f, poppet_i, poppet_f, spear_i, spear_f)
+                    piston_f, poppet_i, poppet_f, spear_i, spear_f, spool_i, spool_f)
     return signals_pass(t_out, y_out, mode_out, P, Inputs(seg_t, seg_open, force))
 
 

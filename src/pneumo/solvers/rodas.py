@@ -435,11 +435,12 @@ def integrate_flat(y0: Arr, mode0: Arr, t0: float, t_end: float, h0: float, fres
                    land: int, rtol: float, atol: Arr, h_max: float, max_steps: int, n_dyn: int,
                    gas: Arr, node_i: Arr, node_f: Arr, path_i: Arr, iso_f: Arr, nozzle_f: Arr,
                    pipe_f: Arr, linear_f: Arr, piston_i: Arr, piston_f: Arr, poppet_i: Arr,
-                   poppet_f: Arr, spear_i: Arr, spear_f: Arr, seg_t: Arr, seg_open: Arr,
+                   poppet_f: Arr, spear_i: Arr, spear_f: Arr, spool_i: Arr, spool_f: Arr,
+                   seg_t: Arr, seg_open: Arr,
                    force: Arr) -> tuple[int, float, float, Arr, Arr, Arr, Arr, Arr]:
     """:func:`integrate` with flat arguments: the compiled entry point."""
     P = PlantArrays(gas, node_i, node_f, path_i, iso_f, nozzle_f, pipe_f, linear_f, piston_i,
-                    piston_f, poppet_i, poppet_f, spear_i, spear_f)
+                    piston_f, poppet_i, poppet_f, spear_i, spear_f, spool_i, spool_f)
     return integrate(y0, mode0, t0, t_end, h0, fresh, land, rtol, atol, h_max, max_steps,
                      n_dyn, P, Inputs(seg_t, seg_open, force))
 

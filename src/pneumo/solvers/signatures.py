@@ -6,8 +6,8 @@ from __future__ import annotations
 
 _NET = ("float64[::1], int64[:, ::1], float64[:, ::1], int64[:, ::1], float64[:, ::1], "
         "float64[:, ::1], float64[:, ::1], float64[:, ::1], int64[:, ::1], float64[:, ::1], "
-        "int64[:, ::1], float64[:, ::1], int64[:, ::1], float64[:, ::1], float64[::1], "
-        "float64[:, :, ::1], float64[::1]")
+        "int64[:, ::1], float64[:, ::1], int64[:, ::1], float64[:, ::1], int64[:, ::1], "
+        "float64[:, ::1], float64[::1], float64[:, :, ::1], float64[::1]")
 #: a controller's step(p, s, i, o) as a first-class function type
 STEP = "void(float64[::1], float64[::1], float64[::1], float64[::1])"
 #: the plant's tables: the network's arguments without the runtime inputs
