@@ -26,6 +26,7 @@ from pneumo.circuit import network as nw
 from pneumo.circuit.layout import Inputs
 from pneumo.circuit.openings import OpeningTrack
 from pneumo.components.actuators import Piston
+from pneumo.components.proportional import ProportionalValve53
 from pneumo.components.valves import Valve
 from pneumo.errors import InputError
 from pneumo.io.scenario import Scenario
@@ -152,6 +153,10 @@ class Plant:
                     f"{name}.{path}.opening", "-", f"opening of path {path} of {name}, 0 "
                     "closed to 1 open (a proportional command; overrides the solenoids "
                     "until they change)")
+            if isinstance(valve, ProportionalValve53):
+                channels[f"{name}.command"] = Channel(
+                    f"{name}.command", "-", f"spool command of {name}, -1 (fully P-B) to 1 "
+                    "(fully P-A), 0 centred: the 0-10 V input as U/5 V - 1")
         for name in self._pistons:
             channels[f"{name}.F_load"] = Channel(
                 f"{name}.F_load", "N", f"external load force on {name}'s rod, against "
@@ -162,6 +167,12 @@ class Plant:
         channels: dict[str, Channel] = {}
         for name in self.net.poppet_names:
             channels[f"{name}.lift"] = Channel(f"{name}.lift", "m", "poppet lift")
+        for c in range(self.net.spool_i.shape[0]):
+            sx = int(self.net.spool_i[c, nw.OI_STATE])
+            if sx >= 0:
+                name = self.net.state_names[sx]
+                channels[name] = Channel(name, "-", "proportional valve spool position, -1 "
+                                         "to 1")
         for name in self.net.cyl_names:
             channels[f"{name}.x"] = Channel(f"{name}.x", "m", "piston position")
             channels[f"{name}.v"] = Channel(f"{name}.v", "m/s", "piston velocity")
@@ -180,7 +191,7 @@ class Plant:
         solenoids: dict[str, _Solenoids] = {}
         for name, valve in self.valves.items():
             schedule = schedules.get(name)
-            position = (valve.schedule_names()[schedule.initial] if schedule is not None
+            position = (valve.position_named(schedule.initial) if schedule is not None
                         else next(iter(valve.positions)))
             on = {sol for sol, pos in valve.solenoids().items() if pos == position}
             solenoids[name] = _Solenoids(valve, on, position)
@@ -191,6 +202,12 @@ class Plant:
         values = {key: float(on) for name, s in solenoids.items()
                   for key, on in ((f"{name}.{sol}", sol in s.energised)
                                   for sol in s.valve.solenoids())}
+        for name, valve in self.valves.items():
+            if isinstance(valve, ProportionalValve53):
+                e = self._edge[f"{name}.command"]
+                if not self.follow_schedule:
+                    track.set(e, [(0.0, net.openings[e][0][1])])
+                values[f"{name}.command"] = 2.0 * net.openings[e][0][1] - 1.0
         for name, c in self._pistons.items():
             values[f"{name}.F_load"] = float(net.force[c])
         reversals = (Reversals(net, schedules, self.valves)
@@ -278,6 +295,8 @@ class Plant:
                 raise InputError(f"inputs.{key}", raw, "a finite number")
             if key.endswith(".opening") and not 0.0 <= value <= 1.0:
                 raise InputError(f"inputs.{key}", raw, "an opening from 0 to 1")
+            if key.endswith(".command") and not -1.0 <= value <= 1.0:
+                raise InputError(f"inputs.{key}", raw, "a spool command from -1 to 1")
             if value != st.values.get(key):
                 changed[key] = value
         if not changed:
@@ -290,6 +309,10 @@ class Plant:
             name, _, rest = key.partition(".")
             if rest == "F_load":
                 st.force[self._pistons[name]] = value
+            elif rest == "command":
+                # the command channel carries u as the opening (u + 1)/2; the spool's
+                # dynamics smooth the jump
+                st.track.ramp(self._edge[key], t, 0.0, 0.5 * (value + 1.0))
             elif rest.endswith(".opening"):
                 e = self._edge[f"{name}.{rest.removesuffix('.opening')}"]
                 st.track.ramp(e, t, 0.0, value)
@@ -395,8 +418,8 @@ class Plant:
             st.net = st.reversals.at_end_stop(raw, st.track)
             for name, s in st.reversals.schedules.items():
                 if len(s.switch) > before.get(name, 0):
-                    names = self.valves[name].schedule_names()
-                    st.solenoids[name].position = names[s.switch[-1].position]
+                    st.solenoids[name].position = self.valves[name].position_named(
+                        s.switch[-1].position)
         # a run goes on afresh after a reversal
         st.fresh, st.h, st.anchor = True, 0.0, st.t
 
@@ -405,6 +428,10 @@ class Plant:
         out: dict[str, float] = {}
         for c, name in enumerate(net.poppet_names):
             out[f"{name}.lift"] = float(y[int(net.poppet_i[c, nw.QI_STATE])])
+        for c in range(net.spool_i.shape[0]):
+            sx = int(net.spool_i[c, nw.OI_STATE])
+            if sx >= 0:
+                out[net.state_names[sx]] = float(y[sx])
         for c, name in enumerate(net.cyl_names):
             sx = int(net.cyl_i[c, nw.CI_STATE])
             out[f"{name}.x"] = float(y[sx])
