@@ -220,6 +220,10 @@ def _valve_circuit(kind: str) -> str:
     extra = ""
     if kind in ("valve_4_2", "valve_5_2"):
         extra = 'actuation = "monostable"\n'
+    initial = next(iter(valve.positions))
+    if kind == "valve_5_3_proportional":
+        extra = 'natural_frequency = "100 Hz"\n'
+        initial = "0"  # a proportional valve's schedule gives commands
     lines = ['["supply", "valve.P"]', '["valve.A", "cylinder.A"]', '["cylinder.rod", "load.rod"]']
     if double:
         lines.append('["valve.B", "cylinder.B"]')
@@ -229,7 +233,6 @@ def _valve_circuit(kind: str) -> str:
     comps = "\n".join(f'[components.ex{k}]\ntype = "ambient"\n' for k in range(len(exhausts)))
     cyl = ('type = "cylinder"\nrod = "20 mm"\ndead_volume_B = "5 cm^3"\n' if double else
            'type = "cylinder_single"\nrod = "20 mm"\nspring_rate = "500 N/m"\n')
-    initial = next(iter(valve.positions))
     return f"""
 [scenario]
 name = "{kind}"

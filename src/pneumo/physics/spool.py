@@ -1,5 +1,5 @@
 """The spool of a proportional directional valve: its second-order response to the command
-and the opening characteristic of its metering edges (docs/physics.md, section 3.5)."""
+and the opening characteristic of its metering edges (docs/physics.md, section 6.2)."""
 
 from __future__ import annotations
 
@@ -41,9 +41,11 @@ def spool_acceleration(s: float, v: float, u: float, omega: float, zeta: float) 
     The spool with its position controller (the electronics of e.g. Festo's MPYE or
     any proportional valve with spool feedback) follows the command as the
     second-order system a datasheet's frequency response describes (natural
-    frequency :math:`\omega_n`, damping ratio :math:`\zeta`; e.g. Beater,
-    *Pneumatic Drives*, Springer 2007, sec. 5.2, and Richer and Hurmuzlu, J. Dyn.
-    Sys. Meas. Control 122 (2000) 416, eq. 30):
+    frequency :math:`\omega_n`, damping ratio :math:`\zeta`): the usual reduced
+    model of a servo spool in the servo-pneumatics literature (e.g. Beater,
+    *Pneumatic Drives*, Springer 2007; Richer and Hurmuzlu, J. Dyn. Sys. Meas.
+    Control 122 (2000), who model the spool as a mass-spring-damper driven by the
+    solenoid force); docs/physics.md section 6.2:
 
     .. math::
 

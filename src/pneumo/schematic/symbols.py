@@ -120,6 +120,8 @@ def valve_kind(type_name: str) -> str:
     """
     ways, _, positions_centre = type_name.removeprefix("valve_").partition("_")
     positions, _, centre = positions_centre.partition("_")
+    if centre == "proportional":
+        return f"{ways}/{positions} proportional"
     return f"{ways}/{positions}" + (f" {centre} centre" if centre else "")
 
 
