@@ -113,8 +113,10 @@ def spool_opening(s: float, side: float, overlap: float, leak: float) -> float:
 
     Examples
     --------
-    >>> spool_opening(0.55, 1.0, 0.1, 0.0)
+    >>> spool_opening(0.5, 1.0, 0.0, 0.0)
     0.5
+    >>> spool_opening(0.0, 1.0, 0.1, 0.01)  # centred, overlapped: the leakage
+    0.01
     """
     travel = (side * s - overlap) / (1.0 - overlap)
     return leak + (1.0 - leak) * min(1.0, max(0.0, travel))
@@ -149,8 +151,8 @@ def step_response(t: float, omega: float, zeta: float) -> float:
 
     Examples
     --------
-    >>> round(step_response(0.0, 100.0, 0.5), 12)
-    0.0
+    >>> abs(step_response(0.0, 100.0, 0.5)) < 1e-15
+    True
     """
     root = math.sqrt(1.0 - zeta * zeta)
     return 1.0 - math.exp(-zeta * omega * t) / root * math.sin(omega * root * t
