@@ -250,3 +250,14 @@ def test_bad_command_is_refused(tmp_path: Path, text: str,
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in err
     assert "schedule.valve.switch[0].position" in err and text in err and "10 V" in err
+
+
+def test_reference_solver_agrees(tmp_path: Path) -> None:
+    """The reference solver (scipy) integrates the same spool: final position and the
+    tank pressures agree with the fast solver."""
+    path = bench(tmp_path, t_end="40 ms", zeta=0.7, switch='{ t = "5 ms", position = "-0.6" }')
+    fast = pneumo.load(path).run(solver="fast")
+    ref = pneumo.load(path).run(solver="reference")
+    assert ref["valve.spool"][-1] == pytest.approx(fast["valve.spool"][-1], abs=1e-5)
+    assert ref["tank_A.p"][-1] == pytest.approx(fast["tank_A.p"][-1], rel=1e-4)
+    assert ref["tank_B.p"][-1] == pytest.approx(fast["tank_B.p"][-1], rel=1e-4)
