@@ -148,11 +148,14 @@ class Plant:
                 channels[f"{name}.{sol}"] = Channel(
                     f"{name}.{sol}", "-", f"solenoid of {name}: 1 energised (selects "
                     f"{position}), 0 off")
+            proportional = isinstance(valve, ProportionalValve53)
             for path in valve.paths:
                 channels[f"{name}.{path}.opening"] = Channel(
                     f"{name}.{path}.opening", "-", f"opening of path {path} of {name}, 0 "
-                    "closed to 1 open (a proportional command; overrides the solenoids "
-                    "until they change)")
+                    "closed to 1 open " + ("(a gate on it, 1 by default: the spool's opening "
+                                           "is multiplied by it)" if proportional else
+                                           "(a proportional command; overrides the "
+                                           "solenoids until they change)"))
             if isinstance(valve, ProportionalValve53):
                 channels[f"{name}.command"] = Channel(
                     f"{name}.command", "-", f"spool command of {name}, -1 (fully P-B) to 1 "
