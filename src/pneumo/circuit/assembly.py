@@ -122,7 +122,8 @@ def assemble(scenario: CircuitSpec) -> Network:
                                "source, ambient, tank, pipe end, regulator outlet or "
                                "cylinder chamber); put a pipe between them", where(key))
     for name in scenario.schedule:
-        if not hasattr(comps[name], "positions"):
+        takes = getattr(comps[name], "takes_commands", None)
+        if not hasattr(comps[name], "positions") and not (takes is not None and takes()):
             raise CircuitError(f"schedule.{name}", None,
                                f"'{name}' is a {comps[name].type_name}, not a valve",
                                where(f"schedule.{name}"))

@@ -80,6 +80,7 @@ class _Spool:
     zeta: float
     overlap: float
     leak: float
+    s0: float = 0.0
 
 
 @dataclass
@@ -129,6 +130,7 @@ class _Poppet:
     k_stop: float
     c_stop: float
     p_ambient: float
+    setpoint: int = -1
 
 
 @dataclass
@@ -222,21 +224,24 @@ class NetworkBuilder:
     def add_poppet(
         self, name: str, outlet: int, inlet: int, mass: float, damping: float,
         diaphragm: float, F_set: float, rate: float, lift_max: float, k_stop: float,
-        c_stop: float, p_ambient: float,
+        c_stop: float, p_ambient: float, setpoint: int = -1,
     ) -> int:
         """The closing element of a pressure reducing valve, as a moving body.
 
         It starts closed, at rest on its seat; see
-        :func:`pneumo.physics.mechanics.poppet_force` for its parameters.
+        :func:`pneumo.physics.mechanics.poppet_force` for its parameters.  ``setpoint`` is
+        a row of :meth:`add_spool` whose position s scales ``F_set`` [N] by (s + 1)/2 (a
+        proportional regulator), -1 none.
         """
         self.poppets.append(_Poppet(name, outlet, inlet, mass, damping, diaphragm, F_set, rate,
-                                    lift_max, k_stop, c_stop, p_ambient))
+                                    lift_max, k_stop, c_stop, p_ambient, setpoint))
         self.bodies.append((False, len(self.poppets) - 1))
         return len(self.poppets) - 1
 
     def add_spool(self, name: str, command: int, omega: float, zeta: float, overlap: float,
-                  leak: float) -> int:
-        """The spool of a proportional valve, starting centred at rest; returns its row.
+                  leak: float, s0: float = 0.0) -> int:
+        """The spool of a proportional valve (or a regulator's set point), at rest at ``s0``
+        [-] at the start (a valve's is centred); returns its row.
 
         ``command`` is the path whose input opening carries the command (see
         :func:`pneumo.physics.spool.command_of_opening`); ``omega`` [rad/s] and ``zeta``
@@ -244,7 +249,7 @@ class NetworkBuilder:
         characteristic of the paths given it (``spool=`` of :meth:`add_restriction`).
         Its position and velocity are dynamic states after the moving bodies'.
         """
-        self.spools.append(_Spool(name, command, omega, zeta, overlap, leak))
+        self.spools.append(_Spool(name, command, omega, zeta, overlap, leak, s0))
         return len(self.spools) - 1
 
     def merge(self, keep: int, drop: int) -> None:
@@ -315,7 +320,7 @@ class NetworkBuilder:
             if not is_piston:
                 pop = self.poppets[c]
                 POPPET.pack_int(pop_i[c], outlet=index[pop.outlet], inlet=index[pop.inlet],
-                                state=sx, aux=aux)
+                                state=sx, aux=aux, setpoint=pop.setpoint)
                 POPPET.pack_float(pop_f[c], A_diaphragm=pop.diaphragm, lift_max=pop.lift_max,
                                   mass=pop.mass, damping=pop.damping, p0=pop.p_ambient,
                                   rate=pop.rate, F_set=pop.F_set, k_stop=pop.k_stop,
@@ -359,9 +364,10 @@ class NetworkBuilder:
             SPOOL.pack_int(spool_i[r], state=sx, command=spool.command)
             SPOOL.pack_float(spool_f[r], omega=spool.omega, zeta=spool.zeta, overlap=spool.overlap,
                              leak=spool.leak)
+            y0[sx] = spool.s0
             scale[sx] = 1.0
             scale[sx + 1] = max(1.0, spool.omega)
-            names[sx : sx + 2] = [f"{spool.name}.spool", f"{spool.name}.spool_velocity"]
+            names[sx : sx + 2] = [spool.name, f"{spool.name}_velocity"]
             units[sx : sx + 2] = ["-", "1/s"]
         state = 2 * n_body + 2 * n_spool
         for i, node in enumerate(nodes):

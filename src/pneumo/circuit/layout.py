@@ -243,10 +243,13 @@ POPPET = Table("poppet", "the closing element of a pressure reducing valve: smoo
     Field("F_set", "float", "N", "set force of the spring"),
     Field("k_stop", "float", "N/m", "contact stiffness at the stops"),
     Field("c_stop", "float", "N s/m", "contact damping at the stops"),
+    Field("setpoint", "int", "-", "row of the spool table whose position s sets the set "
+          "force, F_set (s + 1)/2 (a proportional regulator), -1: F_set throughout"),
 ])
 
-SPOOL = Table("spool", "the spool of a proportional directional valve: a second-order "
-              "response of its position to the command, which sets the paths' openings", [
+SPOOL = Table("spool", "a commanded element with a second-order response of its position "
+              "to the command: the spool of a proportional directional valve (it sets the "
+              "paths' openings) or the set point of a proportional regulator", [
     Field("state", "int", "-", "index of the spool position s (-1..1) in the state vector "
           "(its velocity follows)"),
     Field("command", "int", "-", "the valve's command channel: the path whose input opening "

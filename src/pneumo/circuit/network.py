@@ -79,6 +79,8 @@ QI_STATE, QI_AUX = POPPET.i.state, POPPET.i.aux
 EI_SPEAR = PATH.i.spear
 SI_PISTON, SF_X_OPEN, SF_X_SHUT = SPEAR.i.piston, SPEAR.f.x_open, SPEAR.f.x_shut
 OI_STATE, OI_COMMAND = SPOOL.i.state, SPOOL.i.command
+QI_SETPOINT = POPPET.i.setpoint
+QF_P0, QF_A_DIAPHRAGM, QF_F_SET = POPPET.f.p0, POPPET.f.A_diaphragm, POPPET.f.F_set
 EI_SPOOL, EI_SPOOL_SIDE = PATH.i.spool, PATH.i.spool_side
 G_R, G_K, G_RHO0, G_T0 = GAS.f.R, GAS.f.k, GAS.f.rho0, GAS.f.T0
 

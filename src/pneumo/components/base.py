@@ -69,7 +69,7 @@ class Builder(Protocol):
 
     def add_poppet(self, name: str, outlet: int, inlet: int, mass: float, damping: float,
                    diaphragm: float, F_set: float, rate: float, lift_max: float,
-                   k_stop: float, c_stop: float, p_ambient: float) -> int:
+                   k_stop: float, c_stop: float, p_ambient: float, setpoint: int = -1) -> int:
         """A regulator's closing element as a moving body; returns its index."""
         ...
 
@@ -84,7 +84,7 @@ class Builder(Protocol):
         ...
 
     def add_spool(self, name: str, command: int, omega: float, zeta: float, overlap: float,
-                  leak: float) -> int:
+                  leak: float, s0: float = 0.0) -> int:
         """A proportional valve's spool commanded by path ``command``'s input opening, with
         natural frequency ``omega`` [rad/s], damping ratio ``zeta`` [-], ``overlap`` and
         ``leak`` [-]; returns its row, for :meth:`add_restriction`'s ``spool``."""

@@ -42,13 +42,13 @@ SIDES: dict[str, int] = {"P_A": 1, "B_RB": 1, "P_B": -1, "A_RA": -1}
 
 _ALLOWED_COMMAND = ('a command from -1 to 1 as text, e.g. "0.5", or a voltage from 0 to '
                     '10 V, e.g. "7.5 V" (5 V is the centre)')
-_VOLTS = re.compile(r"^\s*([-+0-9.eE]+)\s*V\s*$")
+VOLTS = re.compile(r"^\s*([-+0-9.eE]+)\s*V\s*$")
 
 
 def parse_command(text: str) -> float:
     """The command [-] a schedule's text gives: ``"0.5"`` (-1 to 1) or ``"7.5 V"`` (0 to
     10 V, ``u = U/5 V - 1``); ValueError for anything else."""
-    volts = _VOLTS.match(text)
+    volts = VOLTS.match(text)
     try:
         value = float(volts.group(1) if volts else text)
     except ValueError:
@@ -145,7 +145,7 @@ class ProportionalValve53(Valve[ProportionalValveParams]):
         command = b.add_restriction(f"{self.name}.command", node_of["P"], node_of["P"],
                                     LAW_LINEAR, 0.0, 0.0, 0.5, 0.0, 0.0, ctx.b_laminar,
                                     self.command_breakpoints(schedule), gain=0.0)
-        spool = b.add_spool(self.name, command, 2.0 * math.pi * p.natural_frequency,
+        spool = b.add_spool(f"{self.name}.spool", command, 2.0 * math.pi * p.natural_frequency,
                             p.damping_ratio, p.overlap, p.leakage)
         for path, (port_a, port_b) in self.paths.items():
             key = (f"components.{self.name}.paths.{path}" if path in p.paths

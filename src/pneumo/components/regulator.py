@@ -23,8 +23,18 @@ from typing import ClassVar, Literal
 
 from pydantic import model_validator
 
-from pneumo.components.base import Builder, Component, PortKind, ScenarioContext, Schedule
+from pneumo.components.base import (
+    Breakpoints,
+    Builder,
+    Component,
+    PortKind,
+    ScenarioContext,
+    Schedule,
+    opening_at,
+)
+from pneumo.components.proportional import VOLTS, DampingRatio, Frequency
 from pneumo.components.thermal import ThermalParams, thermal_of
+from pneumo.errors import InputError
 from pneumo.params.quantities import (
     Fraction,
     Length,
@@ -33,8 +43,9 @@ from pneumo.params.quantities import (
     Stiffness,
     Viscous,
     Volume,
+    to_si,
 )
-from pneumo.physics.flow import LAW_NOZZLE
+from pneumo.physics.flow import LAW_LINEAR, LAW_NOZZLE
 
 
 class RegulatorParams(ThermalParams):
@@ -47,11 +58,20 @@ class RegulatorParams(ThermalParams):
     feeds a volume as small as its own chamber.
     ``mode = "fixed"`` is the seed's ``p_set_fix`` switch: the outlet is an ideal
     source at ``p_set`` and the dynamics are off.
+
+    ``mode = "proportional"`` is a proportional pressure regulator: a command of 0 to
+    10 V sets the pressure from the ambient (0 V) to ``p_set`` (10 V), the set point
+    following the command as a second-order system of natural frequency
+    ``bandwidth`` [Hz] and damping ratio ``setpoint_damping`` [-]; its schedule gives
+    the commands (``"7.5 V"`` or a pressure, ``"3 bar gauge"``).  Its chamber starts at
+    ``p_initial``, default the ambient.
     """
 
     type: Literal["regulator"]
     p_set: Pressure
-    mode: Literal["dynamic", "fixed"] = "dynamic"
+    mode: Literal["dynamic", "fixed", "proportional"] = "dynamic"
+    bandwidth: Frequency | None = None
+    setpoint_damping: DampingRatio = 1.0
     seat_diameter: Length = 6e-3
     discharge_coefficient: Fraction = 0.8
     lift_max: Length | None = None
@@ -68,6 +88,15 @@ class RegulatorParams(ThermalParams):
     p_initial: Pressure | None = None
 
     @model_validator(mode="after")
+    def _bandwidth_of_a_proportional_one(self) -> RegulatorParams:
+        if self.mode == "proportional" and self.bandwidth is None:
+            raise ValueError('mode = "proportional" needs \'bandwidth\' (the set point\'s '
+                             'natural frequency, e.g. "20 Hz")')
+        if self.mode != "proportional" and self.bandwidth is not None:
+            raise ValueError('\'bandwidth\' belongs to mode = "proportional"')
+        return self
+
+    @model_validator(mode="after")
     def _seat_inside_diaphragm(self) -> RegulatorParams:
         if self.seat_diameter >= self.diaphragm_diameter:
             raise ValueError(
@@ -75,6 +104,22 @@ class RegulatorParams(ThermalParams):
                 f"diaphragm_diameter ({self.diaphragm_diameter * 1e3:g} mm)"
             )
         return self
+
+
+def setpoint_of(text: str, p_set: float, p0: float) -> float:
+    """The command channel's opening o = U/10 V [-] a regulator's schedule text gives:
+    ``"7.5 V"`` (0 to 10 V) or a set pressure from the ambient ``p0`` to ``p_set`` [Pa];
+    ValueError for anything else."""
+    volts = VOLTS.match(text)
+    if volts:
+        value = float(volts.group(1))
+        if not 0.0 <= value <= 10.0:
+            raise ValueError(text)
+        return value / 10.0
+    o = (to_si(text, "pressure", p0) - p0) / (p_set - p0)
+    if not -1e-12 <= o <= 1.0 + 1e-12:
+        raise ValueError(text)
+    return min(1.0, max(0.0, o))
 
 
 def full_lift(seat_diameter: float) -> float:
@@ -112,11 +157,44 @@ class Regulator(Component[RegulatorParams]):
         if p.mode == "fixed":
             return {"out": b.add_reservoir(self.name, p.p_set, ctx.T_ambient)}
         code, hA, T_wall = thermal_of(p, ctx, ctx.T_ambient)
-        p_start = p.p_initial if p.p_initial is not None else p.p_set
+        p_start = p.p_initial if p.p_initial is not None else (
+            ctx.p_ambient if p.mode == "proportional" else p.p_set)
         if p.relieving:
             self.vent = b.add_reservoir(f"{self.name}.vent", ctx.p_ambient, ctx.T_ambient)
         return {"out": b.add_volume(self.name, p.chamber_volume, p_start, ctx.T_ambient, code,
                                     hA, T_wall)}
+
+    def takes_commands(self) -> bool:
+        """A proportional regulator's schedule gives its commands."""
+        return self.params.mode == "proportional"
+
+    def command_breakpoints(self, schedule: Schedule | None, p0: float) -> Breakpoints:
+        """The command channel's input opening U/10 V over time [-]: a step at every switch;
+        0 V (the ambient) without a schedule."""
+        if schedule is None:
+            return [(0.0, 0.0)]
+        allowed = (f'a command from 0 to 10 V, e.g. "7.5 V", or a set pressure from the '
+                   f'ambient to p_set ({self.params.p_set / 1e5:g} bar abs), e.g. "3 bar gauge"')
+
+        def level(key: str, text: str) -> float:
+            try:
+                return setpoint_of(text, self.params.p_set, p0)
+            except ValueError:
+                raise InputError(f"schedule.{self.name}.{key}", text, allowed) from None
+
+        if schedule.reverse is not None:
+            raise InputError(f"schedule.{self.name}.reverse", schedule.reverse.cylinder,
+                             "no reversal for a regulator: schedule its commands")
+        times = [s.t for s in schedule.switch]
+        if times != sorted(times):
+            raise InputError(f"schedule.{self.name}.switch", times,
+                             "switch times in increasing order")
+        bp: Breakpoints = [(0.0, level("initial", schedule.initial))]
+        for i, sw in enumerate(schedule.switch):
+            target = level(f"switch[{i}].position", sw.position)
+            bp = [pt for pt in bp if pt[0] < sw.t] + [(sw.t, opening_at(bp, sw.t, left=False)),
+                                                       (sw.t, target)]
+        return bp
 
     def build_paths(
         self, b: Builder, ctx: ScenarioContext, node_of: dict[str, int],
@@ -130,10 +208,26 @@ class Regulator(Component[RegulatorParams]):
         lift_max = p.lift_max if p.lift_max is not None else lift_open
         # closed exactly at the set pressure: F_set = (p_set - p0) A_diaphragm
         F_set = (p.p_set - ctx.p_ambient) * diaphragm
+        setpoint = -1
+        if p.mode == "proportional":
+            # the command channel (a path from the inlet to itself that passes no gas)
+            # carries o = U/10 V; the set point s follows u = 2 o - 1, the set force
+            # F_set (s + 1)/2
+            bp = self.command_breakpoints(schedule, ctx.p_ambient)
+            command = b.add_restriction(f"{self.name}.command", node_of["in"], node_of["in"],
+                                        LAW_LINEAR, 0.0, 0.0, 0.5, 0.0, 0.0, ctx.b_laminar,
+                                        bp, gain=0.0)
+            assert p.bandwidth is not None
+            setpoint = b.add_spool(f"{self.name}.setpoint", command,
+                                   2.0 * math.pi * p.bandwidth, p.setpoint_damping, 0.0, 0.0,
+                                   s0=2.0 * bp[0][1] - 1.0)
+        elif schedule is not None:
+            raise InputError(f"schedule.{self.name}", None, 'a schedule of commands belongs '
+                             'to a regulator of mode = "proportional"')
         self.body = b.add_poppet(
             f"{self.name}.poppet", node_of["out"], node_of["in"], p.moving_mass, p.damping,
             diaphragm, F_set, p.spring_rate, lift_max, p.contact_stiffness, p.contact_damping,
-            ctx.p_ambient,
+            ctx.p_ambient, setpoint=setpoint,
         )
         seat = 0.25 * math.pi * p.seat_diameter**2
         b.add_restriction(

@@ -255,8 +255,22 @@ def _poppet_signals(out: _Signals, net: Network, raw: RawSolution, F: np.ndarray
 def _spool_signals(out: _Signals, net: Network, raw: RawSolution, OPEN: np.ndarray,
                    c: int) -> None:
     sx = int(net.spool_i[c, nw.OI_STATE])
-    name = net.state_names[sx].removesuffix(".spool")
     o = OPEN[:, int(net.spool_i[c, nw.OI_COMMAND])]
+    regulators = [q for q in range(net.poppet_i.shape[0])
+                  if int(net.poppet_i[q, nw.QI_SETPOINT]) == c]
+    if regulators:
+        q = regulators[0]
+        name = net.state_names[sx].removesuffix(".setpoint")
+        p0 = float(net.poppet_f[q, nw.QF_P0])
+        span = float(net.poppet_f[q, nw.QF_F_SET] / net.poppet_f[q, nw.QF_A_DIAPHRAGM])
+        reached = np.clip(0.5 * (raw.y[:, sx] + 1.0), 0.0, 1.0)
+        out.add(f"{name}.p_set", "Pa", p0 + span * reached, "set pressure, as the set point "
+                "has followed the command (absolute)")
+        out.add(f"{name}.p_set_command", "Pa", p0 + span * o, "set pressure commanded "
+                "(absolute)")
+        out.add(f"{name}.voltage", "V", 10.0 * o, "the command as a 0-10 V signal")
+        return
+    name = net.state_names[sx].removesuffix(".spool")
     out.add(f"{name}.spool", "-", raw.y[:, sx], "spool position, -1 (fully P-B, A-RA) to 1 "
             "(fully P-A, B-RB), 0 centred")
     out.add(f"{name}.spool_velocity", "1/s", raw.y[:, sx + 1], "spool velocity")

@@ -275,8 +275,13 @@ def evaluate(seg: int, t: float, y: np.ndarray, mode: np.ndarray, P: PlantArrays
         sx = pop_i[c, QI.state]
         aux = pop_i[c, QI.aux]
         vel = y[sx + 1]
+        F_set = pop_f[c, QF.F_set]
+        setpoint = pop_i[c, QI.setpoint]
+        if setpoint >= 0:
+            # a proportional regulator: the commanded set point scales the set force
+            F_set *= min(1.0, max(0.0, 0.5 * (y[P.spool_i[setpoint, OI.state]] + 1.0)))
         w.Fp[c] = poppet_force(p[pop_i[c, QI.outlet]], pop_f[c, QF.p0], pop_f[c, QF.A_diaphragm],
-                               pop_f[c, QF.F_set], pop_f[c, QF.rate], y[sx], vel,
+                               F_set, pop_f[c, QF.rate], y[sx], vel,
                                pop_f[c, QF.lift_max], pop_f[c, QF.k_stop], pop_f[c, QF.c_stop])
         F_damp = pop_f[c, QF.damping] * vel
         dy[sx] = vel
