@@ -98,3 +98,12 @@ def test_bad_input_is_refused(tmp_path: Path, extra: str, third: str, key: str,
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in err
     assert str(path) in err and key in err
+
+
+def test_plant_voltage_input(tmp_path: Path) -> None:
+    """``regulator.voltage`` through the stepping API sets the pressure: 6 V is 4.6 bar abs."""
+    plant = pneumo.load(circuit(tmp_path)).plant(follow_schedule=False)
+    assert plant.held()["regulator.voltage"] == pytest.approx(5.0)
+    out = plant.step(0.4, {"regulator.voltage": 6.0})
+    assert out["regulator.p"] == pytest.approx(4.6e5, abs=0.01e5)
+    assert out["regulator.setpoint"] == pytest.approx(0.2, abs=1e-4)

@@ -27,6 +27,7 @@ from pneumo.circuit.layout import Inputs
 from pneumo.circuit.openings import OpeningTrack
 from pneumo.components.actuators import Piston
 from pneumo.components.proportional import ProportionalValve53
+from pneumo.components.regulator import Regulator
 from pneumo.components.valves import Valve
 from pneumo.errors import InputError
 from pneumo.io.scenario import Scenario
@@ -135,6 +136,9 @@ class Plant:
         self.valves = {n: c for n, c in comps.items() if isinstance(c, Valve)}
         self._edge = {name: e for e, name in enumerate(self.net.edge_names)}
         self._pistons = {n: c.index for n, c in comps.items() if isinstance(c, Piston)}
+        #: the proportional regulators, commanded by a voltage
+        self._commanded = [n for n, c in comps.items()
+                           if isinstance(c, Regulator) and c.takes_commands()]
         self.inputs: dict[str, Channel] = self._input_channels()
         self.outputs: dict[str, Channel] = self._output_channels()
         self._cached: tuple[tuple[Any, ...], Inputs] | None = None
@@ -160,6 +164,10 @@ class Plant:
                 channels[f"{name}.command"] = Channel(
                     f"{name}.command", "-", f"spool command of {name}, -1 (fully P-B) to 1 "
                     "(fully P-A), 0 centred: the 0-10 V input as U/5 V - 1")
+        for name in self._commanded:
+            channels[f"{name}.voltage"] = Channel(
+                f"{name}.voltage", "V", f"command of the proportional regulator {name}, 0 V "
+                "(ambient) to 10 V (its p_set)")
         for name in self._pistons:
             channels[f"{name}.F_load"] = Channel(
                 f"{name}.F_load", "N", f"external load force on {name}'s rod, against "
@@ -211,6 +219,9 @@ class Plant:
                 if not self.follow_schedule:
                     track.set(e, [(0.0, net.openings[e][0][1])])
                 values[f"{name}.command"] = 2.0 * net.openings[e][0][1] - 1.0
+        for name in self._commanded:
+            e = self._edge[f"{name}.command"]
+            values[f"{name}.voltage"] = 10.0 * net.openings[e][0][1]
         for name, c in self._pistons.items():
             values[f"{name}.F_load"] = float(net.force[c])
         reversals = (Reversals(net, schedules, self.valves)
@@ -300,6 +311,8 @@ class Plant:
                 raise InputError(f"inputs.{key}", raw, "an opening from 0 to 1")
             if key.endswith(".command") and not -1.0 <= value <= 1.0:
                 raise InputError(f"inputs.{key}", raw, "a spool command from -1 to 1")
+            if key.endswith(".voltage") and not 0.0 <= value <= 10.0:
+                raise InputError(f"inputs.{key}", raw, "a command from 0 to 10 V")
             if value != st.values.get(key):
                 changed[key] = value
         if not changed:
@@ -312,6 +325,8 @@ class Plant:
             name, _, rest = key.partition(".")
             if rest == "F_load":
                 st.force[self._pistons[name]] = value
+            elif rest == "voltage":
+                st.track.ramp(self._edge[f"{name}.command"], t, 0.0, value / 10.0)
             elif rest == "command":
                 # the command channel carries u as the opening (u + 1)/2; the spool's
                 # dynamics smooth the jump
