@@ -81,7 +81,7 @@ def test_schema_has_units_and_ranges(client: TestClient) -> None:
     b = _field(body["form"], "components.valve.flow.b")
     assert b["range"] == ">= 0, < 1"
     mode = _field(body["form"], "components.regulator.mode")
-    assert mode["kind"] == "choice" and mode["choices"] == ["dynamic", "fixed"]
+    assert mode["kind"] == "choice" and mode["choices"] == ["dynamic", "fixed", "proportional"]
     assert client.get("/api/schema", params={"scenario": "nope"}).status_code == 404
 
 
