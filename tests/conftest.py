@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import os
 import re
+import signal
 import subprocess
 import sys
 from collections.abc import Callable
@@ -28,6 +29,14 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+
+# A shell starts a background command of a script with SIGINT ignored, and an ignored
+# signal stays ignored in every process started from it: the commands the tests stop
+# with Ctrl-C (serve, sweep, serve-plant) would then never see it.  The tests need
+# Ctrl-C to work in their subprocesses, so the test run takes it back (a handler, unlike
+# an ignored signal, returns to its default in the programs it starts).
+if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 #: the checkout's sources (also ``helpers.SRC``)
 SRC = Path(__file__).resolve().parents[1] / "src"
