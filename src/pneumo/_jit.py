@@ -84,6 +84,12 @@ def with_compiled_callees(func: Callable[..., Any], cache_dir: str | None = None
         callee = func.__globals__.get(name)
         if callable(callee) and id(callee) in _JITABLE and callee is not func:
             namespace[name] = compile_graph(callee, cache_dir, entry=False)
+    return rebound(func, namespace)
+
+
+def rebound(func: Any, namespace: dict[str, Any]) -> Any:
+    """A copy of the function ``func`` that reads its globals from ``namespace`` (its
+    name, module, qualified name and docstring kept, so numba caches it as ``func``)."""
     clone = types.FunctionType(
         func.__code__, namespace, func.__name__, func.__defaults__, func.__closure__
     )

@@ -19,6 +19,7 @@ A value beyond a register's raw range is refused (the write is not applied).
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import math
 from dataclasses import dataclass
@@ -168,6 +169,12 @@ def pressure_range(p_max: float) -> float:
     return PRESSURE_RANGES[-1]
 
 
+def append_register(regs: list[Register], reg: Register) -> None:
+    """Append ``reg`` to ``regs`` at the next free address of its table."""
+    address = sum(1 for r in regs if r.table == reg.table)
+    regs.append(dataclasses.replace(reg, address=address))
+
+
 def build(plant: Any, title: str = "the plant") -> RegisterMap:
     """The register map of ``plant`` (a :class:`pneumo.plant.stepping.Plant`)."""
     net = plant.net
@@ -180,9 +187,8 @@ def build(plant: Any, title: str = "the plant") -> RegisterMap:
 
     def add(table: str, name: str, unit: str, offset: float, scale: float, raw_min: int,
             raw_max: int, signed: bool, doc: str) -> None:
-        address = sum(1 for r in regs if r.table == table)
-        regs.append(Register(table, address, name, unit, offset, scale, raw_min, raw_max,
-                             signed, doc))
+        append_register(regs, Register(table, 0, name, unit, offset, scale, raw_min,
+                                       raw_max, signed, doc))
 
     for name, ch in plant.inputs.items():
         if ch.unit == "-" and not name.endswith(".opening"):

@@ -40,6 +40,7 @@ from pneumo.commissioning.regmap import (
     INPUT,
     Register,
     RegisterMap,
+    append_register,
     force_register,
 )
 from pneumo.components.valves import Valve
@@ -309,9 +310,8 @@ def build_sensed_map(plant: SensedPlant, title: str = "the plant") -> RegisterMa
 
     def add(table: str, name: str, unit: str, offset: float, scale: float, raw_min: int,
             raw_max: int, signed: bool, doc: str) -> None:
-        address = sum(1 for r in regs if r.table == table)
-        regs.append(Register(table, address, name, unit, offset, scale, raw_min, raw_max,
-                             signed, doc))
+        append_register(regs, Register(table, 0, name, unit, offset, scale, raw_min,
+                                       raw_max, signed, doc))
 
     for name, ch in plant.inputs.items():
         if ch.unit == "-":

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from pneumo._jit import rebound
 from pneumo.circuit import network as nw
 from pneumo.circuit.layout import Inputs
 from pneumo.circuit.openings import OpeningTrack
@@ -29,11 +30,8 @@ _TRACK_ROOM = 256
 _STEPS: dict[int, Any] = {}
 
 _REASONS = {
+    **rodas.FAILURES,
     sc.TRACK_FULL: f"more than {_TRACK_ROOM} valve switches planned ahead on one path",
-    rodas.STEP_UNDERFLOW: "the step size fell below 1e-14 s (a volume may have emptied or "
-                          "the equations are inconsistent)",
-    rodas.CHATTERING: f"more than {rodas.MAX_EVENTS_AT_ONE_TIME} stick/slip events at one "
-                      "instant (chattering friction)",
 }
 
 
@@ -61,9 +59,9 @@ def compiled_step(step: Callable[..., None]) -> Any:
                 helper = step.__globals__.get(name)
                 if isinstance(helper, types.FunctionType) and helper is not step \
                         and helper.__module__ == step.__module__:
-                    namespace[name] = numba.njit(**options)(_rebound(helper, namespace))
+                    namespace[name] = numba.njit(**options)(rebound(helper, namespace))
             assert isinstance(step, types.FunctionType), "a step is a plain function"
-            _STEPS[key] = numba.njit(STEP, **options)(_rebound(step, namespace))
+            _STEPS[key] = numba.njit(STEP, **options)(rebound(step, namespace))
         except numba.core.errors.NumbaError as exc:
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             raise InputError("control.controller", step.__qualname__,
@@ -88,15 +86,6 @@ def _called_names(step: Callable[..., None]) -> set[str]:
             if isinstance(helper, types.FunctionType) and helper.__module__ == step.__module__:
                 todo.append(helper)
     return seen
-
-
-def _rebound(func: types.FunctionType, namespace: dict[str, Any]) -> types.FunctionType:
-    """A copy of ``func`` that reads its globals from ``namespace``."""
-    clone = types.FunctionType(func.__code__, namespace, func.__name__, func.__defaults__,
-                               func.__closure__)
-    clone.__module__ = func.__module__
-    clone.__qualname__ = func.__qualname__
-    return clone
 
 
 def run_compiled(run: ControlledRun, rtol: float, max_step: float, max_steps: int

@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from pneumo._jit import rebound
+
 
 class _SingleMath:
     """The ``math`` functions a step may call, rounded to single precision."""
@@ -36,8 +38,7 @@ def single_precision(step: Callable[..., None]) -> Callable[..., None]:
     namespace["math"] = _SingleMath
     for name, obj in step.__globals__.items():
         if isinstance(obj, types.FunctionType) and obj.__module__ == step.__module__:
-            namespace[name] = types.FunctionType(obj.__code__, namespace, name,
-                                                 obj.__defaults__, obj.__closure__)
+            namespace[name] = rebound(obj, namespace)
     clone = namespace[step.__name__]
     assert isinstance(clone, types.FunctionType)
     clone.single_precision = True  # type: ignore[attr-defined]

@@ -45,7 +45,7 @@ from pneumo.control.sensing import (
 )
 from pneumo.control.track import drive, track_forget_before, track_segments
 from pneumo.solvers.kernel import Work, signals_rows
-from pneumo.solvers.rodas import AT_END_STOP, OK, integrate_into, new_step_work
+from pneumo.solvers.rodas import AT_END_STOP, OK, grow_rows, integrate_into, new_step_work
 
 #: float settings of a loop, by name (numba freezes the indices into literals)
 LoopF = namedtuple("LoopF", [
@@ -75,22 +75,6 @@ TRACK_FULL = 11
 CMD_T, CMD_DRIVER, CMD_POSITION = 0, 1, 2
 
 
-@allocating
-def _append(buf: np.ndarray, used: int, block: np.ndarray, skip: int) -> np.ndarray:
-    """``block[skip:]`` written after the first ``used`` rows of ``buf`` (grown when full)."""
-    rows = block.shape[0] - skip
-    if used + rows > buf.shape[0]:
-        grown = np.empty((max(2 * buf.shape[0], used + rows), buf.shape[1]), dtype=buf.dtype)
-        for r in range(used):
-            for c in range(buf.shape[1]):
-                grown[r, c] = buf[r, c]
-        buf = grown
-    for r in range(rows):
-        for c in range(buf.shape[1]):
-            buf[used + r, c] = block[skip + r, c]
-    return buf
-
-
 #: the derived signals of every record (see :func:`pneumo.solvers.kernel.signals_pass`)
 Signals = namedtuple("Signals", ["p", "T", "V", "q", "F", "a", "opening", "F_poppet",
                                  "a_poppet"])
@@ -109,32 +93,12 @@ def _new_signals(rows: int, P: PlantArrays) -> Signals:
 
 
 @allocating
-def _grown(buf: np.ndarray, rows: int) -> np.ndarray:
-    """``buf`` with room for ``rows`` rows, its rows kept."""
-    out = np.empty((rows, buf.shape[1]), dtype=buf.dtype)
-    for r in range(min(rows, buf.shape[0])):
-        for c in range(buf.shape[1]):
-            out[r, c] = buf[r, c]
-    return out
-
-
-@allocating
 def _grown_signals(S: Signals, rows: int) -> Signals:
     """Every signal array with room for ``rows`` rows."""
-    return Signals(_grown(S.p, rows), _grown(S.T, rows), _grown(S.V, rows),
-                   _grown(S.q, rows), _grown(S.F, rows), _grown(S.a, rows),
-                   _grown(S.opening, rows), _grown(S.F_poppet, rows),
-                   _grown(S.a_poppet, rows))
-
-
-@allocating
-def _shrink(buf: np.ndarray, used: int) -> np.ndarray:
-    """The first ``used`` rows of ``buf``, as a new array."""
-    out = np.empty((used, buf.shape[1]), dtype=buf.dtype)
-    for r in range(used):
-        for c in range(buf.shape[1]):
-            out[r, c] = buf[r, c]
-    return out
+    return Signals(grow_rows(S.p, rows), grow_rows(S.T, rows), grow_rows(S.V, rows),
+                   grow_rows(S.q, rows), grow_rows(S.F, rows), grow_rows(S.a, rows),
+                   grow_rows(S.opening, rows), grow_rows(S.F_poppet, rows),
+                   grow_rows(S.a_poppet, rows))
 
 
 @allocating
@@ -282,19 +246,19 @@ def closed_loop(step: Step, P: PlantArrays, y0: np.ndarray, atol: np.ndarray,
         left -= max(1, n_rec - first - (1 if k == 0 else 0))
         if T.shape[0] > S.p.shape[0]:
             S = _grown_signals(S, T.shape[0])
-            FL = _grown(FL, T.shape[0])
+            FL = grow_rows(FL, T.shape[0])
         signals_rows(T[:, 0], Y, M, first, n_rec, P, u, S.p, S.T, S.V, S.q, S.F, S.a,
                      S.opening, S.F_poppet, S.a_poppet, dy, w_sig)
         for r in range(first, n_rec):
             for c in range(n_cyl):
                 FL[r, c] = force[c]
         t_stop = t1
-    return (status, t_stop, y.copy(), _shrink(T, n_rec)[:, 0].copy(), _shrink(Y, n_rec),
-            _shrink(M, n_rec), _shrink(EV, n_ev), _shrink(S.p, n_rec), _shrink(S.T, n_rec),
-            _shrink(S.V, n_rec), _shrink(S.q, n_rec), _shrink(S.F, n_rec),
-            _shrink(S.a, n_rec), _shrink(S.opening, n_rec), _shrink(S.F_poppet, n_rec),
-            _shrink(S.a_poppet, n_rec), _shrink(FL, n_rec), log_t, log_in, log_out,
-            _shrink(CMD, n_cmd), sw.stats.copy())
+    kept = n_rec
+    return (status, t_stop, y.copy(), grow_rows(T, kept)[:, 0].copy(), grow_rows(Y, kept),
+            grow_rows(M, kept), grow_rows(EV, n_ev), grow_rows(S.p, kept), grow_rows(S.T, kept),
+            grow_rows(S.V, kept), grow_rows(S.q, kept), grow_rows(S.F, kept), grow_rows(S.a, kept),
+            grow_rows(S.opening, kept), grow_rows(S.F_poppet, kept), grow_rows(S.a_poppet, kept),
+            grow_rows(FL, kept), log_t, log_in, log_out, grow_rows(CMD, n_cmd), sw.stats.copy())
 
 
 @allocating
@@ -306,11 +270,11 @@ def _switch(d: int, t: float, target: int, force: bool, pos: np.ndarray, since: 
     switched = drive(d, t, target, force, pos, since, cf[LF.delay], cf[LF.min_on], D.edges,
                      D.n_paths, D.pos_open, D.pos_tau, bp_t, bp_v, bp_n)
     if switched > 0:
-        row = np.empty((1, 3))
-        row[0, CMD_T] = t
-        row[0, CMD_DRIVER] = d
-        row[0, CMD_POSITION] = pos[d]
-        cmd = _append(cmd, n_cmd, row, 0)
+        if n_cmd >= cmd.shape[0]:
+            cmd = grow_rows(cmd, 2 * cmd.shape[0])
+        cmd[n_cmd, CMD_T] = t
+        cmd[n_cmd, CMD_DRIVER] = d
+        cmd[n_cmd, CMD_POSITION] = pos[d]
         n_cmd += 1
     return switched >= 0, cmd, n_cmd
 

@@ -52,15 +52,6 @@ _KERNEL_SOURCES = (
 
 _compiled: dict[str, Callable[..., Any]] = {}
 
-_REASONS = {
-    rodas.MAX_STEPS: "the maximum number of steps was reached",
-    rodas.STEP_UNDERFLOW: "the step size fell below 1e-14 s (a volume may have emptied or the "
-    "equations are inconsistent)",
-    rodas.CHATTERING: f"more than {rodas.MAX_EVENTS_AT_ONE_TIME} stick/slip events at one "
-    "instant (chattering friction)",
-}
-
-
 def kernel_digest() -> str:
     """SHA-256 of the kernel's source files: names its cache and its ahead-of-time build."""
     root = Path(__file__).resolve().parent.parent
@@ -198,7 +189,7 @@ class FastSolver:
             net.n_dyn, *net.plant_arrays(), *u,
         )
         if status not in (rodas.OK, rodas.AT_END_STOP):
-            raise SolverError(_REASONS.get(status, f"status {status}"), t_reached,
+            raise SolverError(rodas.FAILURES.get(status, f"status {status}"), t_reached,
                               failure_state(net, u, y[-1]))
         return RawSolution(
             t=t[:, 0].copy(), y=y, mode=mode, events=events,

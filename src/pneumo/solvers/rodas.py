@@ -82,6 +82,15 @@ SPAN_SEG, SPAN_NONAUTONOMOUS, SPAN_EVENTS_HERE, SPAN_STEPS, SPAN_N_OUT, SPAN_N_E
 #: more events than this at one instant stop the run as chattering
 MAX_EVENTS_AT_ONE_TIME = 50
 
+#: what each failing status means, for the messages of the integrator's callers
+FAILURES = {
+    MAX_STEPS: "the maximum number of steps was reached",
+    STEP_UNDERFLOW: "the step size fell below 1e-14 s (a volume may have emptied or the "
+    "equations are inconsistent)",
+    CHATTERING: f"more than {MAX_EVENTS_AT_ONE_TIME} stick/slip events at one instant "
+    "(chattering friction)",
+}
+
 
 @jitable
 def _lu_factor(A: np.ndarray, piv: np.ndarray, n: int) -> bool:
@@ -153,7 +162,7 @@ def _stage_solve(E: np.ndarray, piv: np.ndarray, J: np.ndarray, b: np.ndarray, n
 
 
 @allocating
-def _grow_rows(a: np.ndarray, rows: int) -> np.ndarray:
+def grow_rows(a: np.ndarray, rows: int) -> np.ndarray:
     """Copy of the first rows of the 2-D array ``a``, or of all of it with room for ``rows``."""
     out = np.empty((rows, a.shape[1]), dtype=a.dtype)
     for i in range(min(rows, a.shape[0])):
@@ -238,8 +247,8 @@ def integrate(y0: Arr, mode0: Arr, t0: float, t_end: float, h0: float, fresh: in
     status, t, h, t_out, y_out, mode_out, n_out, events, n_ev = integrate_into(
         y, mode, t0, t_end, h0, fresh, land, rtol, atol, h_max, max_steps, n_dyn, P, u, w, s,
         t_out, y_out, mode_out, zero, events, zero, 1)
-    return (status, t, h, _grow_rows(t_out, n_out), _grow_rows(y_out, n_out),
-            _grow_rows(mode_out, n_out), _grow_rows(events, n_ev), s.stats.copy())
+    return (status, t, h, grow_rows(t_out, n_out), grow_rows(y_out, n_out),
+            grow_rows(mode_out, n_out), grow_rows(events, n_ev), s.stats.copy())
 
 
 @allocating
@@ -291,10 +300,10 @@ def integrate_into(y: Arr, mode: Arr, t0: float, t_end: float, h0: float, fresh:
                            s, t_out, y_out, mode_out, events, span_f, span_i)
         if status != BUFFER_FULL:
             break
-        t_out = _grow_rows(t_out, 2 * t_out.shape[0])
-        y_out = _grow_rows(y_out, 2 * y_out.shape[0])
-        mode_out = _grow_rows(mode_out, 2 * mode_out.shape[0])
-        events = _grow_rows(events, 2 * events.shape[0])
+        t_out = grow_rows(t_out, 2 * t_out.shape[0])
+        y_out = grow_rows(y_out, 2 * y_out.shape[0])
+        mode_out = grow_rows(mode_out, 2 * mode_out.shape[0])
+        events = grow_rows(events, 2 * events.shape[0])
     return (status, span_f[SPAN_T], span_f[SPAN_H], t_out, y_out, mode_out, span_i[SPAN_N_OUT],
             events, span_i[SPAN_N_EV])
 
@@ -451,9 +460,9 @@ def _record(t_out: np.ndarray, y_out: np.ndarray, mode_out: np.ndarray, n_out: i
     """Append one record, growing the buffers when full."""
     if n_out + 1 > t_out.shape[0]:
         cap = 2 * t_out.shape[0]
-        t_out = _grow_rows(t_out, cap)
-        y_out = _grow_rows(y_out, cap)
-        mode_out = _grow_rows(mode_out, cap)
+        t_out = grow_rows(t_out, cap)
+        y_out = grow_rows(y_out, cap)
+        mode_out = grow_rows(mode_out, cap)
     t_out[n_out, 0] = t
     for i in range(y.size):
         y_out[n_out, i] = y[i]
