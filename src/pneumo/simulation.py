@@ -21,6 +21,7 @@ from pneumo.budget import Budgeted, check_before
 from pneumo.circuit.assembly import assemble
 from pneumo.circuit.network import Network
 from pneumo.components.valves import Valve
+from pneumo.control.actuation import ValveDriver
 from pneumo.control.closed_loop import choose_loop, run_closed_loop
 from pneumo.control.loop import ControlledRun
 from pneumo.control.signals import add_control_signals
@@ -184,7 +185,9 @@ class Simulation:
         schedules = {n: s for n, s in self.scenario.schedule.items() if n not in controlled}
         result = record(self.scenario, self.network, raw, signals, schedules, solver.name,
                         elapsed, F_load=forces)
+        # a proportional valve's commands are its command channel's input (a signal)
         commands = [Command(t, d.valve.name, position) for d in control.drivers
+                    if isinstance(d, ValveDriver)
                     for t, position in [(0.0, d.initial), *d.log]]
         add_control_signals(result, log, control.spec.name, control.spec.setpoint, commands,
                             control.stroke)

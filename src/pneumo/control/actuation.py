@@ -1,5 +1,6 @@
 """From controller commands to valve openings: solenoid delay, spool travel, minimum
-on-time and PWM, as ramps on the plant's opening track."""
+on-time and PWM, as ramps on the plant's opening track; a proportional valve's spool
+command as a step of its command channel."""
 
 from __future__ import annotations
 
@@ -52,3 +53,42 @@ class ValveDriver:
         self.switches += 1
         self.log.append((t, position))
         self.track.switch(self.edges, self.valve, position, t + self.delay)
+
+
+class SpoolDriver:
+    """A proportional valve under control: each command sets the valve's spool command.
+
+    The command ``u`` [-] (clipped to -1 to 1: the 0 to 10 V input as ``U/5 V - 1``)
+    steps the valve's command channel to the input opening ``(u + 1)/2`` after the
+    ``delay`` [s] of the analogue output; the spool follows through its own
+    second-order response (the plant's states).  A switching controller's +1, 0, -1
+    open the spool fully to either side or centre it.
+    """
+
+    def __init__(self, valve: Valve[Any], edge: int, initial: float, delay: float):
+        self.valve = valve
+        self.edges = [edge]
+        #: the command channel, a path from P to P that passes no gas
+        self.paths = ["command"]
+        self.delay = delay
+        self.initial = initial
+        #: the input opening last commanded (None before the first command)
+        self.level: float | None = None
+        self.switches = 0
+        self.log: list[tuple[float, str]] = []
+        self.track: OpeningTrack | None = None
+
+    def bind(self, track: OpeningTrack) -> None:
+        """Drive ``track`` from now on, starting at the initial command."""
+        self.track = track
+        self.level = None
+        track.set(self.edges[0], [(0.0, self.initial)])
+
+    def command(self, t: float, u: float) -> None:
+        """Set the spool command ``u`` [-] at ``t`` [s]; it reaches the valve after the delay."""
+        level = 0.5 * (min(1.0, max(-1.0, float(u))) + 1.0)
+        if level == self.level:
+            return
+        assert self.track is not None, "bind the driver to an opening track first"
+        self.level = level
+        self.track.ramp(self.edges[0], t + self.delay, 0.0, level)

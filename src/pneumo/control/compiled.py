@@ -18,6 +18,7 @@ from pneumo.circuit import network as nw
 from pneumo.circuit.layout import Inputs
 from pneumo.circuit.openings import OpeningTrack
 from pneumo.control import scan as sc
+from pneumo.control.actuation import SpoolDriver
 from pneumo.control.loop import ControlledRun, SampleLog, scan_count
 from pneumo.control.noise import new_state
 from pneumo.errors import InputError, SolverError
@@ -159,7 +160,11 @@ def _driver_tables(run: ControlledRun) -> tuple[np.ndarray, ...]:
     pos_tau = np.zeros((n_drv, most_positions))
     code_pos = np.full((n_drv, 3), -1, dtype=np.int64)
     initial = np.zeros(n_drv, dtype=np.int64)
+    analog = np.zeros(n_drv, dtype=np.int64)
     for d, driver in enumerate(run.drivers):
+        if isinstance(driver, SpoolDriver):
+            analog[d], n_paths[d], edges[d, 0] = 1, 1, driver.edges[0]
+            continue
         positions = list(driver.valve.positions)
         n_paths[d] = len(driver.paths)
         edges[d, :len(driver.edges)] = driver.edges
@@ -170,7 +175,7 @@ def _driver_tables(run: ControlledRun) -> tuple[np.ndarray, ...]:
         for code, position in driver.codes.items():
             code_pos[d, code + 1] = positions.index(position)
         initial[d] = positions.index(driver.initial)
-    return edges, n_paths, pos_open, pos_tau, code_pos, initial
+    return edges, n_paths, pos_open, pos_tau, code_pos, initial, analog
 
 
 def _track_tables(track: OpeningTrack) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -29,6 +29,7 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from pneumo.components.actuators import Piston
 from pneumo.components.base import Params
+from pneumo.components.proportional import ProportionalValve53
 from pneumo.components.valves import Valve
 from pneumo.control.interface import ControllerSpec
 from pneumo.control.registry import ControllerNotFoundError, find_controller, resolve
@@ -260,7 +261,7 @@ class ControlSettings(Params):
         if spec.arrangement == "pair" and set(self.valves or {}) != {"A", "B"}:
             raise invalid("control", [(("valves",), self.valve, f"{spec.name} commands one "
                                        "valve per chamber: valves = { A = NAME, B = NAME }")])
-        if spec.arrangement == "single" and self.valve is None:
+        if spec.arrangement in ("single", "proportional") and self.valve is None:
             raise invalid("control", [(("valves",), self.valves, f"{spec.name} commands one "
                                        "valve: valve = NAME")])
         times = [s.t for s in self.setpoint]
@@ -280,6 +281,17 @@ class ControlSettings(Params):
         for chamber, name in sorted(self.commanded().items()):
             loc: tuple[str, ...] = ("valve",) if self.valve is not None else ("valves", chamber)
             valve = components[name]
+            proportional = isinstance(valve, ProportionalValve53)
+            if spec.arrangement == "proportional" and not proportional:
+                raise invalid("control", [(loc, name, f"{spec.name} meters with a proportional "
+                                           "valve's spool: a valve_5_3_proportional (a "
+                                           f"{valve.type_name} only switches)")])
+            if proportional:
+                if spec.pwm:
+                    raise invalid("control", [(loc, name, f"{spec.name} pulses its valve: a "
+                                               "switching 5/3 or 4/3 closed-centre valve (a "
+                                               "proportional valve meters by its spool)")])
+                continue
             codes = command_codes(valve)
             if codes is None:
                 raise invalid("control", [(loc, name, f"a valve a controller can command (a "

@@ -40,7 +40,8 @@ INPUTS = {
 }
 #: the outputs of one scan
 OUTPUTS = {
-    "command_A": "command of the valve (or of chamber A's valve): +1, 0 or -1",
+    "command_A": "command of the valve (or of chamber A's valve): +1, 0 or -1; of a "
+                 "proportional valve, its spool command from -1 to 1",
     "command_B": "command of chamber B's valve, for a pair: +1 charge, 0 hold, -1 exhaust",
     "duty": "PWM duty of the command in [0, 1] (1: held all period)",
 }
@@ -76,7 +77,7 @@ Step = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], None]
 
 #: what a controller may say about its set-point and its valves
 SETPOINTS = ("length", "velocity", "force", "none")
-ARRANGEMENTS = ("single", "pair")
+ARRANGEMENTS = ("single", "pair", "proportional")
 #: parameters the cylinder supplies when their default is None
 PLANT_PARAMS = {"A_cap": "area", "A_ann": "area", "A_rod": "area", "p0": "pressure"}
 
@@ -87,8 +88,8 @@ class ControllerSpec:
 
     ``defaults`` gives every parameter's default (SI) or None when the plant supplies
     it (:data:`PLANT_PARAMS`: areas, ambient pressure); ``setpoint`` is the
-    set-point's dimension; ``arrangement`` is ``"single"`` (one valve) or ``"pair"``
-    (one per chamber); ``pwm`` says whether the duty output is used; ``positive``
+    set-point's dimension; ``arrangement`` is ``"single"`` (one valve), ``"pair"``
+    (one per chamber) or ``"proportional"`` (one proportional valve); ``pwm`` says whether the duty output is used; ``positive``
     names the parameters that must be > 0 (every other one is >= 0); ``dimensions``
     gives every parameter's dimension (a key of :data:`pneumo.units.DIMENSIONS`), by
     which a gain written with a unit (``t_lag = "7 ms"``) is read into SI once, at
@@ -156,7 +157,9 @@ def controller(params: Any, states: Any, *, setpoint: str,
     dimensions : mapping
         Every parameter's dimension (a key of :data:`pneumo.units.DIMENSIONS`).
     arrangement : str
-        ``"single"`` (one valve, ``command_A``) or ``"pair"`` (one per chamber).
+        ``"single"`` (one valve, ``command_A``), ``"pair"`` (one per chamber) or
+        ``"proportional"`` (one proportional valve: ``command_A`` is its spool command,
+        continuous from -1 to 1).
     pwm : bool
         Whether ``duty`` is used: the command is held ``duty * pwm_period``.
     positive : tuple of str

@@ -20,7 +20,8 @@ from pneumo.circuit.openings import OpeningTrack
 from pneumo.components.actuators import Piston
 from pneumo.components.base import Component, Schedule
 from pneumo.components.valves import Valve
-from pneumo.control.actuation import ValveDriver
+from pneumo.components.proportional import ProportionalValve53
+from pneumo.control.actuation import SpoolDriver, ValveDriver
 from pneumo.control.config import ControlSettings, command_codes
 from pneumo.control.interface import (
     I_DT,
@@ -101,14 +102,19 @@ class ControlledRun:
             return [(0.0, 0.0)]
         return [(sp.t, sp.value) for sp in self.settings.setpoint]
 
-    def _drivers(self, where: Any = None) -> list[ValveDriver]:
+    def _drivers(self, where: Any = None) -> list[ValveDriver | SpoolDriver]:
         """Fresh drivers of the commanded valves, chamber A's first (``where`` is unused:
         the valves were checked with the scenario)."""
         s, comps = self.settings, self.components
-        drivers = []
+        drivers: list[ValveDriver | SpoolDriver] = []
         for _, name in sorted(s.commanded().items()):
             valve = comps[name]
             assert isinstance(valve, Valve)
+            if isinstance(valve, ProportionalValve53):
+                edge = self.net.path_indices(name, ["command"])[0]
+                drivers.append(SpoolDriver(valve, edge, self.net.openings[edge][0][1],
+                                           s.actuation.switching_delay))
+                continue
             schedule = self.schedule.get(name)
             positions = command_codes(valve)
             assert positions is not None  # checked with the scenario
@@ -122,7 +128,8 @@ class ControlledRun:
         """The node at the first commanded valve's P port: where the supply is measured."""
         driver = self.drivers[0]
         for k, path in enumerate(driver.paths):
-            if path.startswith("P_"):
+            # a proportional valve's command channel runs from P to P
+            if path.startswith("P_") or path == "command":
                 return int(self.net.edge_i[driver.edges[k], nw.EI_A])
         return -1
 
@@ -205,6 +212,9 @@ class ControlledRun:
     def _apply(self, t: float, outputs: np.ndarray, period: float) -> None:
         codes = [outputs[O_A], outputs[O_B]]
         for driver, code in zip(self.drivers, codes, strict=False):
+            if isinstance(driver, SpoolDriver):
+                driver.command(t, code)  # a continuous command; no PWM (refused at load)
+                continue
             target = driver.codes.get(round(code))
             if not self.spec.pwm:
                 driver.command(t, target)

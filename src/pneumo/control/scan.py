@@ -43,7 +43,7 @@ from pneumo.control.sensing import (
     period_starts,
     round_half_even,
 )
-from pneumo.control.track import drive, track_forget_before, track_segments
+from pneumo.control.track import drive, track_forget_before, track_ramp, track_segments
 from pneumo.solvers.kernel import Work, signals_rows
 from pneumo.solvers.rodas import AT_END_STOP, OK, grow_rows, integrate_into, new_step_work
 
@@ -61,9 +61,11 @@ LI = LoopI(*range(len(LoopI._fields)))
 
 #: the actuators as arrays: every driver's path rows, path count, the opening of each
 #: path in each position, the switching time into each position, the position each
-#: command code (-1, 0, +1) selects (-1: none), and the initial position
+#: command code (-1, 0, +1) selects (-1: none), the initial position, and whether the
+#: driver is a proportional valve's (1: its one path is the command channel, which the
+#: command steps to ``(u + 1)/2`` after the delay)
 Drivers = namedtuple("Drivers", ["edges", "n_paths", "pos_open", "pos_tau", "code_pos",
-                                 "initial"])
+                                 "initial", "analog"])
 
 # statuses beyond the integrator's (``rodas.OK`` ... ``rodas.AT_END_STOP``)
 #: the run used its whole ``simulation.max_steps``
@@ -131,9 +133,11 @@ def closed_loop(step: Step, P: PlantArrays, y0: np.ndarray, atol: np.ndarray,
     n_drv = ci[LI.drivers]
     pos = np.empty(n_drv, dtype=np.int64)
     since = np.empty(n_drv)
+    level = np.empty(n_drv)  # a proportional valve's input opening last commanded
     for d in range(n_drv):
         pos[d] = D.initial[d]
         since[d] = -np.inf
+        level[d] = -1.0  # none yet: the first command always sets it
     cap = 2 * scans + 16
     T = np.empty((cap, 1))
     Y = np.empty((cap, n))
@@ -188,6 +192,15 @@ def closed_loop(step: Step, P: PlantArrays, y0: np.ndarray, atol: np.ndarray,
         pwm = ci[LI.pwm] != 0
         if not pwm or period_starts(t0, cf[LF.pwm_period], scan):
             for d in range(n_drv):
+                if D.analog[d] != 0:
+                    # a continuous command (no PWM for a proportional valve: refused at load)
+                    target_level = 0.5 * (min(1.0, max(-1.0, outputs[d])) + 1.0)
+                    if target_level != level[d]:
+                        level[d] = target_level
+                        if not track_ramp(bp_t, bp_v, bp_n, D.edges[d, 0], t0 + cf[LF.delay],
+                                          0.0, target_level):
+                            status = TRACK_FULL
+                    continue
                 code = round_half_even(outputs[d])
                 target = D.code_pos[d, int(code) + 1] if -1.0 <= code <= 1.0 else -1
                 if not pwm:
@@ -294,7 +307,8 @@ def closed_loop_flat(step: Step, y0: np.ndarray, atol: np.ndarray,
                      n_states: int, sp_t: np.ndarray, sp_v: np.ndarray, dist_t: np.ndarray,
                      dist_v: np.ndarray, force0: np.ndarray, edges: np.ndarray,
                      n_paths: np.ndarray, pos_open: np.ndarray, pos_tau: np.ndarray,
-                     code_pos: np.ndarray, initial: np.ndarray, bp_t: np.ndarray,
+                     code_pos: np.ndarray, initial: np.ndarray, analog: np.ndarray,
+                     bp_t: np.ndarray,
                      bp_v: np.ndarray, bp_n: np.ndarray, gas: np.ndarray, node_i: np.ndarray,
                      node_f: np.ndarray, path_i: np.ndarray, iso_f: np.ndarray,
                      nozzle_f: np.ndarray, pipe_f: np.ndarray, linear_f: np.ndarray,
@@ -304,6 +318,6 @@ def closed_loop_flat(step: Step, y0: np.ndarray, atol: np.ndarray,
     """:func:`closed_loop` with flat arguments: the compiled entry point."""
     P = PlantArrays(gas, node_i, node_f, path_i, iso_f, nozzle_f, pipe_f, linear_f, piston_i,
                     piston_f, poppet_i, poppet_f, spear_i, spear_f, spool_i, spool_f)
-    D = Drivers(edges, n_paths, pos_open, pos_tau, code_pos, initial)
+    D = Drivers(edges, n_paths, pos_open, pos_tau, code_pos, initial, analog)
     return closed_loop(step, P, y0, atol, cf, ci, noise, params, n_states, sp_t, sp_v, dist_t,
                        dist_v, force0, D, bp_t, bp_v, bp_n)

@@ -31,7 +31,7 @@ SIGNATURES = {
         f"(FunctionType({STEP}), float64[::1], float64[::1], float64[::1], int64[::1], "
         "uint64[::1], float64[::1], int64, float64[::1], float64[::1], float64[::1], "
         "float64[::1], float64[::1], int64[:, ::1], int64[::1], float64[:, :, ::1], "
-        "float64[:, ::1], int64[:, ::1], int64[::1], float64[:, ::1], float64[:, ::1], "
-        "int64[::1], " + _PLANT + ")"
+        "float64[:, ::1], int64[:, ::1], int64[::1], int64[::1], float64[:, ::1], "
+        "float64[:, ::1], int64[::1], " + _PLANT + ")"
     ),
 }
