@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from pneumo.control.actuation import SpoolDriver
 from pneumo.control.interface import slots
 
 #: the stage's settings: whether the duty is used, the PWM's period and resolution [s], the
@@ -130,6 +131,9 @@ def stage_of(control: Any) -> Stage:
     coils: list[tuple[str, str]] = []
     for k, driver in enumerate(control.drivers):
         chamber = "AB"[k]
+        if isinstance(driver, SpoolDriver):
+            # a proportional valve: no solenoids, its spool command is out_command_A
+            continue
         centre[k] = 1.0 if 0 in driver.codes else 0.0
         by_position = {position: code for code, position in driver.codes.items()}
         initial[k] = float(by_position.get(driver.initial, 0))
