@@ -88,12 +88,13 @@ class ControllerSpec:
     """A controller: its step function and the names of its parameters and states.
 
     ``defaults`` gives every parameter's default (SI) or None when the plant supplies
-    it (:data:`PLANT_PARAMS`: areas, ambient pressure, stroke, dead volumes); ``setpoint`` is the
-    set-point's dimension; ``arrangement`` is ``"single"`` (one valve), ``"pair"``
-    (one per chamber) or ``"proportional"`` (one proportional valve); ``pwm`` says whether the duty output is used; ``positive``
-    names the parameters that must be > 0 (every other one is >= 0); ``dimensions``
-    gives every parameter's dimension (a key of :data:`pneumo.units.DIMENSIONS`), by
-    which a gain written with a unit (``t_lag = "7 ms"``) is read into SI once, at
+    it (:data:`PLANT_PARAMS`: areas, ambient pressure, stroke, dead volumes);
+    ``setpoint`` is the set-point's dimension; ``arrangement`` is ``"single"`` (one
+    valve), ``"pair"`` (one per chamber) or ``"proportional"`` (one proportional
+    valve); ``pwm`` says whether the duty output is used; ``positive`` names the
+    parameters that must be > 0 (every other one is >= 0); ``dimensions`` gives every
+    parameter's dimension (a key of :data:`pneumo.units.DIMENSIONS`), by which a gain
+    written with a unit (``t_lag = "7 ms"``) is read into SI once, at
     load.  ``source`` is the file of a controller of one's own (None for a built-in).
     """
 

@@ -19,8 +19,8 @@ from pneumo.circuit.network import Network
 from pneumo.circuit.openings import OpeningTrack
 from pneumo.components.actuators import Piston
 from pneumo.components.base import Component, Schedule
-from pneumo.components.valves import Valve
 from pneumo.components.proportional import ProportionalValve53
+from pneumo.components.valves import Valve
 from pneumo.control.actuation import SpoolDriver, ValveDriver
 from pneumo.control.config import ControlSettings, command_codes
 from pneumo.control.interface import (
