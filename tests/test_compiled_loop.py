@@ -40,7 +40,9 @@ def test_both_loops_give_the_same_commands_and_figures(path: Path) -> None:
     for name, signal in python.signals.items():
         np.testing.assert_allclose(compiled[name], signal.values, rtol=1e-9, atol=1e-12,
                                    err_msg=name)
-    assert compiled.info["valve_switches"] == python.info["valve_switches"] > 0
+    assert compiled.info["valve_switches"] == python.info["valve_switches"]
+    if sim.control is not None and sim.control.spec.arrangement != "proportional":
+        assert compiled.info["valve_switches"] > 0  # a proportional valve does not switch
     assert compiled.events == python.events
 
 

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pneumo.control.actuation import SpoolDriver
 from pneumo.control.interface import I, O
 from pneumo.export.arduino import sketch
 from pneumo.export.codegen import c_files, structured_text
@@ -52,7 +53,9 @@ def test_structured_text_is_ready_for_a_plc_project(path: Path) -> None:
             assert re.search(r"\[[^\]]+\]", line), line
     assert "in_limit_retracted : BOOL;" in st and "in_limit_extended : BOOL;" in st
     coils = [line for line in outputs if ": BOOL;" in line]
-    assert len(coils) == len(ctl.stage.coils) == 2 * len(sim.control.drivers)
+    # two per switching valve; a proportional valve has none (its command is an output)
+    switching = [d for d in sim.control.drivers if not isinstance(d, SpoolDriver)]
+    assert len(coils) == len(ctl.stage.coils) == 2 * len(switching)
     # the gains are inputs with the scenario's values, copied into the step every scan
     for name, value in zip(ctl.params, ctl.values, strict=True):
         assert any(line.startswith(f"par_{name} : LREAL := ") for line in inputs), name

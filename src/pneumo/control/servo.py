@@ -51,9 +51,11 @@ def _force_rate_gain(p: np.ndarray, x: float) -> float:
     a_cap, a_ann, stroke = p[SERVO_P.A_cap], p[SERVO_P.A_ann], p[SERVO_P.stroke]
     v_a0, v_b0 = p[SERVO_P.V_A0], p[SERVO_P.V_B0]
     xc = min(stroke, max(0.0, x))
-    g = a_cap / (v_a0 + a_cap * xc + 1e-12) + a_ann / (v_b0 + a_ann * (stroke - xc) + 1e-12)
+    # a chamber without dead volume is taken as 1 mm^3 at its end stop, not as empty
+    g = (a_cap / max(1e-9, v_a0 + a_cap * xc)
+         + a_ann / max(1e-9, v_b0 + a_ann * (stroke - xc)))
     half = 0.5 * stroke
-    g_mid = a_cap / (v_a0 + a_cap * half + 1e-12) + a_ann / (v_b0 + a_ann * half + 1e-12)
+    g_mid = a_cap / max(1e-9, v_a0 + a_cap * half) + a_ann / max(1e-9, v_b0 + a_ann * half)
     return g / g_mid
 
 
@@ -126,7 +128,8 @@ def position_servo_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarr
         s[SERVO_S.locked] = 0.0
     u = 0.0
     if s[SERVO_S.locked] == 0.0:
-        f_scale = p[SERVO_P.f_scale] * _force_rate_gain(p, i[I.x])
+        gain = _force_rate_gain(p, i[I.x])
+        f_scale = p[SERVO_P.f_scale] * gain
         u = ((f_target - f_p - p[SERVO_P.t_lead] * f_rate) / f_scale
              + v_want / p[SERVO_P.v_free])
         if u > 0.0:

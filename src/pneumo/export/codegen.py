@@ -204,6 +204,8 @@ def _c_source(ctl: Controller) -> str:
         *stage_body,
         *[f"    (void){name};" for name in stage.locals],
         *[f"    coil[{k}] = stage_o[{k}] > 0.5;" for k in range(len(coils))],
+        # a proportional valve has no coils: its command is o[0]
+        *([] if coils else ["    (void)coil;"]),
         f"    return stage_o[{STAGE_O.on_time}];",
         "}", "",
     ])
