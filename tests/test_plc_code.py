@@ -198,6 +198,7 @@ void pinMode(int pin, int mode);
 void digitalWrite(int pin, int value);
 int digitalRead(int pin);
 int analogRead(int pin);
+void analogWrite(int pin, int value);
 #define noInterrupts() cli()
 #define interrupts() sei()
 struct SerialPort { void begin(long baud); int available(); int read(); };
@@ -205,22 +206,26 @@ extern SerialPort Serial;
 """
 
 
-def test_arduino_sketch_compiles_for_the_uno(tmp_path: Path) -> None:
+@pytest.mark.parametrize("name", ["dual_pressure", "position_servo"])
+def test_arduino_sketch_compiles_for_the_uno(name: str, tmp_path: Path) -> None:
     """The sketch and its C compile for the ATmega328P (the sketch as C++ against a
-    stub of the Arduino API, the controller as C), with every warning an error."""
+    stub of the Arduino API, the controller as C), with every warning an error: four
+    coils, or a proportional valve's spool command as PWM on D6."""
     _need("avr-gcc", "gcc-avr")
     _need("avr-g++", "gcc-avr")
-    sim = load(EXAMPLES / "dual_pressure.toml")
+    sim = load(EXAMPLES / f"{name}.toml")
     files = sketch(controller_of(sim), sim)
-    for name, text in files.items():
-        (tmp_path / name).write_text(text)
+    for file, text in files.items():
+        (tmp_path / file).write_text(text)
     (tmp_path / "Arduino.h").write_text(ARDUINO_STUB)
-    ino = tmp_path / "dual_pressure.ino"
+    if name == "position_servo":
+        assert "analogWrite(6, " in files["position_servo.ino"]
+    ino = tmp_path / f"{name}.ino"
     flags = ["-Wall", "-Wextra", "-Werror", "-Os", "-mmcu=atmega328p", "-c"]
     cxx = subprocess.run(["avr-g++", *flags, "-x", "c++", "-include", "Arduino.h",
                           "-I", str(tmp_path), str(ino), "-o", str(tmp_path / "ino.o")],
                          capture_output=True, text=True, cwd=tmp_path)
     assert cxx.returncode == 0, cxx.stderr
-    c = subprocess.run(["avr-gcc", "-std=c99", *flags, str(tmp_path / "pn_dual_pressure.c"),
+    c = subprocess.run(["avr-gcc", "-std=c99", *flags, str(tmp_path / f"pn_{name}.c"),
                         "-o", str(tmp_path / "c.o")], capture_output=True, text=True)
     assert c.returncode == 0, c.stderr

@@ -13,6 +13,9 @@ from pneumo.export.emit import number
 POSITION_PIN, PA_PIN, PB_PIN, PS_PIN = "A0", "A1", "A2", "A3"
 REED_RETRACTED, REED_EXTENDED = 2, 3
 COILS = (7, 8, 9, 10)
+#: the spool command of a proportional valve: PWM on D6 (timer 0, 980 Hz; timer 1 runs
+#: the scan), filtered and amplified to the valve's 0 to 10 V input
+SPOOL_PIN = 6
 #: pressure transmitters of the usual kind: 0.5 V at 0 bar gauge, 4.5 V at full scale
 P_V0, P_V1 = 0.5, 4.5
 
@@ -37,6 +40,13 @@ def sketch(ctl: Controller, sim: Any) -> dict[str, str]:
     scan = ctl.scan
     ticks = round(16e6 / 8 * scan) - 1
     coil_lines, coil_code = _coil_table(ctl)
+    if not ctl.stage.coils:
+        # a proportional valve: its command -1..1 as 0..5 V of PWM duty, U = 5 V (1 + u)
+        # after a x2 amplifier
+        coil_lines.append(f" *   D{SPOOL_PIN}   spool command: PWM duty (1 + command_A)/2, "
+                          "RC-filtered and amplified x2 to the valve's 0 to 10 V")
+        coil_code.append(f"    analogWrite({SPOOL_PIN}, (int)(127.5 * (1.0 + (o[0] > 1.0 ? 1.0 "
+                         ": (o[0] < -1.0 ? -1.0 : o[0]))) + 0.5));  /* 5 V = centre */")
     pins = [f"D{p}" for p in COILS[: len(ctl.stage.coils)]]
     first = float(control.setpoints[0][1])
     unit = SETPOINT_UNITS.get(ctl.setpoint, "")
@@ -92,6 +102,7 @@ def sketch(ctl: Controller, sim: Any) -> dict[str, str]:
         "void setup()",
         "{",
         *[f"    pinMode({p[1:]}, OUTPUT);" for p in pins],
+        *([f"    pinMode({SPOOL_PIN}, OUTPUT);"] if not ctl.stage.coils else []),
         f"    pinMode({REED_RETRACTED}, INPUT_PULLUP);",
         f"    pinMode({REED_EXTENDED}, INPUT_PULLUP);",
         "    Serial.begin(115200);",
