@@ -10,7 +10,7 @@ dead band.  This one is written as a cascade so that each gain has a physical un
 
 * position: ``v* = sign(e) min(kx |e|, sqrt(2 a_brake |e|))``, the speed wanted
   (linear near the target, the braking parabola far from it);
-* speed: ``F* = kv (v* - v) + f_fric sign(e) + I`` with ``dI/dt = ki e`` inside
+* speed: ``F* = kv (v* - v) + f_fric sat(e / e_fric) + I`` with ``dI/dt = ki e`` inside
   ``e_int`` (clamped to ``i_max``, frozen inside ``tol``): the force wanted;
 * force: the spool command ``u = (F* - F_p - t_lead dF_p/dt) / (f_scale g(x)) + v* /
   v_free``,
@@ -33,9 +33,9 @@ import numpy as np
 
 from pneumo.control.interface import I, O, controller, slots
 
-SERVO_P = slots("kx", "a_brake", "kv", "ki", "e_int", "tol", "i_max", "f_fric", "f_max",
-                "f_scale", "t_lead", "v_free", "u_overlap", "tau", "v_stop", "A_cap", "A_ann",
-                "A_rod", "p0", "stroke", "V_A0", "V_B0")
+SERVO_P = slots("kx", "a_brake", "kv", "ki", "e_int", "tol", "i_max", "f_fric", "e_fric",
+                "f_max", "f_scale", "t_lead", "v_free", "u_overlap", "tau", "v_stop", "A_cap",
+                "A_ann", "A_rod", "p0", "stroke", "V_A0", "V_B0")
 SERVO_S = slots("x_prev", "v", "init", "integral", "f_prev", "f_rate", "locked")
 
 
@@ -74,18 +74,20 @@ def _filtered_rate(s: np.ndarray, k_prev: int, k_rate: int, value: float, first:
 
 @controller(
     SERVO_P, SERVO_S, setpoint="length", arrangement="proportional",
-    defaults={"kx": 25.0, "a_brake": 10.0, "kv": 2000.0, "ki": 2e5, "e_int": 2e-3,
-              "tol": 0.02e-3, "i_max": 300.0, "f_fric": 40.0, "f_max": 3000.0,
-              "f_scale": 400.0, "t_lead": 3e-3, "v_free": 1.0, "u_overlap": 0.05,
-              "tau": 3e-3, "v_stop": 0.002, "A_cap": None, "A_ann": None, "A_rod": None,
+    defaults={"kx": 23.844, "a_brake": 10.745, "kv": 1217.5, "ki": 59781.0, "e_int": 2e-3,
+              "tol": 0.02e-3, "i_max": 300.0, "f_fric": 52.042, "e_fric": 0.1e-3,
+              "f_max": 3000.0,
+              "f_scale": 173.46, "t_lead": 3e-3, "v_free": 1.0, "u_overlap": 0.05,
+              "tau": 3e-3, "v_stop": 0.01, "A_cap": None, "A_ann": None, "A_rod": None,
               "p0": None, "stroke": None, "V_A0": None, "V_B0": None},
     dimensions={"kx": "frequency", "a_brake": "acceleration", "kv": "viscous",
                 "ki": "stiffness_rate", "e_int": "length", "tol": "length", "i_max": "force",
-                "f_fric": "force", "f_max": "force", "f_scale": "force", "t_lead": "time",
+                "f_fric": "force", "e_fric": "length", "f_max": "force", "f_scale": "force",
+                "t_lead": "time",
                 "v_free": "velocity", "u_overlap": "ratio", "tau": "time",
                 "v_stop": "velocity", "A_cap": "area", "A_ann": "area", "A_rod": "area",
                 "p0": "pressure", "stroke": "length", "V_A0": "volume", "V_B0": "volume"},
-    positive=("kx", "a_brake", "f_scale", "v_free", "tau"),
+    positive=("kx", "a_brake", "f_scale", "v_free", "tau", "e_fric"),
     description="servo position control, proportional valve: position, speed and "
                 "pressure-force feedback with friction and overlap compensation")
 def position_servo_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray) -> None:
@@ -116,9 +118,11 @@ def position_servo_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarr
     elif ae > tol:
         s[SERVO_S.integral] = min(i_max, max(-i_max, s[SERVO_S.integral]
                                              + p[SERVO_P.ki] * e * dt))
+    # the friction fed forward, its sign taken smoothly over e_fric: a sign that flips
+    # with the sensor noise at the target would rock the piston loose
     f_ff = 0.0
     if ae > tol:
-        f_ff = p[SERVO_P.f_fric] if e > 0.0 else -p[SERVO_P.f_fric]
+        f_ff = p[SERVO_P.f_fric] * min(1.0, max(-1.0, e / p[SERVO_P.e_fric]))
     f_max = p[SERVO_P.f_max]
     f_target = min(f_max, max(-f_max, p[SERVO_P.kv] * (v_want - v) + f_ff
                               + s[SERVO_S.integral]))
