@@ -1,4 +1,4 @@
-"""The study commands of the ``pneumo`` command line: ``sweep``, ``optimize`` and ``sensitivity``.
+"""The study commands of the ``pneumo`` command line: sweep, optimize, sensitivity and tune.
 
 :func:`add_study_commands` adds their parsers; each parser's ``handler``
 runs it.  Importing this module is cheap (the numerical libraries are
@@ -57,7 +57,7 @@ def _common(p: argparse.ArgumentParser, vary_help: str = _VARY_HELP) -> None:
 
 
 def add_study_commands(sub: Any) -> None:
-    """Add ``sweep``, ``optimize`` and ``sensitivity`` to the subparsers ``sub``."""
+    """Add ``sweep``, ``optimize``, ``sensitivity`` and ``tune`` to the subparsers ``sub``."""
     sweep = sub.add_parser(
         "sweep", help="run a scenario over a design space into a table",
         description="Run a scenario over a design space: a full grid of the --vary values, "
@@ -130,6 +130,51 @@ def add_study_commands(sub: Any) -> None:
     sens.add_argument("-o", "--output", metavar="OUT.csv",
                       help="write the indices as CSV")
     sens.set_defaults(handler=_run_sensitivity)
+    _add_tune(sub)
+
+
+def _add_tune(sub: Any) -> None:
+    tune = sub.add_parser(
+        "tune", help="one set of controller gains for a whole range of conditions",
+        description="Find the controller gains whose worst case over a range of conditions "
+        "(a grid of the --over ranges, corners included, or a seeded sample) is best: the "
+        "largest --minimize metric over the conditions is minimised, with every --target met "
+        "in every condition, by differential evolution over the --vary ranges (log scale "
+        "where both ends are > 0). Every run is the compiled closed loop; a run that fails "
+        "counts as infinitely bad. Prints the gains and the worst figures before and after, "
+        "and writes the scenario file with the tuned gains and how they were found.",
+        epilog=_WHERE_EPILOG.replace("0 success;", "0 success; 1 a target is missed by the "
+                                     "best gains found (they are printed and written);"))
+    _common(tune, "a gain to tune and its range: control.gains.NAME=LO:HI (units allowed: "
+            "control.gains.t_lag=2:12 ms, control.gains.kv=500:5000) (repeatable)")
+    tune.add_argument("--over", metavar="KEY=SPEC", action="append", default=[], required=True,
+                      help="a condition range the gains must hold over, as --vary takes keys: "
+                      "KEY=LO:HI (--grid values from end to end, or sampled), KEY=LO:HI:N or "
+                      "KEY=a,b,c, e.g. 'load.mass=5:40 kg', 'supply.p=5:8 bar abs' "
+                      "(repeatable)")
+    tune.add_argument("--minimize", metavar="METRIC", required=True,
+                      help="metric whose worst case is minimised, e.g. sse_mm, overshoot_mm, "
+                      "settling_s, speed_error_pct")
+    tune.add_argument("--target", metavar="CONSTRAINT", action="append", default=[],
+                      help="a target met in every condition: METRIC<=VALUE or METRIC>=VALUE "
+                      "in the metric's unit or with a unit, e.g. 'overshoot_mm<=1', "
+                      "'settling_s<=600 ms' (repeatable)")
+    design = tune.add_mutually_exclusive_group()
+    design.add_argument("--grid", metavar="N", type=_positive, default=3,
+                        help="values of each --over range, ends included (default 3: ends "
+                        "and middle)")
+    design.add_argument("--samples", metavar="N", type=_positive,
+                        help="N Latin hypercube samples of the --over ranges (seeded by "
+                        "--seed) instead of a grid")
+    tune.add_argument("--budget", metavar="RUNS", type=_positive, default=3000,
+                      help="closed-loop runs the search may make (default 3000)")
+    tune.add_argument("--popsize", metavar="N", type=_positive, default=5,
+                      help="differential evolution's population per gain (default 5)")
+    tune.add_argument("-o", "--output", metavar="TUNED.toml",
+                      help="write the scenario with the tuned gains here")
+    tune.add_argument("--report", metavar="PATH",
+                      help="write the report: PATH.md (Markdown) or PATH.json")
+    tune.set_defaults(handler=_run_tune)
 
 
 def _workers(args: argparse.Namespace) -> Any:
@@ -266,3 +311,40 @@ def _run_sensitivity(args: argparse.Namespace) -> int:
         data = table.to_csv(index=False, float_format="%.6g").encode()
         write_atomic(args.output, lambda fh: fh.write(data))
     return 0
+
+
+def _run_tune(args: argparse.Namespace) -> int:
+    from pneumo.studies import store
+    from pneumo.studies.sweep import StudyError
+    from pneumo.studies.tune import tune
+    from pneumo.studies.tune_report import check_report_path
+
+    if args.output:
+        store.check_writable(args.output, "-o")
+        if not args.output.endswith(".toml"):
+            raise InputError("-o", args.output, "a file name ending in .toml")
+    if args.report:
+        check_report_path(args.report)
+        store.check_writable(args.report, "--report")
+    workers = _workers(args)
+    try:
+        tuned = tune(args.scenario, args.vary, args.over, minimize=args.minimize,
+                     targets=args.target, grid_n=args.grid, samples=args.samples,
+                     seed=args.seed, budget=args.budget, popsize=args.popsize,
+                     overrides=args.overrides, solver=args.solver, workers=workers,
+                     progress=not args.quiet)
+    except StudyError as exc:
+        return _finish(exc)
+    finally:
+        _close(workers)
+    if not args.quiet:
+        print(tuned.summary())
+    if args.output:
+        tuned.write_scenario(args.output)
+        if not args.quiet:
+            print(f"tuned scenario written to {args.output}")
+    if args.report:
+        tuned.write_report(args.report)
+        if not args.quiet:
+            print(f"report written to {args.report}")
+    return 0 if tuned.feasible else 1
