@@ -46,6 +46,10 @@ from pneumo.studies.sweep import check_keys, load_study
 #: significant digits the tuned gains are rounded to (what is written is what ran)
 DIGITS = 4
 _GAINS = "control.gains."
+#: the control figures that only runs of one kind of set-point give
+_FIGURES = {"length": ("sse_mm", "overshoot_mm", "settling_s", "rise_s",
+                       "max_following_error_mm"),
+            "velocity": ("speed_error_pct",), "force": ("force_error_pct",)}
 
 
 @dataclass(frozen=True)
@@ -222,7 +226,22 @@ class Tuning:
         write_report(self, path)
 
 
-def _gains(study: Study, variables: Sequence[Variable]) -> list[Gain]:
+def _check_figures(setpoint: str, objective: str, targets: Sequence[Constraint]) -> None:
+    """An InputError for a control figure that this controller's runs never give."""
+    asked = [("--minimize", objective, objective), *(("--target", c.text, c.metric)
+                                                     for c in targets)]
+    for option, text, metric in asked:
+        for kind, figures in _FIGURES.items():
+            if metric in figures and kind != setpoint:
+                mine = ", ".join(_FIGURES.get(setpoint, ()))
+                raise InputError(option, text, f"a figure this controller's runs give ({mine}"
+                                 f"{', ' if mine else ''}valve_switches or a plant metric): "
+                                 f"{metric} is a figure of {kind} set-points, these are "
+                                 f"{setpoint} set-points")
+
+
+def _gains(study: Study, variables: Sequence[Variable], objective: str,
+           targets: Sequence[Constraint]) -> list[Gain]:
     from pneumo.io.scenario import build_scenario
 
     scenario = build_scenario(study.document, study.source, set(study.set_keys))
@@ -231,6 +250,7 @@ def _gains(study: Study, variables: Sequence[Variable]) -> list[Gain]:
         raise InputError(study.source, None, "a scenario with a [control] table: pneumo tune "
                          "tunes a controller's gains")
     spec = control.spec
+    _check_figures(spec.setpoint, objective, targets)
     given = study.document.get("control", {}).get("gains", {})
     out = []
     for v in variables:
@@ -325,7 +345,7 @@ def tune(scenario: str | Path, vary: Sequence[str], over: Sequence[str], *, mini
         raise InputError("--samples", samples, "a number of conditions >= 1")
     study = load_study(scenario, overrides, solver)
     gain_vars = parse_space(list(vary), study.document, need_n=False)
-    gains = _gains(study, gain_vars)
+    gains = _gains(study, gain_vars, objective, cons)
     over_vars = parse_space(list(over), study.document, option="--over", need_n=False)
     tuned_keys = {v.key for v in gain_vars}
     for v in over_vars:
@@ -392,14 +412,6 @@ def tune(scenario: str | Path, vary: Sequence[str], over: Sequence[str], *, mini
     try:
         with open_workers(study, workers) as pool:
             [before] = run_sets([{}], pool)
-            missing = [m for m in dict.fromkeys([objective, *(c.metric for c in cons)])
-                       if not before.failed and all(r.get(m) is None for r in before.rows)]
-            if missing:
-                given = [k for k, val in before.rows[0].items()
-                         if val is not None and k not in ("design", ERROR)]
-                option = "--minimize" if missing[0] == objective else "--target"
-                raise InputError(option, missing[0], "a metric this scenario's runs give: "
-                                 + ", ".join(given))
             x0 = [g.fraction(g.start_si) for g in gains]
             result = differential_evolution(
                 lambda x: batch(x, pool), [(0.0, 1.0)] * len(gains), seed=seed,
