@@ -8,7 +8,10 @@ imported when a command runs).
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
 from pneumo.errors import InputError
@@ -87,7 +90,7 @@ def add_study_commands(sub: Any) -> None:
                        "first --vary)")
     sweep.add_argument("--plot-y", metavar="KEY", help="varied key of the heat map's y axis "
                        "(default: the second --vary; 'none' draws lines)")
-    sweep.set_defaults(handler=_run_sweep)
+    sweep.set_defaults(handler=_finishing(_run_sweep))
 
     opt = sub.add_parser(
         "optimize", help="find the design that minimises a metric under constraints",
@@ -111,7 +114,7 @@ def add_study_commands(sub: Any) -> None:
                      help="population per varied key (default 10)")
     opt.add_argument("-o", "--output", metavar="BEST.toml",
                      help="write the best design's scenario file here")
-    opt.set_defaults(handler=_run_optimize)
+    opt.set_defaults(handler=_finishing(_run_optimize))
 
     sens = sub.add_parser(
         "sensitivity", help="global sensitivity indices (Sobol or Morris) of metrics",
@@ -129,7 +132,7 @@ def add_study_commands(sub: Any) -> None:
                       "(default 64; a power of two for Sobol)")
     sens.add_argument("-o", "--output", metavar="OUT.csv",
                       help="write the indices as CSV")
-    sens.set_defaults(handler=_run_sensitivity)
+    sens.set_defaults(handler=_finishing(_run_sensitivity))
     _add_tune(sub)
 
 
@@ -174,26 +177,51 @@ def _add_tune(sub: Any) -> None:
                       help="write the scenario with the tuned gains here")
     tune.add_argument("--report", metavar="PATH",
                       help="write the report: PATH.md (Markdown) or PATH.json")
-    tune.set_defaults(handler=_run_tune)
+    tune.set_defaults(handler=_finishing(_run_tune))
 
 
-def _workers(args: argparse.Namespace) -> Any:
+@contextmanager
+def _workers(args: argparse.Namespace) -> Iterator[Any]:
+    """The --workers or --dask of ``args``, closed (a Dask client) at the end."""
     if args.dask:
         from pneumo.studies.executors import connect
 
-        return connect(args.dask)
-    return args.workers
+        workers = connect(args.dask)
+    else:
+        workers = args.workers
+    try:
+        yield workers
+    finally:
+        close = getattr(workers, "close", None)
+        if callable(close):
+            close()
 
 
-def _close(workers: Any) -> None:
-    close = getattr(workers, "close", None)
-    if callable(close):
-        close()
+def _finishing(handler: Callable[[argparse.Namespace], int]
+               ) -> Callable[[argparse.Namespace], int]:
+    """``handler``, with a study that could not finish reported in one line, exit code 3."""
+
+    @functools.wraps(handler)
+    def run(args: argparse.Namespace) -> int:
+        from pneumo.studies.sweep import StudyError
+
+        try:
+            return handler(args)
+        except StudyError as exc:
+            print(f"pneumo: {exc}", file=sys.stderr)
+            return 3
+
+    return run
 
 
-def _finish(exc: Exception) -> int:
-    print(f"pneumo: {exc}", file=sys.stderr)
-    return 3
+def _output(path: str | None, suffix: str = ".toml") -> None:
+    """An InputError unless ``path`` (if given) is a writable file name ending in ``suffix``."""
+    if path:
+        from pneumo.studies import store
+
+        store.check_writable(path, "-o")
+        if not path.endswith(suffix):
+            raise InputError("-o", path, f"a file name ending in {suffix}")
 
 
 def _check_plot(args: argparse.Namespace) -> None:
@@ -213,23 +241,18 @@ def _check_plot(args: argparse.Namespace) -> None:
 
 def _run_sweep(args: argparse.Namespace) -> int:
     from pneumo.studies import store
-    from pneumo.studies.sweep import StudyError, sweep
+    from pneumo.studies.sweep import sweep
 
     store.table_format(args.output, "-o")
     store.check_writable(args.output, "-o")
     if args.plot:
         _check_plot(args)
     design = "lhs" if args.lhs else "random" if args.random else "grid"
-    workers = _workers(args)
-    try:
+    with _workers(args) as workers:
         df = sweep(args.scenario, args.vary, design=design, n=args.lhs or args.random,
                    seed=args.seed, workers=workers, out=args.output, resume=args.resume,
                    overrides=args.overrides, solver=args.solver,
                    progress=not args.quiet)
-    except StudyError as exc:
-        return _finish(exc)
-    finally:
-        _close(workers)
     failed = int((df["error"] != "").sum())
     if len(df) and failed == len(df):
         first = str(df["error"][df["error"] != ""].iloc[0])
@@ -256,26 +279,15 @@ def _run_sweep(args: argparse.Namespace) -> int:
 
 def _run_optimize(args: argparse.Namespace) -> int:
     from pneumo.studies.optimize import optimize, parse_constraint
-    from pneumo.studies.sweep import StudyError
 
     constraints = [parse_constraint(c) for c in args.subject_to]
-    if args.output:
-        from pneumo.studies import store
-
-        store.check_writable(args.output, "-o")
-        if not args.output.endswith(".toml"):
-            raise InputError("-o", args.output, "a file name ending in .toml")
-    workers = _workers(args)
-    try:
+    _output(args.output)
+    with _workers(args) as workers:
         best = optimize(args.scenario, args.vary, minimize=args.minimize,
                         maximize=args.maximize, constraints=constraints,
                         overrides=args.overrides, solver=args.solver, seed=args.seed,
                         maxiter=args.maxiter, popsize=args.popsize, workers=workers,
                         progress=not args.quiet)
-    except StudyError as exc:
-        return _finish(exc)
-    finally:
-        _close(workers)
     print(best.summary())
     if args.output:
         best.write_scenario(args.output)
@@ -285,25 +297,14 @@ def _run_optimize(args: argparse.Namespace) -> int:
 
 def _run_sensitivity(args: argparse.Namespace) -> int:
     from pneumo.studies.sensitivity import sensitivity
-    from pneumo.studies.sweep import StudyError
 
-    if args.output:
-        from pneumo.studies import store
-
-        store.check_writable(args.output, "-o")
-        if not args.output.endswith(".csv"):
-            raise InputError("-o", args.output, "a file name ending in .csv")
-    workers = _workers(args)
-    try:
+    _output(args.output, ".csv")
+    with _workers(args) as workers:
         table = sensitivity(args.scenario, args.vary, method=args.method,
                             metrics=args.metric or ["t_extend", "air_nl"],
                             samples=args.samples, seed=args.seed, overrides=args.overrides,
                             solver=args.solver, workers=workers,
                             progress=not args.quiet)
-    except StudyError as exc:
-        return _finish(exc)
-    finally:
-        _close(workers)
     print(table.to_string(index=False, float_format=lambda x: f"{x:.3f}"))
     if args.output:
         from pneumo.io.output import write_atomic
@@ -315,28 +316,19 @@ def _run_sensitivity(args: argparse.Namespace) -> int:
 
 def _run_tune(args: argparse.Namespace) -> int:
     from pneumo.studies import store
-    from pneumo.studies.sweep import StudyError
     from pneumo.studies.tune import tune
     from pneumo.studies.tune_report import check_report_path
 
-    if args.output:
-        store.check_writable(args.output, "-o")
-        if not args.output.endswith(".toml"):
-            raise InputError("-o", args.output, "a file name ending in .toml")
+    _output(args.output)
     if args.report:
         check_report_path(args.report)
         store.check_writable(args.report, "--report")
-    workers = _workers(args)
-    try:
+    with _workers(args) as workers:
         tuned = tune(args.scenario, args.vary, args.over, minimize=args.minimize,
                      targets=args.target, grid_n=args.grid, samples=args.samples,
                      seed=args.seed, budget=args.budget, popsize=args.popsize,
                      overrides=args.overrides, solver=args.solver, workers=workers,
                      progress=not args.quiet)
-    except StudyError as exc:
-        return _finish(exc)
-    finally:
-        _close(workers)
     if not args.quiet:
         print(tuned.summary())
     if args.output:

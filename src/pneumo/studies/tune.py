@@ -371,8 +371,8 @@ def tune(scenario: str | Path, vary: Sequence[str], over: Sequence[str], *, mini
     generation = [0]
 
     def run_sets(sets_values: list[dict[str, Value]], pool: Any) -> list[Evaluation]:
-        todo = [s for s in dict.fromkeys(tuple(sorted(s.items())) for s in sets_values)
-                if s not in seen]
+        keys = [tuple(s.items()) for s in sets_values]  # in --vary order, as decoded
+        todo = [s for s in dict.fromkeys(keys) if s not in seen]
         tasks = [(k * n_cond + i, {**dict(s), **cond})
                  for k, s in enumerate(todo) for i, cond in enumerate(conditions)]
         rows: dict[int, dict[str, Any]] = {}
@@ -385,7 +385,7 @@ def tune(scenario: str | Path, vary: Sequence[str], over: Sequence[str], *, mini
             ev.score = _score(ev, objective, cons)
             seen[s] = ev
             history.append(ev)
-        return [seen[tuple(sorted(s.items()))] for s in sets_values]
+        return [seen[key] for key in keys]
 
     def decode(u: Any) -> dict[str, Value]:
         out: dict[str, Value] = {}
