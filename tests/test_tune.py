@@ -251,3 +251,23 @@ def test_ctrl_c_stops_cleanly(scenario: Path, tmp_path: Path, src_env: dict[str,
     assert "tune: interrupted after" in err and "nothing written" in err
     assert "Traceback" not in err
     assert not out.exists()
+
+
+def test_conditions_grid_corners_lists_and_seeded_samples(scenario: Path) -> None:
+    from pneumo.studies.space import parse_space
+    from pneumo.studies.tune import _conditions
+
+    doc = load_study(scenario).document
+    over = parse_space(["load.mass=5:40 kg", "supply.p=5,8 bar abs"], doc, "--over",
+                       need_n=False)
+    points, design = _conditions(over, 3, None, 0)
+    assert design == "3x2 grid"
+    assert [p["components.load.mass"] for p in points[::2]] == ["5 kg", "22.5 kg", "40 kg"]
+    assert {p["components.supply.p"] for p in points} == {"5 bar abs", "8 bar abs"}
+    sampled, design = _conditions(over, 3, 4, 7)
+    assert design == "4 Latin hypercube samples (seed 7)"
+    assert sampled == _conditions(over, 3, 4, 7)[0] != _conditions(over, 3, 4, 8)[0]
+    for p in sampled:  # inside the range, four digits, the list's own values
+        number = float(str(p["components.load.mass"]).split()[0])
+        assert 5 <= number <= 40 and float(f"{number:.4g}") == number
+        assert p["components.supply.p"] in ("5 bar abs", "8 bar abs")

@@ -40,7 +40,7 @@ from pneumo.studies.executors import default_workers, execute, open_workers
 from pneumo.studies.optimize import _FAILED, _INFEASIBLE, Constraint, parse_constraint
 from pneumo.studies.plotting import check_metric
 from pneumo.studies.runner import ERROR, Study
-from pneumo.studies.space import Point, Value, Variable, grid, parse_space, sampled
+from pneumo.studies.space import Point, Value, Variable, grid, parse_space, unit_samples
 from pneumo.studies.sweep import check_keys, load_study
 
 #: significant digits the tuned gains are rounded to (what is written is what ran)
@@ -180,7 +180,8 @@ class Tuning:
     runs: int
     evaluations: int
     elapsed_s: float
-    workers: int
+    #: where the runs went: ``2 workers``, ``a Dask cluster``
+    workers: str
     seed: int | None
     budget: int
     popsize: int
@@ -275,7 +276,16 @@ def _conditions(over: Sequence[Variable], n_grid: int, samples: int | None,
                 seed: int | None) -> tuple[list[Point], str]:
     """The conditions and a description of the design (``3x3 grid``, ``20 samples``)."""
     if samples is not None:
-        points, _ = sampled(over, "lhs", samples, seed)
+        points = []
+        for row in unit_samples("lhs", samples, len(over), seed):
+            point: Point = {}
+            for v, u in zip(over, row, strict=True):
+                if v.lo is not None and v.hi is not None:  # 4 digits: readable, and exact
+                    value = v.value_at(float(f"{v.lo + u * (v.hi - v.lo):.4g}"))[0]
+                else:
+                    value = v.at(u)[0]
+                v.assign(point, value)
+            points.append(point)
         return points, f"{samples} Latin hypercube samples (seed {seed})"
     axes = []
     for v in over:
@@ -364,7 +374,12 @@ def tune(scenario: str | Path, vary: Sequence[str], over: Sequence[str], *, mini
                          f"over {n_cond} conditions (or fewer conditions, or a smaller "
                          "--popsize)")
     maxiter = (sets - 1 - members) // members
-    n_workers = workers if isinstance(workers, int) else default_workers()
+    if workers is None or isinstance(workers, int):
+        n = default_workers() if workers is None else workers
+        where = f"{n} worker{'s' if n != 1 else ''}"
+    else:
+        where = "a Dask cluster" if isinstance(workers, str) or hasattr(workers, "gather") \
+            else "the executor given"
     history: list[Evaluation] = []
     seen: dict[tuple[Any, ...], Evaluation] = {}
     runs = [0]
@@ -428,6 +443,6 @@ def tune(scenario: str | Path, vary: Sequence[str], over: Sequence[str], *, mini
     return Tuning(study=study, gains=gains, values=values, conditions=conditions,
                   over=over_vars, design=design, objective=objective, targets=cons,
                   before=before, after=best, runs=runs[0], evaluations=len(history),
-                  elapsed_s=elapsed, workers=n_workers, seed=seed, budget=budget,
+                  elapsed_s=elapsed, workers=where, seed=seed, budget=budget,
                   popsize=popsize, grid_n=grid_n, samples=samples, overrides=list(overrides),
                   message=result_message, history=history)

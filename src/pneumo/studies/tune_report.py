@@ -129,8 +129,8 @@ def summary(t: Tuning) -> str:
         ", targets " + ", ".join(c.text for c in t.targets) if t.targets else "")
     lines = [f"tune: {goal}, over {len(t.conditions)} conditions ({t.design}: {_ranges(t)})",
              f"  {t.runs} closed-loop runs ({t.evaluations} sets of gains) in "
-             f"{t.elapsed_s:.1f} s: {t.runs_per_s:.0f} runs/s on {t.workers} "
-             f"worker{'s' if t.workers != 1 else ''}; differential evolution, seed {t.seed}"]
+             f"{t.elapsed_s:.1f} s: {t.runs_per_s:.0f} runs/s on {t.workers}; differential "
+             f"evolution, seed {t.seed}"]
     gains = [["gain", "start", "", "tuned", "range"]]
     for g in t.gains:
         v = g.variable
@@ -240,7 +240,7 @@ def _markdown(t: Tuning) -> str:
            + (", meeting " + ", ".join(f"`{c.text}`" for c in t.targets) if t.targets else "")
            + f", found by differential evolution (seed {t.seed}) in {t.runs} closed-loop "
            f"runs ({t.evaluations} sets of gains), {t.elapsed_s:.1f} s, "
-           f"{t.runs_per_s:.0f} runs/s on {t.workers} worker(s):", "",
+           f"{t.runs_per_s:.0f} runs/s on {t.workers}:", "",
            "```sh", data["command"], "```", "",
            "| gain | start | tuned | range |", "|---|---|---|---|"]
     for g in data["gains"]:
