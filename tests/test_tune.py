@@ -271,3 +271,14 @@ def test_conditions_grid_corners_lists_and_seeded_samples(scenario: Path) -> Non
         number = float(str(p["components.load.mass"]).split()[0])
         assert 5 <= number <= 40 and float(f"{number:.4g}") == number
         assert p["components.supply.p"] in ("5 bar abs", "8 bar abs")
+
+
+def test_help_names_every_option(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["tune", "--help"])
+    assert exc.value.code == 0
+    text = capsys.readouterr().out
+    for option in ("--vary", "--over", "--minimize", "--target", "--grid", "--samples",
+                   "--seed", "--budget", "--popsize", "--workers", "--dask", "--set", "-o",
+                   "--report", "worst"):
+        assert option in text, option
