@@ -31,6 +31,7 @@ import math
 import sys
 import time
 from collections.abc import Iterable, Sequence
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -41,7 +42,7 @@ from pneumo.studies.optimize import _FAILED, _INFEASIBLE, Constraint, parse_cons
 from pneumo.studies.plotting import check_metric
 from pneumo.studies.runner import ERROR, Study
 from pneumo.studies.space import Point, Value, Variable, grid, parse_space, unit_samples
-from pneumo.studies.sweep import check_keys, load_study
+from pneumo.studies.sweep import StudyError, check_keys, load_study
 
 #: significant digits the tuned gains are rounded to (what is written is what ran)
 DIGITS = 4
@@ -437,6 +438,10 @@ def tune(scenario: str | Path, vary: Sequence[str], over: Sequence[str], *, mini
     except KeyboardInterrupt:
         print(f"tune: interrupted after {runs[0]} runs; nothing written", file=sys.stderr)
         raise
+    except (BrokenProcessPool, OSError) as exc:  # a worker killed, a cluster gone
+        what = "a worker process died" if isinstance(exc, BrokenProcessPool) else \
+            f"the runs stopped ({type(exc).__name__}: {exc})"
+        raise StudyError(f"{what} after {runs[0]} runs; nothing written") from None
     elapsed = time.perf_counter() - started
     best = min(history, key=lambda ev: ev.score)  # the first of equals: the scenario's own
     values = best.values or {g.variable.key: g.start_value for g in gains}

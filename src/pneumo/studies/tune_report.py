@@ -22,7 +22,7 @@ from pneumo.errors import InputError
 from pneumo.io.output import write_atomic
 from pneumo.results.metric_info import METRICS
 from pneumo.studies.runner import ERROR, set_values
-from pneumo.studies.space import Value
+from pneumo.studies.space import Value, Variable
 
 if TYPE_CHECKING:
     from pneumo.studies.optimize import Constraint
@@ -53,6 +53,19 @@ def command_line(t: Tuning) -> str:
     return shlex.join(words)
 
 
+def number_text(x: float) -> str:
+    """``x`` to four significant digits, without an exponent from 0.001 to a million.
+
+    >>> number_text(30000.0), number_text(20721.4), number_text(0.0229512), number_text(2e-7)
+    ('30000', '20720', '0.02295', '2e-07')
+    """
+    if x == 0 or not math.isfinite(x) or not 1e-3 <= abs(x) < 1e6:
+        return f"{x:.4g}"
+    rounded = float(f"{x:.4g}")
+    decimals = max(0, 3 - math.floor(math.log10(abs(rounded))))
+    return f"{rounded:.{decimals}f}".rstrip("0").rstrip(".") if decimals else f"{rounded:.0f}"
+
+
 def metric_text(metric: str, value: float) -> str:
     """``0.0123 mm``; ``none`` for an infinitely bad value (a failed run, or no figure).
 
@@ -63,7 +76,7 @@ def metric_text(metric: str, value: float) -> str:
         return "none"
     info = METRICS.get(metric)
     factor, unit = (info.factor, info.unit) if info else (1.0, "")
-    return f"{value * factor:.4g} {unit}".strip()
+    return f"{number_text(value * factor)} {unit}".strip()
 
 
 def worst_text(ev: Evaluation, metric: str, op: str = "<=") -> tuple[str, int]:
@@ -97,10 +110,14 @@ def _ranges(t: Tuning) -> str:
     for v in t.over:
         key = v.key.removeprefix("components.")
         if v.lo is not None and not (t.samples is None and v.values):
-            parts.append(f"{key} {v.lo:g} to {v.hi:g} {v.unit}".rstrip())
+            parts.append(f"{key} {_range(v)} {v.unit}".rstrip())
         else:
             parts.append(f"{key} " + ", ".join(str(x) for x in v.values))
     return ", ".join(parts)
+
+
+def _range(v: Variable) -> str:
+    return f"{number_text(float(v.lo or 0.0))} to {number_text(float(v.hi or 0.0))}"
 
 
 def _figures(t: Tuning) -> list[tuple[str, str, str, str, str]]:
@@ -135,9 +152,9 @@ def summary(t: Tuning) -> str:
     for g in t.gains:
         v = g.variable
         unit = f" [{v.unit}]" if v.unit else ""
-        gains.append([g.name + unit, f"{v.display(g.start_si):.4g}", "->",
-                      f"{tuned_number(g, t.values):.4g}",
-                      f"{v.lo:g} to {v.hi:g}" + (" (log)" if g.log else "")])
+        gains.append([g.name + unit, number_text(v.display(g.start_si)), "->",
+                      number_text(tuned_number(g, t.values)),
+                      f"{_range(v)}" + (" (log)" if g.log else "")])
     lines += _table(gains, {1, 3})
     figures = [["worst case", "start", "", "tuned", "worst condition (tuned)", ""]]
     figures += [[m, b, "->", a, where, note] for m, b, a, where, note in _figures(t)]
@@ -161,8 +178,8 @@ def comment(t: Tuning) -> str:
     for metric, before, after, where, note in _figures(t):
         text = f"  {metric}: {before} -> {after} (at {where})"
         lines.append(text + ("" if note == "minimised" else f"; {note}"))
-    before = ", ".join(f"{g.name} = {g.variable.display(g.start_si):.4g} {g.variable.unit}"
-                       .rstrip() for g in t.gains)
+    before = ", ".join(f"{g.name} = {number_text(g.variable.display(g.start_si))} "
+                       f"{g.variable.unit}".rstrip() for g in t.gains)
     lines.append(f"{t.runs} runs, differential evolution (seed {t.seed}); before: {before}")
     return "\n".join(lines)
 
@@ -245,8 +262,9 @@ def _markdown(t: Tuning) -> str:
            "| gain | start | tuned | range |", "|---|---|---|---|"]
     for g in data["gains"]:
         unit = f" [{g['unit']}]" if g["unit"] else ""
-        out.append(f"| {g['key']}{unit} | {g['start']:.4g} | {g['tuned']:.4g} | "
-                   f"{g['lo']:g} to {g['hi']:g}{' (log)' if g['log'] else ''} |")
+        out.append(f"| {g['key']}{unit} | {number_text(g['start'])} | "
+                   f"{number_text(g['tuned'])} | {number_text(g['lo'])} to "
+                   f"{number_text(g['hi'])}{' (log)' if g['log'] else ''} |")
     out += ["", "| worst case | start | tuned | worst condition (tuned) | target |",
             "|---|---|---|---|---|"]
     for metric, before, after, where, note in _figures(t):
