@@ -1,4 +1,4 @@
-"""The study commands of the ``pneumo`` command line: ``sweep``, ``optimize`` and ``sensitivity``.
+"""The study commands of the ``pneumo`` command line: sweep, optimize, sensitivity and tune.
 
 :func:`add_study_commands` adds their parsers; each parser's ``handler``
 runs it.  Importing this module is cheap (the numerical libraries are
@@ -8,7 +8,10 @@ imported when a command runs).
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
 from pneumo.errors import InputError
@@ -57,7 +60,7 @@ def _common(p: argparse.ArgumentParser, vary_help: str = _VARY_HELP) -> None:
 
 
 def add_study_commands(sub: Any) -> None:
-    """Add ``sweep``, ``optimize`` and ``sensitivity`` to the subparsers ``sub``."""
+    """Add ``sweep``, ``optimize``, ``sensitivity`` and ``tune`` to the subparsers ``sub``."""
     sweep = sub.add_parser(
         "sweep", help="run a scenario over a design space into a table",
         description="Run a scenario over a design space: a full grid of the --vary values, "
@@ -87,7 +90,7 @@ def add_study_commands(sub: Any) -> None:
                        "first --vary)")
     sweep.add_argument("--plot-y", metavar="KEY", help="varied key of the heat map's y axis "
                        "(default: the second --vary; 'none' draws lines)")
-    sweep.set_defaults(handler=_run_sweep)
+    sweep.set_defaults(handler=_finishing(_run_sweep))
 
     opt = sub.add_parser(
         "optimize", help="find the design that minimises a metric under constraints",
@@ -111,7 +114,7 @@ def add_study_commands(sub: Any) -> None:
                      help="population per varied key (default 10)")
     opt.add_argument("-o", "--output", metavar="BEST.toml",
                      help="write the best design's scenario file here")
-    opt.set_defaults(handler=_run_optimize)
+    opt.set_defaults(handler=_finishing(_run_optimize))
 
     sens = sub.add_parser(
         "sensitivity", help="global sensitivity indices (Sobol or Morris) of metrics",
@@ -129,26 +132,96 @@ def add_study_commands(sub: Any) -> None:
                       "(default 64; a power of two for Sobol)")
     sens.add_argument("-o", "--output", metavar="OUT.csv",
                       help="write the indices as CSV")
-    sens.set_defaults(handler=_run_sensitivity)
+    sens.set_defaults(handler=_finishing(_run_sensitivity))
+    _add_tune(sub)
 
 
-def _workers(args: argparse.Namespace) -> Any:
+def _add_tune(sub: Any) -> None:
+    tune = sub.add_parser(
+        "tune", help="one set of controller gains for a whole range of conditions",
+        description="Find the controller gains whose worst case over a range of conditions "
+        "(a grid of the --over ranges, corners included, or a seeded sample) is best: the "
+        "largest --minimize metric over the conditions is minimised, with every --target met "
+        "in every condition, by differential evolution over the --vary ranges (log scale "
+        "where both ends are > 0). Every run is the compiled closed loop; a run that fails "
+        "counts as infinitely bad. Prints the gains and the worst figures before and after, "
+        "and writes the scenario file with the tuned gains and how they were found.",
+        epilog=_WHERE_EPILOG.replace("0 success;", "0 success; 1 a target is missed by the "
+                                     "best gains found (they are printed and written);"))
+    _common(tune, "a gain to tune and its range: control.gains.NAME=LO:HI (units allowed: "
+            "control.gains.t_lag=2:12 ms, control.gains.kv=500:5000) (repeatable)")
+    tune.add_argument("--over", metavar="KEY=SPEC", action="append", default=[], required=True,
+                      help="a condition range the gains must hold over, as --vary takes keys: "
+                      "KEY=LO:HI (--grid values from end to end, or sampled), KEY=LO:HI:N or "
+                      "KEY=a,b,c, e.g. 'load.mass=5:40 kg', 'supply.p=5:8 bar abs' "
+                      "(repeatable)")
+    tune.add_argument("--minimize", metavar="METRIC", required=True,
+                      help="metric whose worst case is minimised, e.g. sse_mm, overshoot_mm, "
+                      "settling_s, speed_error_pct")
+    tune.add_argument("--target", metavar="CONSTRAINT", action="append", default=[],
+                      help="a target met in every condition: METRIC<=VALUE or METRIC>=VALUE "
+                      "in the metric's unit or with a unit, e.g. 'overshoot_mm<=1', "
+                      "'settling_s<=600 ms' (repeatable)")
+    design = tune.add_mutually_exclusive_group()
+    design.add_argument("--grid", metavar="N", type=_positive, default=3,
+                        help="values of each --over range, ends included (default 3: ends "
+                        "and middle)")
+    design.add_argument("--samples", metavar="N", type=_positive,
+                        help="N Latin hypercube samples of the --over ranges (seeded by "
+                        "--seed) instead of a grid")
+    tune.add_argument("--budget", metavar="RUNS", type=_positive, default=3000,
+                      help="closed-loop runs the search may make (default 3000)")
+    tune.add_argument("--popsize", metavar="N", type=_positive, default=5,
+                      help="differential evolution's population per gain (default 5)")
+    tune.add_argument("-o", "--output", metavar="TUNED.toml",
+                      help="write the scenario with the tuned gains here")
+    tune.add_argument("--report", metavar="PATH",
+                      help="write the report: PATH.md (Markdown) or PATH.json")
+    tune.set_defaults(handler=_finishing(_run_tune))
+
+
+@contextmanager
+def _workers(args: argparse.Namespace) -> Iterator[Any]:
+    """The --workers or --dask of ``args``, closed (a Dask client) at the end."""
     if args.dask:
         from pneumo.studies.executors import connect
 
-        return connect(args.dask)
-    return args.workers
+        workers = connect(args.dask)
+    else:
+        workers = args.workers
+    try:
+        yield workers
+    finally:
+        close = getattr(workers, "close", None)
+        if callable(close):
+            close()
 
 
-def _close(workers: Any) -> None:
-    close = getattr(workers, "close", None)
-    if callable(close):
-        close()
+def _finishing(handler: Callable[[argparse.Namespace], int]
+               ) -> Callable[[argparse.Namespace], int]:
+    """``handler``, with a study that could not finish reported in one line, exit code 3."""
+
+    @functools.wraps(handler)
+    def run(args: argparse.Namespace) -> int:
+        from pneumo.studies.sweep import StudyError
+
+        try:
+            return handler(args)
+        except StudyError as exc:
+            print(f"pneumo: {exc}", file=sys.stderr)
+            return 3
+
+    return run
 
 
-def _finish(exc: Exception) -> int:
-    print(f"pneumo: {exc}", file=sys.stderr)
-    return 3
+def _output(path: str | None, suffix: str = ".toml") -> None:
+    """An InputError unless ``path`` (if given) is a writable file name ending in ``suffix``."""
+    if path:
+        from pneumo.studies import store
+
+        store.check_writable(path, "-o")
+        if not path.endswith(suffix):
+            raise InputError("-o", path, f"a file name ending in {suffix}")
 
 
 def _check_plot(args: argparse.Namespace) -> None:
@@ -168,23 +241,18 @@ def _check_plot(args: argparse.Namespace) -> None:
 
 def _run_sweep(args: argparse.Namespace) -> int:
     from pneumo.studies import store
-    from pneumo.studies.sweep import StudyError, sweep
+    from pneumo.studies.sweep import sweep
 
     store.table_format(args.output, "-o")
     store.check_writable(args.output, "-o")
     if args.plot:
         _check_plot(args)
     design = "lhs" if args.lhs else "random" if args.random else "grid"
-    workers = _workers(args)
-    try:
+    with _workers(args) as workers:
         df = sweep(args.scenario, args.vary, design=design, n=args.lhs or args.random,
                    seed=args.seed, workers=workers, out=args.output, resume=args.resume,
                    overrides=args.overrides, solver=args.solver,
                    progress=not args.quiet)
-    except StudyError as exc:
-        return _finish(exc)
-    finally:
-        _close(workers)
     failed = int((df["error"] != "").sum())
     if len(df) and failed == len(df):
         first = str(df["error"][df["error"] != ""].iloc[0])
@@ -211,26 +279,15 @@ def _run_sweep(args: argparse.Namespace) -> int:
 
 def _run_optimize(args: argparse.Namespace) -> int:
     from pneumo.studies.optimize import optimize, parse_constraint
-    from pneumo.studies.sweep import StudyError
 
     constraints = [parse_constraint(c) for c in args.subject_to]
-    if args.output:
-        from pneumo.studies import store
-
-        store.check_writable(args.output, "-o")
-        if not args.output.endswith(".toml"):
-            raise InputError("-o", args.output, "a file name ending in .toml")
-    workers = _workers(args)
-    try:
+    _output(args.output)
+    with _workers(args) as workers:
         best = optimize(args.scenario, args.vary, minimize=args.minimize,
                         maximize=args.maximize, constraints=constraints,
                         overrides=args.overrides, solver=args.solver, seed=args.seed,
                         maxiter=args.maxiter, popsize=args.popsize, workers=workers,
                         progress=not args.quiet)
-    except StudyError as exc:
-        return _finish(exc)
-    finally:
-        _close(workers)
     print(best.summary())
     if args.output:
         best.write_scenario(args.output)
@@ -240,25 +297,14 @@ def _run_optimize(args: argparse.Namespace) -> int:
 
 def _run_sensitivity(args: argparse.Namespace) -> int:
     from pneumo.studies.sensitivity import sensitivity
-    from pneumo.studies.sweep import StudyError
 
-    if args.output:
-        from pneumo.studies import store
-
-        store.check_writable(args.output, "-o")
-        if not args.output.endswith(".csv"):
-            raise InputError("-o", args.output, "a file name ending in .csv")
-    workers = _workers(args)
-    try:
+    _output(args.output, ".csv")
+    with _workers(args) as workers:
         table = sensitivity(args.scenario, args.vary, method=args.method,
                             metrics=args.metric or ["t_extend", "air_nl"],
                             samples=args.samples, seed=args.seed, overrides=args.overrides,
                             solver=args.solver, workers=workers,
                             progress=not args.quiet)
-    except StudyError as exc:
-        return _finish(exc)
-    finally:
-        _close(workers)
     print(table.to_string(index=False, float_format=lambda x: f"{x:.3f}"))
     if args.output:
         from pneumo.io.output import write_atomic
@@ -266,3 +312,31 @@ def _run_sensitivity(args: argparse.Namespace) -> int:
         data = table.to_csv(index=False, float_format="%.6g").encode()
         write_atomic(args.output, lambda fh: fh.write(data))
     return 0
+
+
+def _run_tune(args: argparse.Namespace) -> int:
+    from pneumo.studies import store
+    from pneumo.studies.tune import tune
+    from pneumo.studies.tune_report import check_report_path
+
+    _output(args.output)
+    if args.report:
+        check_report_path(args.report)
+        store.check_writable(args.report, "--report")
+    with _workers(args) as workers:
+        tuned = tune(args.scenario, args.vary, args.over, minimize=args.minimize,
+                     targets=args.target, grid_n=args.grid, samples=args.samples,
+                     seed=args.seed, budget=args.budget, popsize=args.popsize,
+                     overrides=args.overrides, solver=args.solver, workers=workers,
+                     progress=not args.quiet)
+    if not args.quiet:
+        print(tuned.summary())
+    if args.output:
+        tuned.write_scenario(args.output)
+        if not args.quiet:
+            print(f"tuned scenario written to {args.output}")
+    if args.report:
+        tuned.write_report(args.report)
+        if not args.quiet:
+            print(f"report written to {args.report}")
+    return 0 if tuned.feasible else 1
