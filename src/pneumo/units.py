@@ -112,6 +112,8 @@ _TABLES: dict[str, dict[str, float]] = {
     "stiffness": {"N/m": 1.0, "N/mm": 1e3, "kN/m": 1e3},
     # a controller's integral gain on a position error: force per length per time
     "stiffness_rate": {"N/(m s)": 1.0, "N/(mm s)": 1e3},
+    # how fast a force is ramped: a controller's break-away ramp
+    "force_rate": {"N/s": 1.0, "kN/s": 1e3, "N/ms": 1e3},
     "acceleration": {"m/s^2": 1.0, "m/s2": 1.0, "mm/s^2": 1e-3, "mm/s2": 1e-3},
     # a count or a flag: a bare number, no unit
     "count": {},
@@ -182,6 +184,7 @@ _NAMES: dict[str, str] = {
     "viscous": "a viscous damping coefficient",
     "stiffness": "a stiffness",
     "stiffness_rate": "a stiffness per time (force per length per time)",
+    "force_rate": "a force per time",
     "acceleration": "an acceleration",
     "count": "a plain number",
     "heat_conductance": "a heat conductance",
@@ -210,6 +213,7 @@ _EXAMPLES: dict[str, str] = {
     "viscous": "'50 N s/m'",
     "stiffness": "'2 N/mm'",
     "stiffness_rate": "'500 N/(mm s)'",
+    "force_rate": "'500 N/s'",
     "acceleration": "'8 m/s^2'",
     "count": "'3'",
     "heat_conductance": "'0.5 W/K'",

@@ -18,7 +18,7 @@ from pneumo.circuit import network as nw
 from pneumo.circuit.layout import Inputs
 from pneumo.circuit.openings import OpeningTrack
 from pneumo.control import scan as sc
-from pneumo.control.actuation import SpoolDriver
+from pneumo.control.actuation import SpoolDriver, ValveDriver
 from pneumo.control.loop import ControlledRun, SampleLog, scan_count
 from pneumo.control.noise import new_state
 from pneumo.errors import InputError, SolverError
@@ -196,6 +196,7 @@ def _replay_commands(run: ControlledRun, commands: np.ndarray) -> None:
     names = [list(driver.valve.positions) for driver in run.drivers]
     for t, d, position in commands.tolist():
         driver = run.drivers[int(d)]
+        assert isinstance(driver, ValveDriver), "a proportional valve logs no switches"
         name = names[int(d)][int(position)]
         driver.log.append((t, name))
         driver.switches += 1

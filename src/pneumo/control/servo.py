@@ -33,8 +33,9 @@ import numpy as np
 
 from pneumo.control.interface import I, O, controller, slots
 
-SERVO_P = slots("kx", "a_brake", "kv", "ki", "e_int", "tol", "i_max", "f_fric", "e_fric",
-                "f_max", "f_scale", "t_lead", "v_free", "u_overlap", "tau", "v_stop", "A_cap",
+SERVO_P = slots("kx", "a_brake", "kv", "ki", "r_break", "e_int", "tol", "i_max", "f_fric",
+                "e_fric", "f_max", "f_scale", "t_lead", "v_free", "u_overlap", "u_band", "tau",
+                "v_stop", "A_cap",
                 "A_ann", "A_rod", "p0", "stroke", "V_A0", "V_B0")
 SERVO_S = slots("x_prev", "v", "init", "integral", "f_prev", "f_rate", "locked")
 
@@ -74,20 +75,23 @@ def _filtered_rate(s: np.ndarray, k_prev: int, k_rate: int, value: float, first:
 
 @controller(
     SERVO_P, SERVO_S, setpoint="length", arrangement="proportional",
-    defaults={"kx": 23.844, "a_brake": 10.745, "kv": 1217.5, "ki": 59781.0, "e_int": 2e-3,
+    defaults={"kx": 23.844, "a_brake": 10.745, "kv": 1217.5, "ki": 59781.0, "r_break": 0.0,
+              "e_int": 2e-3,
               "tol": 0.02e-3, "i_max": 300.0, "f_fric": 52.042, "e_fric": 0.1e-3,
               "f_max": 3000.0,
               "f_scale": 173.46, "t_lead": 3e-3, "v_free": 1.0, "u_overlap": 0.05,
+              "u_band": 0.01,
               "tau": 3e-3, "v_stop": 0.01, "A_cap": None, "A_ann": None, "A_rod": None,
               "p0": None, "stroke": None, "V_A0": None, "V_B0": None},
     dimensions={"kx": "frequency", "a_brake": "acceleration", "kv": "viscous",
-                "ki": "stiffness_rate", "e_int": "length", "tol": "length", "i_max": "force",
+                "ki": "stiffness_rate", "r_break": "force_rate", "e_int": "length",
+                "tol": "length", "i_max": "force",
                 "f_fric": "force", "e_fric": "length", "f_max": "force", "f_scale": "force",
                 "t_lead": "time",
-                "v_free": "velocity", "u_overlap": "ratio", "tau": "time",
+                "v_free": "velocity", "u_overlap": "ratio", "u_band": "ratio", "tau": "time",
                 "v_stop": "velocity", "A_cap": "area", "A_ann": "area", "A_rod": "area",
                 "p0": "pressure", "stroke": "length", "V_A0": "volume", "V_B0": "volume"},
-    positive=("kx", "a_brake", "f_scale", "v_free", "tau", "e_fric"),
+    positive=("kx", "a_brake", "f_scale", "v_free", "tau", "e_fric", "u_band"),
     description="servo position control, proportional valve: position, speed and "
                 "pressure-force feedback with friction and overlap compensation")
 def position_servo_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray) -> None:
@@ -116,8 +120,12 @@ def position_servo_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarr
         # far from the target: no integral (no wind-up during the travel)
         s[SERVO_S.integral] = 0.0
     elif ae > tol:
-        s[SERVO_S.integral] = min(i_max, max(-i_max, s[SERVO_S.integral]
-                                             + p[SERVO_P.ki] * e * dt))
+        rate = p[SERVO_P.ki] * e
+        if abs(v) < p[SERVO_P.v_stop]:
+            # stuck short of the target: the force also ramps at r_break until the seals
+            # break away (the integral of a small error alone takes seconds)
+            rate = rate + (p[SERVO_P.r_break] if e > 0.0 else -p[SERVO_P.r_break])
+        s[SERVO_S.integral] = min(i_max, max(-i_max, s[SERVO_S.integral] + rate * dt))
     # the friction fed forward, its sign taken smoothly over e_fric: a sign that flips
     # with the sensor noise at the target would rock the piston loose
     f_ff = 0.0
@@ -136,10 +144,9 @@ def position_servo_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarr
         f_scale = p[SERVO_P.f_scale] * gain
         u = ((f_target - f_p - p[SERVO_P.t_lead] * f_rate) / f_scale
              + v_want / p[SERVO_P.v_free])
-        if u > 0.0:
-            u = u + p[SERVO_P.u_overlap]
-        elif u < 0.0:
-            u = u - p[SERVO_P.u_overlap]
+        # over the spool's overlap: a jump, taken over u_band so that noise about u = 0
+        # does not chatter the spool from one side of the overlap to the other
+        u = u + p[SERVO_P.u_overlap] * min(1.0, max(-1.0, u / p[SERVO_P.u_band]))
     o[O.command_A] = min(1.0, max(-1.0, u))
     o[O.command_B] = 0.0
     o[O.duty] = 1.0
