@@ -21,8 +21,9 @@ dead band.  This one is written as a cascade so that each gain has a physical un
   wanted speed needs (feed-forward), and ``u_overlap sign(u)`` added to jump the spool's
   overlap; clipped to -1 to 1.
 
-Inside ``tol`` at rest the spool is centred (the overlap closes every port and the
-piston is held by the trapped air).
+Inside ``tol`` at rest the piston is in position: the force loop holds the force it
+stopped with (``F* = F_hold``, ``v* = 0``), against the valve's centre leakage, until
+the error exceeds ``2 tol``.
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ SERVO_P = slots("kx", "a_brake", "kv", "ki", "r_break", "e_int", "tol", "i_max",
                 "e_fric", "f_max", "f_scale", "t_lead", "v_free", "u_overlap", "u_band", "tau",
                 "v_stop", "A_cap",
                 "A_ann", "A_rod", "p0", "stroke", "V_A0", "V_B0")
-SERVO_S = slots("x_prev", "v", "init", "integral", "f_prev", "f_rate", "locked")
+SERVO_S = slots("x_prev", "v", "init", "integral", "f_prev", "f_rate", "locked", "f_hold")
 
 
 def _force_rate_gain(p: np.ndarray, x: float) -> float:
@@ -75,12 +76,12 @@ def _filtered_rate(s: np.ndarray, k_prev: int, k_rate: int, value: float, first:
 
 @controller(
     SERVO_P, SERVO_S, setpoint="length", arrangement="proportional",
-    defaults={"kx": 23.844, "a_brake": 10.745, "kv": 1217.5, "ki": 59781.0, "r_break": 0.0,
+    defaults={"kx": 23.84, "a_brake": 10.75, "kv": 1217.0, "ki": 59781.0, "r_break": 100.0,
               "e_int": 2e-3,
-              "tol": 0.02e-3, "i_max": 300.0, "f_fric": 52.042, "e_fric": 0.1e-3,
+              "tol": 0.02e-3, "i_max": 300.0, "f_fric": 52.0, "e_fric": 0.1e-3,
               "f_max": 3000.0,
-              "f_scale": 173.46, "t_lead": 3e-3, "v_free": 1.0, "u_overlap": 0.05,
-              "u_band": 0.01,
+              "f_scale": 173.5, "t_lead": 3e-3, "v_free": 1.0, "u_overlap": 0.05,
+              "u_band": 0.003,
               "tau": 3e-3, "v_stop": 0.01, "A_cap": None, "A_ann": None, "A_rod": None,
               "p0": None, "stroke": None, "V_A0": None, "V_B0": None},
     dimensions={"kx": "frequency", "a_brake": "acceleration", "kv": "viscous",
@@ -100,7 +101,7 @@ def position_servo_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarr
 
     States: the last position and the speed estimate (a filtered difference over
     ``tau``), whether they are set, the integral force, the last pressure force and
-    its filtered rate, and the in-position lock.
+    its filtered rate, the in-position lock and the force it holds.
     """
     dt = i[I.dt]
     tau = p[SERVO_P.tau]
@@ -134,19 +135,22 @@ def position_servo_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarr
     f_max = p[SERVO_P.f_max]
     f_target = min(f_max, max(-f_max, p[SERVO_P.kv] * (v_want - v) + f_ff
                               + s[SERVO_S.integral]))
-    if ae <= tol and abs(v) < p[SERVO_P.v_stop]:
+    if s[SERVO_S.locked] == 0.0 and ae <= tol and abs(v) < p[SERVO_P.v_stop]:
         s[SERVO_S.locked] = 1.0
+        s[SERVO_S.f_hold] = f_p
     elif ae > 2.0 * tol:
         s[SERVO_S.locked] = 0.0
-    u = 0.0
-    if s[SERVO_S.locked] == 0.0:
-        gain = _force_rate_gain(p, i[I.x])
-        f_scale = p[SERVO_P.f_scale] * gain
-        u = ((f_target - f_p - p[SERVO_P.t_lead] * f_rate) / f_scale
-             + v_want / p[SERVO_P.v_free])
-        # over the spool's overlap: a jump, taken over u_band so that noise about u = 0
-        # does not chatter the spool from one side of the overlap to the other
-        u = u + p[SERVO_P.u_overlap] * min(1.0, max(-1.0, u / p[SERVO_P.u_band]))
+    if s[SERVO_S.locked] != 0.0:
+        # in position: hold the force the piston stopped with, so that the valve's centre
+        # leakage does not drift the chambers until the seals break away
+        f_target = s[SERVO_S.f_hold]
+        v_want = 0.0
+    gain = _force_rate_gain(p, i[I.x])
+    f_scale = p[SERVO_P.f_scale] * gain
+    u = (f_target - f_p - p[SERVO_P.t_lead] * f_rate) / f_scale + v_want / p[SERVO_P.v_free]
+    # over the spool's overlap: a jump, taken over u_band so that noise about u = 0 does
+    # not chatter the spool from one side of the overlap to the other
+    u = u + p[SERVO_P.u_overlap] * min(1.0, max(-1.0, u / p[SERVO_P.u_band]))
     o[O.command_A] = min(1.0, max(-1.0, u))
     o[O.command_B] = 0.0
     o[O.duty] = 1.0
