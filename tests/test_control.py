@@ -154,7 +154,8 @@ MEASURED = [
     ("position_bang_bang", "sse_mm", 0.0341),
     ("position_bang_bang", "overshoot_mm", 0.0341),
     ("position_pid", "sse_mm", 0.0562),
-    ("dual_pressure", "sse_mm", 0.0113),
+    ("dual_pressure", "sse_mm", 0.0226),
+    ("dual_pressure", "overshoot_mm", 0.182),
     ("speed_pwm", "speed_error_pct", 6.61),
 ]
 BOUNDS = [(name, key, round(value * MARGIN, 4)) for name, key, value in MEASURED]

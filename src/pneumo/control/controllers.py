@@ -392,9 +392,9 @@ DUAL_P = slots(*CASCADE_P._fields, "band_B", "margin", "single", "f_assist", "A_
 
 @controller(
     DUAL_P, CASCADE_S, setpoint="length", arrangement="pair",
-    defaults={"kx": 20.0, "a_brake": 8.0, "kv": 1500.0, "ki": 5e5, "f_band": 10.0,
+    defaults={"kx": 25.0, "a_brake": 8.0, "kv": 1500.0, "ki": 3e5, "f_band": 10.0,
               "tol": 0.03e-3, "tau": 3e-3, "i_max": 2000.0, "f_max": 2000.0, "v_stop": 0.002,
-              "t_lag": 7e-3, "e_int": 10e-3, "f_fric": 40.0, "band_B": 0.05e5,
+              "t_lag": 7e-3, "e_int": 7e-3, "f_fric": 40.0, "band_B": 0.05e5,
               "margin": 0.3e5, "single": 0.0, "f_assist": 50.0, **_PLANT},
     dimensions={**_CASCADE_DIMENSIONS, "band_B": "pressure_difference",
                 "margin": "pressure_difference", "single": "count", "f_assist": "force"},
