@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pneumo.control.actuation import SpoolDriver
 from pneumo.control.interface import I, O
 from pneumo.export.arduino import sketch
 from pneumo.export.codegen import c_files, structured_text
@@ -52,7 +53,9 @@ def test_structured_text_is_ready_for_a_plc_project(path: Path) -> None:
             assert re.search(r"\[[^\]]+\]", line), line
     assert "in_limit_retracted : BOOL;" in st and "in_limit_extended : BOOL;" in st
     coils = [line for line in outputs if ": BOOL;" in line]
-    assert len(coils) == len(ctl.stage.coils) == 2 * len(sim.control.drivers)
+    # two per switching valve; a proportional valve has none (its command is an output)
+    switching = [d for d in sim.control.drivers if not isinstance(d, SpoolDriver)]
+    assert len(coils) == len(ctl.stage.coils) == 2 * len(switching)
     # the gains are inputs with the scenario's values, copied into the step every scan
     for name, value in zip(ctl.params, ctl.values, strict=True):
         assert any(line.startswith(f"par_{name} : LREAL := ") for line in inputs), name
@@ -195,6 +198,7 @@ void pinMode(int pin, int mode);
 void digitalWrite(int pin, int value);
 int digitalRead(int pin);
 int analogRead(int pin);
+void analogWrite(int pin, int value);
 #define noInterrupts() cli()
 #define interrupts() sei()
 struct SerialPort { void begin(long baud); int available(); int read(); };
@@ -202,22 +206,26 @@ extern SerialPort Serial;
 """
 
 
-def test_arduino_sketch_compiles_for_the_uno(tmp_path: Path) -> None:
+@pytest.mark.parametrize("name", ["dual_pressure", "position_servo"])
+def test_arduino_sketch_compiles_for_the_uno(name: str, tmp_path: Path) -> None:
     """The sketch and its C compile for the ATmega328P (the sketch as C++ against a
-    stub of the Arduino API, the controller as C), with every warning an error."""
+    stub of the Arduino API, the controller as C), with every warning an error: four
+    coils, or a proportional valve's spool command as PWM on D6."""
     _need("avr-gcc", "gcc-avr")
     _need("avr-g++", "gcc-avr")
-    sim = load(EXAMPLES / "dual_pressure.toml")
+    sim = load(EXAMPLES / f"{name}.toml")
     files = sketch(controller_of(sim), sim)
-    for name, text in files.items():
-        (tmp_path / name).write_text(text)
+    for file, text in files.items():
+        (tmp_path / file).write_text(text)
     (tmp_path / "Arduino.h").write_text(ARDUINO_STUB)
-    ino = tmp_path / "dual_pressure.ino"
+    if name == "position_servo":
+        assert "analogWrite(6, " in files["position_servo.ino"]
+    ino = tmp_path / f"{name}.ino"
     flags = ["-Wall", "-Wextra", "-Werror", "-Os", "-mmcu=atmega328p", "-c"]
     cxx = subprocess.run(["avr-g++", *flags, "-x", "c++", "-include", "Arduino.h",
                           "-I", str(tmp_path), str(ino), "-o", str(tmp_path / "ino.o")],
                          capture_output=True, text=True, cwd=tmp_path)
     assert cxx.returncode == 0, cxx.stderr
-    c = subprocess.run(["avr-gcc", "-std=c99", *flags, str(tmp_path / "pn_dual_pressure.c"),
+    c = subprocess.run(["avr-gcc", "-std=c99", *flags, str(tmp_path / f"pn_{name}.c"),
                         "-o", str(tmp_path / "c.o")], capture_output=True, text=True)
     assert c.returncode == 0, c.stderr
