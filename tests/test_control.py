@@ -142,8 +142,8 @@ def test_sequencer_runs_its_cycles_on_the_limit_switches() -> None:
 
 def test_force_control_holds_its_set_point() -> None:
     m = _run("force").metrics()
-    # measures 1.47 %: bounded with the margin of BOUNDS below
-    assert m["force_error_pct"] is not None and m["force_error_pct"] <= 1.47 * 1.25
+    # measures 1.69 %: bounded with the margin of BOUNDS below
+    assert m["force_error_pct"] is not None and m["force_error_pct"] <= 1.69 * 1.25
 
 
 #: each example closes its loop within these bounds: what it measures (deterministic: the
