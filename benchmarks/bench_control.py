@@ -180,18 +180,21 @@ def robustness_rows(controller: str) -> list[Row]:
              f"(8 runs; worst {labels[k]})", _fmt(sse[k], "mm"), "<= 0.2 mm", sse[k] <= 0.2)]
 
 
-def speed_rows() -> list[Row]:
+def speed_rows(controller: str = "speed_pwm") -> list[Row]:
+    """0.1 to 0.8 m/s x 5 and 25 kg, the whole stroke from the retracted end: the worst
+    deviation over the middle 80 %; ``controller`` is the example run (speed_pwm: the
+    on/off valve; speed_servo: the proportional valve)."""
     jobs, labels = [], []
     for v in (0.1, 0.3, 0.5, 0.8):
         for mass in (5, 25):
             t_end = 0.4 / v + 0.4  # the whole stroke
-            jobs.append(("speed_pwm.toml", [_sp(f"{v} m/s"), f"components.load.mass={mass}",
-                                            f'simulation.t_end="{t_end:g} s"']))
+            jobs.append((f"{controller}.toml", [_sp(f"{v} m/s"), f"components.load.mass={mass}",
+                                                f'simulation.t_end="{t_end:g} s"']))
             labels.append(f"{v} m/s, {mass} kg")
     res = _grid(_speed_run, jobs)
     err = [m["speed_error_pct"] if m["speed_error_pct"] is not None else np.inf for m in res]
     k = int(np.argmax(err))
-    rows: list[Row] = [("speed (speed_pwm): worst deviation, middle 80 % of stroke",
+    rows: list[Row] = [(f"speed ({controller}): worst deviation, middle 80 % of stroke",
                         f"0.1/0.3/0.5/0.8 m/s x 5/25 kg (worst {labels[k]})",
                         _fmt(err[k], "%"), "<= 5 %", err[k] <= 5.0)]
     for lab, e in zip(labels, err, strict=True):
@@ -199,23 +202,122 @@ def speed_rows() -> list[Row]:
     return rows
 
 
-def force_rows() -> list[Row]:
+def _pulse_run(args: tuple[str, list[str]]) -> dict[str, Any]:
+    """One minimum pulse of the on/off valve: the force step and the speed it makes."""
+    path, ov = args
+    r = pneumo.load(path, ov).run()
+    t, v = r.t, r["cylinder.v"]
+    f = r["cylinder.F_pA"] - r["cylinder.F_pB"] - r["cylinder.F_atm"]
+    before = t < PULSE_T
+    # the force step once the spool has closed again (the piston has hardly moved yet)
+    df = float(np.interp(PULSE_T + 0.006, t, f) - f[before][-1])
+    return {"dF": df, "dv": float(np.max(np.abs(v - v[before][-1]))),
+            "dm": float(np.trapezoid(r["valve.P_A.qm"], t))}
+
+
+#: the time of the minimum pulse of the pulse scenario [s]
+PULSE_T = 0.05
+PULSE = """# one minimum pulse of speed_pwm's valve, written by benchmarks/bench_control.py
+[scenario]
+name = "min_pulse"
+description = "One 1 ms pulse of the 5/3 closed-centre valve C 4 on the seed's cylinder"
+[simulation]
+t_end = "0.3 s"
+[ambient]
+p = "1 bar abs"
+T = "20 degC"
+[components.supply]
+type = "source"
+p = "7 bar abs"
+[components.exhaust]
+type = "ambient"
+[components.valve]
+type = "valve_5_3_closed"
+switching_time = "5 ms"
+flow = { C = "4 dm^3/(s bar)", b = 0.3 }
+[components.cylinder]
+type = "cylinder"
+bore = "80 mm"
+rod = "36 mm"
+stroke = "400 mm"
+dead_volume_A = "50 cm^3"
+dead_volume_B = "50 cm^3"
+x0 = "X0"
+pA0 = "PA0"
+pB0 = "PB0"
+[components.load]
+# sliding: the Coulomb force is constant and does not act on the oscillation
+type = "load"
+mass = "5 kg"
+coulomb = "0 N"
+static = "0 N"
+viscous = "100 N s/m"
+[circuit]
+connections = [
+    ["supply", "valve.P"],
+    ["valve.A", "cylinder.A"],
+    ["valve.B", "cylinder.B"],
+    ["valve.RA", "valve.RB", "exhaust"],
+    ["cylinder.rod", "load.rod"],
+]
+[schedule.valve]
+initial = "centre"
+switch = [{ t = "TON s", position = "extend" }, { t = "TOFF s", position = "centre" }]
+"""
+
+
+def speed_pulse_rows(tmp: Path) -> list[Row]:
+    """The on/off limit of speed_pwm: the force and speed step of one minimum pulse (one
+    1 ms scan: the spool opens to 20 % of its 5 ms travel and closes), the piston
+    sliding at 40, 200 and 360 mm (the ends of the measured middle and its centre),
+    chambers at 4 bar abs in A and in balance in B, 5 and 25 kg."""
+    a_cap, a_ann, a_rod = np.pi * 0.04**2, np.pi * (0.04**2 - 0.018**2), np.pi * 0.018**2
+    jobs, labels = [], []
+    pb = (4e5 * a_cap - 1e5 * a_rod) / a_ann
+    # the pulse of a 1 ms scan at both ends of the middle and at its centre, and of a
+    # 0.5 ms scan (10 % opening) at the centre
+    for x_mm, width in ((40, 1.0), (200, 1.0), (360, 1.0), (200, 0.5)):
+        doc = (PULSE.replace("X0", f"{x_mm} mm").replace("PA0", "4 bar abs")
+               .replace("PB0", f"{pb / 1e5:.4f} bar abs").replace("TON", f"{PULSE_T:g}")
+               .replace("TOFF", f"{PULSE_T + width * 1e-3:g}"))
+        path = tmp / f"min_pulse_{x_mm}_{width:g}.toml"
+        path.write_text(doc)
+        for mass in (5, 25):
+            jobs.append((str(path), [f"components.load.mass={mass}"]))
+            labels.append((x_mm, width, mass))
+    res = _grid(_pulse_run, jobs)
+    rows: list[Row] = []
+    for (x_mm, width, mass), m in zip(labels, res, strict=True):
+        rows.append((f"speed (on/off limit): one minimum pulse, {width:g} ms scan "
+                     f"({width * 20:g} % opening)",
+                     f"C 4 valve, at {x_mm} mm, {mass} kg, sliding; {m['dm'] * 1e6:.3g} mg of "
+                     f"air, force step {m['dF']:.3g} N", f"speed step {m['dv'] * 1e3:.3g} mm/s",
+                     "+-5 % of 0.1 m/s = 5 mm/s", None))
+    return rows
+
+
+def force_rows(controller: str = "force") -> list[Row]:
+    """600 N, then a step to 200, 1000 or 2000 N at 0.8 s (1.5 s runs): the deviation
+    over the last 30 % and the settling to +-2 % from the step; ``controller`` is the
+    example run (force: on/off valves; force_servo: the proportional valve)."""
     jobs, labels = [], []
     for f in (200, 1000, 2000):
         # press with 600 N, then the force step at 0.8 s (settling counted from it)
-        jobs.append(("force.toml", [f'control.setpoint=[{{t=0, value="600 N"}}, '
-                                    f'{{t=0.8, value="{f} N"}}]']))
+        jobs.append((f"{controller}.toml", [f'control.setpoint=[{{t=0, value="600 N"}}, '
+                                            f'{{t=0.8, value="{f} N"}}]',
+                                            'simulation.t_end="1.5 s"']))
         labels.append(f)
     res = _grid(_force_run, jobs)
     err = max(m["force_error_pct"] for m in res)
     k = int(np.argmax([m["force_error_pct"] for m in res]))
     settle = [m["settling_s"] for m in res]
     worst = None if any(s is None for s in settle) else max(settle)
-    return [("force (force): deviation, last 30 % of the run",
+    each = ", ".join(f"{f} N {_fmt(s, 's')}" for f, s in zip(labels, settle, strict=True))
+    return [(f"force ({controller}): deviation, last 30 % of the run",
              f"steps 600 N -> 200/1000/2000 N at 0.8 s on the stiff spring "
              f"(worst {labels[k]} N)", _fmt(err, "%"), "<= 2 %", err <= 2.0),
-            ("force (force): settled within +-2 %", "same 3 runs, from the step",
-             _fmt(worst, "s"), "<= 0.2 s", worst is not None and worst <= 0.2)]
+            (f"force ({controller}): settled within +-2 %", f"same 3 runs, from the step "
+             f"({each})", _fmt(worst, "s"), "<= 0.2 s", worst is not None and worst <= 0.2)]
 
 
 def dual_rows() -> tuple[list[Row], dict[str, Any]]:
@@ -236,6 +338,19 @@ def dual_rows() -> tuple[list[Row], dict[str, Any]]:
                      f"{s['sse_mm']:.2g} mm)", f"ratio {ratio:.3g}", "<= 0.5", ratio <= 0.5))
     return rows, {"dual": dual, "single": single, "dual_preload": dual_p,
                   "single_preload": single_p}
+
+
+def dual_overshoot_rows() -> list[Row]:
+    """The dual_pressure example's overshoot (from the end stop to 200 mm, before its
+    load step at 1 s), at 5, 15 and 25 kg."""
+    jobs = [("dual_pressure.toml", ['simulation.t_end="1 s"', f"components.load.mass={m}"])
+            for m in (5, 15, 25)]
+    res = _grid(_position_run, jobs)
+    each = ", ".join(f"{m} kg {r['overshoot_mm']:.2g} mm" for m, r in zip((5, 15, 25), res,
+                                                                        strict=True))
+    ov = res[0]["overshoot_mm"]
+    return [("dual pressure: overshoot", f"the example, end stop -> 200 mm, 5 kg (by mass: "
+             f"{each})", _fmt(ov, "mm"), "<= 1 mm", ov <= 1.0)]
 
 
 METER_OUT = """# meter-out on the seed's cylinder, written by benchmarks/bench_control.py
@@ -338,7 +453,9 @@ def plot_runs() -> list[str]:
             ("force", "force.toml", []),
             ("dual_pressure", "dual_pressure.toml", []),
             ("dual_pressure_single", "dual_pressure.toml", ["control.gains.single=1"]),
-            ("sequencer", "sequencer.toml", [])]
+            ("sequencer", "sequencer.toml", []),
+            ("speed_servo", "speed_servo.toml", []),
+            ("force_servo", "force_servo.toml", [])]
     written = []
     for tag, name, ov in runs:
         r = pneumo.load(EX / name, ov).run()
@@ -407,10 +524,17 @@ def main() -> None:
         for c in ("position_bang_bang", "position_pid"):
             rows += robustness_rows(c)
     if "speed" in groups:
-        rows += speed_rows()
+        rows += speed_rows("speed_pwm")
+        rows += speed_rows("speed_servo")
+        import tempfile
+
+        with tempfile.TemporaryDirectory() as tmp:
+            rows += speed_pulse_rows(Path(tmp))
     if "force" in groups:
-        rows += force_rows()
+        rows += force_rows("force")
+        rows += force_rows("force_servo")
     if "dual" in groups:
+        rows += dual_overshoot_rows()
         r, info = dual_rows()
         rows += r
         extra.append(f"dual pressure: {info}")
