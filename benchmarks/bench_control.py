@@ -493,7 +493,9 @@ def plot_runs() -> list[str]:
             ax[2].step(t, r["control.command_B"] + 0.03, where="post", label="command B")
         if r["control.duty"].min() < 1.0:
             ax[2].step(t, r["control.duty"], where="post", lw=0.8, label="PWM duty")
-        ax[2].set_ylabel("valve command\n[+1 / 0 / -1]")
+        continuous = np.unique(r["control.command_A"]).size > 3  # a proportional valve
+        ax[2].set_ylabel("spool command\n[-1 to 1]" if continuous
+                         else "valve command\n[+1 / 0 / -1]")
         ax[2].set_xlabel("time [s]")
         ax[2].legend(loc="upper right")
         for a in ax:

@@ -142,7 +142,11 @@ def speed_servo_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray)
     gain = _chamber_gain(i[I.x], p[SPEED_SERVO_P.A_cap], p[SPEED_SERVO_P.A_ann],
                          p[SPEED_SERVO_P.stroke], p[SPEED_SERVO_P.V_A0], p[SPEED_SERVO_P.V_B0])
     w = f_target - f_p - p[SPEED_SERVO_P.t_lead] * f_rate
-    u = _spool_command(w, p[SPEED_SERVO_P.f_scale] * gain, v_ref / p[SPEED_SERVO_P.v_free],
+    # the flow the set speed needs: A_cap v extending, A_ann v retracting
+    u_ff = v_ref / p[SPEED_SERVO_P.v_free]
+    if v_ref < 0.0:
+        u_ff = u_ff * p[SPEED_SERVO_P.A_cap] / p[SPEED_SERVO_P.A_ann]
+    u = _spool_command(w, p[SPEED_SERVO_P.f_scale] * gain, u_ff,
                        p[SPEED_SERVO_P.u_overlap], p[SPEED_SERVO_P.f_band])
     s[SPEED_SERVO_S.saturated] = 1.0 if abs(u) >= 1.0 else 0.0
     if v_set == 0.0:
