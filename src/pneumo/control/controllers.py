@@ -357,7 +357,7 @@ FORCE_S = slots("p_target", "pA_prev", "init", "pA_rate")
 
 @controller(
     FORCE_P, FORCE_S, setpoint="force", arrangement="pair",
-    defaults={"band": 0.01e5, "t_lag": 0.0, "tau": 10e-3, **_PLANT},
+    defaults={"band": 0.018e5, "t_lag": 0.0, "tau": 10e-3, **_PLANT},
     dimensions={"band": "pressure_difference", "t_lag": "time", "tau": "time",
                 **_PLANT_DIMENSIONS},
     positive=("band", "tau"),
