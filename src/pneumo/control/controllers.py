@@ -14,6 +14,7 @@ import numpy as np
 
 from pneumo.control.interface import ControllerSpec, I, O, controller, slots, spec_of
 from pneumo.control.servo import SERVO_STEPS
+from pneumo.control.servo_loops import SERVO_LOOP_STEPS
 
 #: the plant's figures, which the cylinder supplies unless a gain overrides them
 _PLANT = {"A_cap": None, "A_ann": None, "A_rod": None, "p0": None}
@@ -356,7 +357,7 @@ FORCE_S = slots("p_target", "pA_prev", "init", "pA_rate")
 
 @controller(
     FORCE_P, FORCE_S, setpoint="force", arrangement="pair",
-    defaults={"band": 0.01e5, "t_lag": 0.0, "tau": 10e-3, **_PLANT},
+    defaults={"band": 0.018e5, "t_lag": 0.0, "tau": 10e-3, **_PLANT},
     dimensions={"band": "pressure_difference", "t_lag": "time", "tau": "time",
                 **_PLANT_DIMENSIONS},
     positive=("band", "tau"),
@@ -392,9 +393,9 @@ DUAL_P = slots(*CASCADE_P._fields, "band_B", "margin", "single", "f_assist", "A_
 
 @controller(
     DUAL_P, CASCADE_S, setpoint="length", arrangement="pair",
-    defaults={"kx": 20.0, "a_brake": 8.0, "kv": 1500.0, "ki": 5e5, "f_band": 10.0,
+    defaults={"kx": 25.0, "a_brake": 8.0, "kv": 1500.0, "ki": 3e5, "f_band": 10.0,
               "tol": 0.03e-3, "tau": 3e-3, "i_max": 2000.0, "f_max": 2000.0, "v_stop": 0.002,
-              "t_lag": 7e-3, "e_int": 10e-3, "f_fric": 40.0, "band_B": 0.05e5,
+              "t_lag": 7e-3, "e_int": 7e-3, "f_fric": 40.0, "band_B": 0.05e5,
               "margin": 0.3e5, "single": 0.0, "f_assist": 50.0, **_PLANT},
     dimensions={**_CASCADE_DIMENSIONS, "band_B": "pressure_difference",
                 "margin": "pressure_difference", "single": "count", "f_assist": "force"},
@@ -453,4 +454,4 @@ def _specs(*steps: object) -> dict[str, ControllerSpec]:
 #: the built-in controllers by name, in the order docs/control.md describes them
 CONTROLLERS: dict[str, ControllerSpec] = _specs(
     sequencer_step, speed_pwm_step, position_bang_bang_step, position_pid_step, force_step,
-    dual_pressure_step, *SERVO_STEPS)
+    dual_pressure_step, *SERVO_STEPS, *SERVO_LOOP_STEPS)
