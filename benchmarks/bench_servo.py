@@ -9,7 +9,8 @@ cylinder, a 5/3 proportional valve of C 5.5 dm^3/(s bar)) on steps of 1, 10, 100
   (as a retraction leaves them), steps outwards;
 * ``extended end``: at x = 400 mm, A at the supply and B at ambient, steps inwards;
 
-and the 200 mm step from each start for the settling time to +-0.1 mm.  Targets:
+and the 200 mm step from each start for the settling time to +-0.1 mm, every run with
+two realisations of the sensors' noise (seeds 1 and 2, ``--seeds``).  Targets:
 steady-state error <= 0.05 mm (the error at the end of the 1.2 s run), overshoot <=
 0.5 mm, 200 mm settled to +-0.1 mm within 0.5 s.  Every run keeps the example's
 non-idealities (1 ms analogue output delay, 1 ms scan, 0.01 mm resolution with
@@ -23,7 +24,7 @@ Usage::
 
     PYTHONPATH=src python benchmarks/bench_servo.py [--no-plots] [--set KEY=VALUE ...]
 
-About 30 s on one core.
+About a minute on one core.
 """
 
 from __future__ import annotations
@@ -71,13 +72,14 @@ def start_overrides(start: str, supply_bar: float = 7.0, ambient_bar: float = 1.
 STARTS = ("mid-stroke", "retracted end", "extended end")
 
 
-def run_step(start: str, step_mm: float, mass: float, extra: list[str]) -> dict[str, Any]:
-    """One step: its figures and the run's wall time [s]."""
+def run_step(start: str, step_mm: float, mass: float, seed: int, extra: list[str]
+             ) -> dict[str, Any]:
+    """One step with the sensors' noise of ``seed``: its figures and the run's wall time [s]."""
     x0, overrides = start_overrides(start)
     target = x0 - step_mm if start == "extended end" else x0 + step_mm
     overrides = [*overrides, f'control.setpoint=[{{t=0, value="{target:g} mm"}}]',
                  f'components.load.mass="{mass:g} kg"', f'simulation.t_end="{T_END:g} s"',
-                 *extra]
+                 f"control.seed={seed}", *extra]
     sim = pneumo.load(EXAMPLE, overrides)
     began = time.perf_counter()
     result = sim.run()
@@ -87,7 +89,7 @@ def run_step(start: str, step_mm: float, mass: float, extra: list[str]) -> dict[
     outside = np.nonzero(np.abs(x - target * 1e-3) > BAND)[0]
     settle = 0.0 if outside.size == 0 else (
         float(t[outside[-1] + 1]) if outside[-1] + 1 < t.size else None)
-    return {"start": start, "step": step_mm, "mass": mass, "sse_mm": m["sse_mm"],
+    return {"start": start, "step": step_mm, "mass": mass, "seed": seed, "sse_mm": m["sse_mm"],
             "overshoot_mm": m["overshoot_mm"], "settle_s": settle, "wall": wall,
             "t": t, "x": x, "target": target}
 
@@ -98,6 +100,7 @@ def _fmt(value: float | None, digits: int = 3) -> str:
 
 def table(runs: list[dict[str, Any]]) -> list[str]:
     """The markdown rows: each target's worst case per start, with where it is."""
+    seeds = "/".join(str(s) for s in sorted({r["seed"] for r in runs}))
     lines = ["| target | start | conditions | measured (worst) | bound | met |",
              "|---|---|---|---|---|---|"]
     for start in STARTS:
@@ -106,14 +109,18 @@ def table(runs: list[dict[str, Any]]) -> list[str]:
                            ("overshoot_mm", "overshoot [mm]")):
             worst = max(grid, key=lambda r: r[key])
             met = worst[key] <= BOUNDS[key]
-            lines.append(f"| {label} | {start} | steps 1/10/100/300 mm x 5/25 kg (worst: "
-                         f"{worst['step']:g} mm, {worst['mass']:g} kg) | "
+            lines.append(f"| {label} | {start} | steps 1/10/100/300 mm x 5/25 kg x noise "
+                         f"seeds {seeds} (worst: {worst['step']:g} mm, {worst['mass']:g} kg, "
+                         f"seed {worst['seed']}) | "
                          f"{_fmt(worst[key])} | <= {BOUNDS[key]:g} | "
                          f"{'met' if met else 'missed'} |")
-        for r in (r for r in runs if r["start"] == start and r["step"] == SETTLE_STEP_MM):
-            met = r["settle_s"] is not None and r["settle_s"] <= BOUNDS["settle_s"]
-            lines.append(f"| settled to +-0.1 mm [s] | {start} | 200 mm step, {r['mass']:g} kg"
-                         f" | {_fmt(r['settle_s'])} | <= {BOUNDS['settle_s']:g} | "
+        for mass in MASSES_KG:
+            settles = [r["settle_s"] for r in runs if r["start"] == start
+                       and r["step"] == SETTLE_STEP_MM and r["mass"] == mass]
+            slowest = None if None in settles else max(settles)
+            met = slowest is not None and slowest <= BOUNDS["settle_s"]
+            lines.append(f"| settled to +-0.1 mm [s] | {start} | 200 mm step, {mass:g} kg, "
+                         f"seeds {seeds} | {_fmt(slowest)} | <= {BOUNDS['settle_s']:g} | "
                          f"{'met' if met else 'missed'} |")
     return lines
 
@@ -127,7 +134,9 @@ def plot(runs: list[dict[str, Any]], path: Path) -> None:
 
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.6), sharey=False)
     for ax, start in zip(axes, STARTS, strict=True):
-        for r in (r for r in runs if r["start"] == start and r["step"] == SETTLE_STEP_MM):
+        first = min(r["seed"] for r in runs)
+        for r in (r for r in runs if r["start"] == start and r["step"] == SETTLE_STEP_MM
+                  and r["seed"] == first):
             ax.plot(r["t"], r["x"] * 1e3, label=f"{r['mass']:g} kg")
         ax.set_title(f"200 mm step from the {start}" if start != "mid-stroke"
                      else "200 mm step from mid-stroke")
@@ -146,19 +155,24 @@ def plot(runs: list[dict[str, Any]], path: Path) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--no-plots", action="store_true", help="write no figure")
+    parser.add_argument("--seeds", default="1,2", help="noise seeds every condition is "
+                        "run with (default 1,2)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="an override for every run (e.g. control.gains.kx=20)")
     args = parser.parse_args(argv)
     runs = []
-    for start in STARTS:
-        for step in (*STEPS_MM, SETTLE_STEP_MM):
-            for mass in MASSES_KG:
-                runs.append(run_step(start, step, mass, args.set))
+    for seed in (int(s) for s in args.seeds.split(",")):
+        for start in STARTS:
+            for step in (*STEPS_MM, SETTLE_STEP_MM):
+                for mass in MASSES_KG:
+                    runs.append(run_step(start, step, mass, seed, args.set))
     print("\n".join(table(runs)))
-    print("\n| start | step [mm] | mass [kg] | sse [mm] | overshoot [mm] | settled +-0.1 mm [s] |")
-    print("|---|---|---|---|---|---|")
+    print("\n| start | step [mm] | mass [kg] | seed | sse [mm] | overshoot [mm] | "
+          "settled +-0.1 mm [s] |")
+    print("|---|---|---|---|---|---|---|")
     for r in runs:
-        print(f"| {r['start']} | {r['step']:g} | {r['mass']:g} | {_fmt(r['sse_mm'])} | "
+        print(f"| {r['start']} | {r['step']:g} | {r['mass']:g} | {r['seed']} | "
+              f"{_fmt(r['sse_mm'])} | "
               f"{_fmt(r['overshoot_mm'])} | {_fmt(r['settle_s'])} |")
     walls = [r["wall"] for r in runs]
     print(f"\nclosed-loop run of {T_END:g} s (compiled loop): first {walls[0] * 1e3:.1f} ms, "

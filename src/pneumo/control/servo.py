@@ -76,12 +76,12 @@ def _filtered_rate(s: np.ndarray, k_prev: int, k_rate: int, value: float, first:
 
 @controller(
     SERVO_P, SERVO_S, setpoint="length", arrangement="proportional",
-    defaults={"kx": 23.84, "a_brake": 10.75, "kv": 1217.0, "ki": 59781.0, "r_break": 100.0,
+    defaults={"kx": 10.861, "a_brake": 6.6723, "kv": 1240.0, "ki": 52269.0, "r_break": 17.76,
               "e_int": 2e-3,
-              "tol": 0.02e-3, "i_max": 300.0, "f_fric": 52.0, "e_fric": 0.1e-3,
+              "tol": 1.2937e-05, "i_max": 300.0, "f_fric": 62.564, "e_fric": 0.00011926,
               "f_max": 3000.0,
-              "f_scale": 173.5, "t_lead": 3e-3, "v_free": 1.0, "u_overlap": 0.05,
-              "u_band": 0.003,
+              "f_scale": 137.04, "t_lead": 3e-3, "v_free": 1.0, "u_overlap": 0.02473,
+              "u_band": 0.0015987,
               "tau": 3e-3, "v_stop": 0.01, "A_cap": None, "A_ann": None, "A_rod": None,
               "p0": None, "stroke": None, "V_A0": None, "V_B0": None},
     dimensions={"kx": "frequency", "a_brake": "acceleration", "kv": "viscous",
