@@ -12,7 +12,14 @@ Usage::
 
     PYTHONPATH=src python benchmarks/bench_control.py [--no-plots] [--only position,speed]
 
-Two worker processes; about 2 to 4 minutes on two cores.
+Every position controller is run from rest in mid-stroke (50 mm, pressures in
+balance) and from both end stops (the chambers at the pressures a stroke leaves
+there: the driving chamber at the supply, the other at ambient), steps away from the
+stop; from an end stop the 200 mm settling row also gives the time the valve held
+fully open takes to reach the band, which no controller of that valve can beat.
+
+Two worker processes (``ProcessPoolExecutor(2)``); about 3 to 5 minutes on two cores
+(the position group alone, ``--only position --no-plots``, about 1 to 2 minutes).
 """
 
 from __future__ import annotations
@@ -39,6 +46,15 @@ IMG = ROOT / "docs" / "img"
 FRICTION = (40.0, 60.0, 100.0)
 #: rest position of the position steps [mm]; pressures of the examples are in balance
 START_MM = 50.0
+#: the starts of the position steps: name -> (x0 [mm], pA0, pB0, direction of the
+#: steps, run length [s]).  At an end stop the chambers hold the pressures the last
+#: stroke left (the valve held open, then centred): the driving chamber at the supply,
+#: the other at ambient; the steps go away from the stop.  From an end stop the run
+#: is longer: the chamber at ambient must fill (or the one at the supply empty)
+#: before the piston breaks away.
+STARTS = {"mid-stroke": (START_MM, "4 bar abs", "4.76 bar abs", 1.0, 1.2),
+          "retracted end stop": (0.0, "1 bar abs", "7 bar abs", 1.0, 1.6),
+          "extended end stop": (400.0, "7 bar abs", "1 bar abs", -1.0, 1.6)}
 
 
 def _sp(value: str, t: float = 0.0) -> str:
@@ -126,38 +142,78 @@ def _fmt(v: float | None, unit: str, digits: int = 3) -> str:
     return "-" if v is None else f"{v:.{digits}g} {unit}"
 
 
-def position_rows(controller: str) -> list[Row]:
-    """Steps of 1, 10, 100, 300 mm, 5 and 25 kg, 7 bar abs; 200 mm settling."""
+def _start(start: str) -> list[str]:
+    """The overrides that put the piston at rest at ``start`` (a key of STARTS)."""
+    x0, pa, pb, _, t_end = STARTS[start]
+    return [f'simulation.t_end="{t_end:g} s"', f'components.cylinder.x0="{x0:g} mm"',
+            f'components.cylinder.pA0="{pa}"', f'components.cylinder.pB0="{pb}"']
+
+
+def _target(start: str, step: float) -> str:
+    x0, _, _, sign, _ = STARTS[start]
+    return f"{x0 + sign * step:g} mm"
+
+
+def _open_loop_run(args: tuple[str, list[str]]) -> dict[str, Any]:
+    """The valve held fully open from t = 0 (no controller): the first time the piston
+    is within +-0.5 mm of the target, a bound no controller of this valve can beat."""
+    text, target_mm = args[0], float(args[1][0])
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "open_loop.toml"
+        path.write_text(text)
+        r = pneumo.load(path, args[1][1:]).run()
+    near = np.nonzero(np.abs(r["cylinder.x"] * 1e3 - target_mm) <= 0.5)[0]
+    return {"t_band": float(r.t[near[0]]) if near.size else None}
+
+
+def _open_loop_text(controller: str, start: str) -> str:
+    """The example without its controller, the valve held towards the step's end."""
+    text = (EX / f"{controller}.toml").read_text()
+    text = text[:text.index("[control]")]
+    way = "extend" if STARTS[start][3] > 0 else "retract"
+    return text.replace('initial = "centre"', f'initial = "{way}"')
+
+
+def position_rows(controller: str, start: str = "mid-stroke") -> list[Row]:
+    """Steps of 1, 10, 100, 300 mm, 5 and 25 kg, 7 bar abs; 200 mm settling; all from
+    rest at ``start`` (a key of STARTS)."""
     name = f"{controller}.toml"
     rows: list[Row] = []
     jobs, labels = [], []
-    for step in (1, 10, 100, 300):
+    t_end = STARTS[start][4]
+    for step in (1, 10, 100, 300, 200):
         for mass in (5, 25):
-            jobs.append((name, ['simulation.t_end="1.2 s"', _sp(f"{START_MM + step:g} mm"),
+            jobs.append((name, [*_start(start), _sp(_target(start, step)),
                                 f"components.load.mass={mass}"]))
             labels.append((step, mass))
-    for mass in (5, 25):
-        jobs.append((name, ['simulation.t_end="1.2 s"', _sp(f"{START_MM + 200:g} mm"),
-                            f"components.load.mass={mass}"]))
-        labels.append((200, mass))
     res = _grid(_position_run, jobs)
+    bound: list[dict[str, Any]] = [{"t_band": None}] * 2
+    if start != "mid-stroke":
+        bound = _grid(_open_loop_run, [
+            (_open_loop_text(controller, start),
+             [_target(start, 200).split()[0], *_start(start)[1:],
+              f"components.load.mass={mass}"]) for mass in (5, 25)])
     steps = [(lab, m) for lab, m in zip(labels, res, strict=True) if lab[0] != 200]
     sse = max(m["sse_mm"] for _, m in steps)
     worst = max(steps, key=lambda p: p[1]["sse_mm"])[0]
-    rows.append((f"position ({controller}): steady-state error",
-                 f"steps 1/10/100/300 mm x 5/25 kg, 7 bar abs (worst: {worst[0]} mm, "
-                 f"{worst[1]} kg)", _fmt(sse, "mm"), "<= 0.1 mm", sse <= 0.1))
+    rows.append((f"position ({controller}), from {start}: steady-state error",
+                 f"steps 1/10/100/300 mm x 5/25 kg, 7 bar abs, {t_end:g} s runs (worst: "
+                 f"{worst[0]} mm, {worst[1]} kg)", _fmt(sse, "mm"), "<= 0.1 mm", sse <= 0.1))
     ov = max(m["overshoot_mm"] or 0.0 for _, m in steps)
     worst = max(steps, key=lambda p: p[1]["overshoot_mm"] or 0.0)[0]
-    rows.append((f"position ({controller}): overshoot",
+    rows.append((f"position ({controller}), from {start}: overshoot",
                  f"same 8 runs (worst: {worst[0]} mm, {worst[1]} kg)", _fmt(ov, "mm"),
                  "<= 1 mm", ov <= 1.0))
-    for lab, m in zip(labels, res, strict=True):
-        if lab[0] == 200:
-            s = m["settling_s"]
-            rows.append((f"position ({controller}): settling +-0.5 mm",
-                         f"200 mm step, {lab[1]} kg", _fmt(s, "s"), "<= 0.6 s",
-                         s is not None and s <= 0.6))
+    settles = [(lab, m) for lab, m in zip(labels, res, strict=True) if lab[0] == 200]
+    for (lab, m), b in zip(settles, bound, strict=True):
+        s = m["settling_s"]
+        held = ("" if b["t_band"] is None and start == "mid-stroke" else
+                f" (valve held open: in the band at {_fmt(b['t_band'], 's')})")
+        rows.append((f"position ({controller}), from {start}: settling +-0.5 mm",
+                     f"200 mm step, {lab[1]} kg{held}", _fmt(s, "s"), "<= 0.6 s",
+                     s is not None and s <= 0.6))
     return rows
 
 
@@ -402,7 +458,8 @@ def main() -> None:
     extra: list[str] = []
     if "position" in groups:
         for c in ("position_bang_bang", "position_pid"):
-            rows += position_rows(c)
+            for start in STARTS:
+                rows += position_rows(c, start)
     if "robustness" in groups:
         for c in ("position_bang_bang", "position_pid"):
             rows += robustness_rows(c)

@@ -17,6 +17,9 @@ from pneumo.control.interface import ControllerSpec, I, O, controller, slots, sp
 #: the plant's figures, which the cylinder supplies unless a gain overrides them
 _PLANT = {"A_cap": None, "A_ann": None, "A_rod": None, "p0": None}
 _PLANT_DIMENSIONS = {"A_cap": "area", "A_ann": "area", "A_rod": "area", "p0": "pressure"}
+#: the cylinder's stroke and dead volumes, for the controllers that schedule on them
+_GEOMETRY = {"stroke": None, "V_A0": None, "V_B0": None}
+_GEOMETRY_DIMENSIONS = {"stroke": "length", "V_A0": "volume", "V_B0": "volume"}
 
 SEQ_P = slots("dwell", "cycles")
 #: phase: 0 extending, 1 dwell out, 2 retracting, 3 dwell in, 4 done
@@ -228,15 +231,49 @@ def _force_command(s: np.ndarray, ae: float, v: float, tol: float, v_stop: float
     return command
 
 
-BANG_BANG_P = slots(*CASCADE_P._fields, "A_cap", "A_ann", "A_rod", "p0")
+def _end_scale(x_sched: float, x: float, A_cap: float, A_ann: float, stroke: float,
+               V_A0: float, V_B0: float) -> float:
+    """How much faster the force loop is at ``x`` than in the reference chamber length
+    ``x_sched`` [-]: ``x_sched (A_cap / V_A + A_ann / V_B)``, at least 1.
+
+    A valve opening changes the pressure force at a rate proportional to
+    ``A_cap / V_A + A_ann / V_B``, the chamber volumes ``V_A = V_A0 + A_cap x`` and
+    ``V_B = V_B0 + A_ann (stroke - x)`` [m^3] (``V_B0`` = 0: a vented rod side, no
+    term).  Near an end stop the dead volume is small and the rate up to 10 times
+    that of mid-stroke.  ``x_sched`` = 0 gives 1 (no schedule).
+    """
+    xc = min(stroke, max(0.0, x))
+    g = A_cap / max(1e-12, V_A0 + A_cap * xc)
+    if V_B0 > 0.0:
+        g = g + A_ann / max(1e-12, V_B0 + A_ann * (stroke - xc))
+    return max(1.0, x_sched * g)
+
+
+def _pulse_limit(s: np.ndarray, k_credit: int, command: float, scale: float) -> float:
+    """At most one scan of command in ``scale`` scans (state ``k_credit``, the credit):
+    the valve's mean opening, and so the force rate, cut by the schedule's factor."""
+    s[k_credit] = min(1.0, s[k_credit] + 1.0 / scale)
+    if command != 0.0:
+        if s[k_credit] >= 1.0 - 1e-9:
+            s[k_credit] = s[k_credit] - 1.0
+        else:
+            command = 0.0
+    return command
+
+
+BANG_BANG_P = slots(*CASCADE_P._fields, "x_sched", "f_near", "A_cap", "A_ann", "A_rod", "p0",
+                    "stroke", "V_A0", "V_B0")
+BANG_BANG_S = slots(*CASCADE_S._fields, "credit")
 
 
 @controller(
-    BANG_BANG_P, CASCADE_S, setpoint="length",
+    BANG_BANG_P, BANG_BANG_S, setpoint="length",
     defaults={"kx": 20.0, "a_brake": 8.0, "kv": 1500.0, "ki": 5e5, "f_band": 10.0,
               "tol": 0.03e-3, "tau": 3e-3, "i_max": 300.0, "f_max": 2000.0, "v_stop": 0.002,
-              "t_lag": 7e-3, "e_int": 1e-3, "f_fric": 40.0, **_PLANT},
-    dimensions=_CASCADE_DIMENSIONS, positive=("tau", "f_band", "kx", "a_brake"),
+              "t_lag": 7e-3, "e_int": 1e-3, "f_fric": 40.0, "x_sched": 0.03, "f_near": 400.0,
+              **_PLANT, **_GEOMETRY},
+    dimensions={**_CASCADE_DIMENSIONS, "x_sched": "length", "f_near": "force",
+                **_GEOMETRY_DIMENSIONS}, positive=("tau", "f_band", "kx", "a_brake"),
     description="cascade position -> speed -> force, bang-bang on the pressure force")
 def position_bang_bang_step(p: np.ndarray, s: np.ndarray, i: np.ndarray,
                             o: np.ndarray) -> None:
@@ -254,6 +291,16 @@ def position_bang_bang_step(p: np.ndarray, s: np.ndarray, i: np.ndarray,
     closed centre in between.  Inside ``tol`` and slower than ``v_stop`` the valve
     holds (in-position lock).  A one-scan command opens the spool only partly (its
     ramp), so near the target the loop meters small amounts of air.
+
+    Near an end stop the dead volume is small and the same opening changes the force
+    up to 10 times faster than in mid-stroke, so that the force loop limit-cycles
+    (+-300 N, the piston bouncing on the stop).  There, while the force error is
+    within ``f_near``, the valve gets at most one scan of command in ``scale``
+    scans, ``scale = x_sched (A_cap / V_A + A_ann / V_B)`` (at least 1; the chamber
+    volumes from ``x``, the stroke and the dead volumes ``V_A0``, ``V_B0``): the
+    force rate is cut back to about that of mid-stroke.  With ``x_sched`` = 30 mm
+    the schedule is 1 (no change) between about 23 and 380 mm on the seed's
+    cylinder.
     """
     f_band, tol, tau, v_stop, t_lag = (p[BANG_BANG_P.f_band], p[BANG_BANG_P.tol],
                                        p[BANG_BANG_P.tau], p[BANG_BANG_P.v_stop],
@@ -266,7 +313,12 @@ def position_bang_bang_step(p: np.ndarray, s: np.ndarray, i: np.ndarray,
     ae = abs(e)
     f_target = _cascade_force(p, s, e, v, i[I.dt])
     f_p = _led_force(s, i[I.pA] * A_cap - i[I.pB] * A_ann - p0 * A_rod, tau, t_lag, i[I.dt])
-    o[O.command_A] = _force_command(s, ae, v, tol, v_stop, f_target, f_p, f_band)
+    stroke, V_A0, V_B0 = p[BANG_BANG_P.stroke], p[BANG_BANG_P.V_A0], p[BANG_BANG_P.V_B0]
+    scale = _end_scale(p[BANG_BANG_P.x_sched], i[I.x], A_cap, A_ann, stroke, V_A0, V_B0)
+    command = _force_command(s, ae, v, tol, v_stop, f_target, f_p, f_band)
+    if abs(f_target - f_p) > p[BANG_BANG_P.f_near]:
+        scale = 1.0
+    o[O.command_A] = _pulse_limit(s, BANG_BANG_S.credit, command, scale)
     o[O.command_B] = 0.0
     o[O.duty] = 1.0
 

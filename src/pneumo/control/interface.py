@@ -78,7 +78,8 @@ Step = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], None]
 SETPOINTS = ("length", "velocity", "force", "none")
 ARRANGEMENTS = ("single", "pair")
 #: parameters the cylinder supplies when their default is None
-PLANT_PARAMS = {"A_cap": "area", "A_ann": "area", "A_rod": "area", "p0": "pressure"}
+PLANT_PARAMS = {"A_cap": "area", "A_ann": "area", "A_rod": "area", "p0": "pressure",
+                "stroke": "length", "V_A0": "volume", "V_B0": "volume"}
 
 
 @dataclass(frozen=True)
@@ -86,7 +87,7 @@ class ControllerSpec:
     """A controller: its step function and the names of its parameters and states.
 
     ``defaults`` gives every parameter's default (SI) or None when the plant supplies
-    it (:data:`PLANT_PARAMS`: areas, ambient pressure); ``setpoint`` is the
+    it (:data:`PLANT_PARAMS`: areas, ambient pressure, stroke, dead volumes); ``setpoint`` is the
     set-point's dimension; ``arrangement`` is ``"single"`` (one valve) or ``"pair"``
     (one per chamber); ``pwm`` says whether the duty output is used; ``positive``
     names the parameters that must be > 0 (every other one is >= 0); ``dimensions``

@@ -88,8 +88,14 @@ class ControlledRun:
         """The parameter vector: the gains given, else the defaults, else the plant's."""
         spec, gains = self.spec, self.settings.gains
         f = self.net.cyl_f[self.body]
+        node_a, node_b = self.net.cyl_i[self.body, nw.CI_NODE_A], self.net.cyl_i[self.body,
+                                                                                nw.CI_NODE_B]
+        # the chambers' dead volumes (with any rigid volume joined to them); a rod side
+        # vented to ambient has none
         plant = {"A_cap": f[nw.CF_ACAP], "A_ann": f[nw.CF_AANN], "A_rod": f[nw.CF_AROD],
-                 "p0": f[nw.CF_P0]}
+                 "p0": f[nw.CF_P0], "stroke": f[nw.CF_STROKE],
+                 "V_A0": self.net.node_f[node_a, nw.NF_V0],
+                 "V_B0": self.net.node_f[node_b, nw.NF_V0] if node_b >= 0 else 0.0}
         values = []
         for name in spec.params:
             value = gains.get(name, spec.defaults.get(name))
