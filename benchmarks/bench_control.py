@@ -156,7 +156,8 @@ def _target(start: str, step: float) -> str:
 
 def _open_loop_run(args: tuple[str, list[str]]) -> dict[str, Any]:
     """The valve held fully open from t = 0 (no controller): the first time the piston
-    is within +-0.5 mm of the target, a bound no controller of this valve can beat."""
+    reaches the +-0.5 mm band of the target (it passes through it), a bound no
+    controller of this valve can beat."""
     text, target_mm = args[0], float(args[1][0])
     import tempfile
 
@@ -164,7 +165,9 @@ def _open_loop_run(args: tuple[str, list[str]]) -> dict[str, Any]:
         path = Path(tmp) / "open_loop.toml"
         path.write_text(text)
         r = pneumo.load(path, args[1][1:]).run()
-    near = np.nonzero(np.abs(r["cylinder.x"] * 1e3 - target_mm) <= 0.5)[0]
+    x = r["cylinder.x"] * 1e3
+    sign = 1.0 if target_mm > x[0] else -1.0
+    near = np.nonzero((x - target_mm) * sign >= -0.5)[0]
     return {"t_band": float(r.t[near[0]]) if near.size else None}
 
 

@@ -231,21 +231,41 @@ def _force_command(s: np.ndarray, ae: float, v: float, tol: float, v_stop: float
     return command
 
 
-def _end_scale(x_sched: float, x: float, A_cap: float, A_ann: float, stroke: float,
+def _flow_share(p_up: float, p_down: float, p_supply: float) -> float:
+    """The flow of a valve path from ``p_up`` to ``p_down`` [Pa abs] as a share of the
+    choked flow from the supply [-]: ``(p_up / p_supply) sqrt(1 - (p_down / p_up)^2)``,
+    0 when nothing flows (a smooth stand-in for ISO 6358's law)."""
+    if p_up <= p_down or p_up <= 0.0 or p_supply <= 0.0:
+        return 0.0
+    r = max(0.0, p_down / p_up)
+    return min(1.0, p_up / p_supply) * math.sqrt(1.0 - r * r)
+
+
+def _end_scale(x_sched: float, direction: float, x: float, pA: float, pB: float,
+               p_supply: float, p0: float, A_cap: float, A_ann: float, stroke: float,
                V_A0: float, V_B0: float) -> float:
-    """How much faster the force loop is at ``x`` than in the reference chamber length
-    ``x_sched`` [-]: ``x_sched (A_cap / V_A + A_ann / V_B)``, at least 1.
+    """How much faster the force loop is at ``x`` [m] than in a chamber of length
+    ``x_sched`` [m] [-]: ``x_sched (qA A_cap / V_A + qB A_ann / V_B)``, at least 1.
 
     A valve opening changes the pressure force at a rate proportional to
     ``A_cap / V_A + A_ann / V_B``, the chamber volumes ``V_A = V_A0 + A_cap x`` and
     ``V_B = V_B0 + A_ann (stroke - x)`` [m^3] (``V_B0`` = 0: a vented rod side, no
-    term).  Near an end stop the dead volume is small and the rate up to 10 times
-    that of mid-stroke.  ``x_sched`` = 0 gives 1 (no schedule).
+    term), each weighted by the share of the choked flow its path passes in the
+    ``direction`` commanded (+1: A charges from the supply and B exhausts, -1 the
+    reverse; :func:`_flow_share` of the measured pressures [Pa abs]).  Near an end
+    stop the dead volume is small and the rate up to 10 times that of mid-stroke.
+    ``x_sched`` = 0 gives 1 (no schedule).
     """
     xc = min(stroke, max(0.0, x))
-    g = A_cap / max(1e-12, V_A0 + A_cap * xc)
+    if direction > 0.0:
+        qA = _flow_share(p_supply, pA, p_supply)
+        qB = _flow_share(pB, p0, p_supply)
+    else:
+        qA = _flow_share(pA, p0, p_supply)
+        qB = _flow_share(p_supply, pB, p_supply)
+    g = qA * A_cap / max(1e-12, V_A0 + A_cap * xc)
     if V_B0 > 0.0:
-        g = g + A_ann / max(1e-12, V_B0 + A_ann * (stroke - xc))
+        g = g + qB * A_ann / max(1e-12, V_B0 + A_ann * (stroke - xc))
     return max(1.0, x_sched * g)
 
 
@@ -270,7 +290,7 @@ BANG_BANG_S = slots(*CASCADE_S._fields, "credit")
     BANG_BANG_P, BANG_BANG_S, setpoint="length",
     defaults={"kx": 20.0, "a_brake": 8.0, "kv": 1500.0, "ki": 5e5, "f_band": 10.0,
               "tol": 0.03e-3, "tau": 3e-3, "i_max": 300.0, "f_max": 2000.0, "v_stop": 0.002,
-              "t_lag": 7e-3, "e_int": 1e-3, "f_fric": 40.0, "x_sched": 0.03, "f_near": 400.0,
+              "t_lag": 7e-3, "e_int": 1e-3, "f_fric": 40.0, "x_sched": 0.05, "f_near": 400.0,
               **_PLANT, **_GEOMETRY},
     dimensions={**_CASCADE_DIMENSIONS, "x_sched": "length", "f_near": "force",
                 **_GEOMETRY_DIMENSIONS}, positive=("tau", "f_band", "kx", "a_brake"),
@@ -314,8 +334,9 @@ def position_bang_bang_step(p: np.ndarray, s: np.ndarray, i: np.ndarray,
     f_target = _cascade_force(p, s, e, v, i[I.dt])
     f_p = _led_force(s, i[I.pA] * A_cap - i[I.pB] * A_ann - p0 * A_rod, tau, t_lag, i[I.dt])
     stroke, V_A0, V_B0 = p[BANG_BANG_P.stroke], p[BANG_BANG_P.V_A0], p[BANG_BANG_P.V_B0]
-    scale = _end_scale(p[BANG_BANG_P.x_sched], i[I.x], A_cap, A_ann, stroke, V_A0, V_B0)
     command = _force_command(s, ae, v, tol, v_stop, f_target, f_p, f_band)
+    scale = _end_scale(p[BANG_BANG_P.x_sched], command, i[I.x], i[I.pA], i[I.pB],
+                       i[I.p_supply], p0, A_cap, A_ann, stroke, V_A0, V_B0)
     if abs(f_target - f_p) > p[BANG_BANG_P.f_near]:
         scale = 1.0
     o[O.command_A] = _pulse_limit(s, BANG_BANG_S.credit, command, scale)
@@ -324,7 +345,8 @@ def position_bang_bang_step(p: np.ndarray, s: np.ndarray, i: np.ndarray,
 
 
 PID_P = slots("kp", "ki", "kd", "f_fric", "band", "tau", "i_max", "f_max", "e_int", "d_min",
-              "f_scale", "f_band", "t_lag", "v_stop", "A_cap", "A_ann", "A_rod", "p0")
+              "f_scale", "f_band", "t_lag", "v_stop", "x_sched", "f_near", "A_cap", "A_ann",
+              "A_rod", "p0", "stroke", "V_A0", "V_B0")
 PID_S = slots("x_prev", "v", "init", "integral", "f_prev", "f_init", "f_rate", "locked")
 
 
@@ -332,13 +354,15 @@ PID_S = slots("x_prev", "v", "init", "integral", "f_prev", "f_init", "f_rate", "
     PID_P, PID_S, setpoint="length", pwm=True,
     defaults={"kp": 3e4, "ki": 5e5, "kd": 800.0, "f_fric": 40.0, "band": 0.03e-3,
               "tau": 3e-3, "i_max": 300.0, "f_max": 2000.0, "e_int": 1e-3, "d_min": 0.1,
-              "f_scale": 800.0, "f_band": 10.0, "t_lag": 7e-3, "v_stop": 0.002, **_PLANT},
+              "f_scale": 800.0, "f_band": 10.0, "t_lag": 7e-3, "v_stop": 0.002,
+              "x_sched": 0.05, "f_near": 800.0, **_PLANT, **_GEOMETRY},
     dimensions={"kp": "stiffness",  # F* = kp e [N/m]
                 "ki": "stiffness_rate",  # dI/dt = ki e [N/(m s)]
                 "kd": "viscous", "f_fric": "force", "band": "length", "tau": "time",
                 "i_max": "force", "f_max": "force", "e_int": "length",
                 "d_min": "ratio", "f_scale": "force", "f_band": "force",
-                "t_lag": "time", "v_stop": "velocity", **_PLANT_DIMENSIONS},
+                "t_lag": "time", "v_stop": "velocity", "x_sched": "length",
+                "f_near": "force", **_PLANT_DIMENSIONS, **_GEOMETRY_DIMENSIONS},
     positive=("kp", "tau", "f_scale"),
     description="PWM + PID position control with friction compensation")
 def position_pid_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray) -> None:
@@ -388,7 +412,12 @@ def position_pid_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray
         o[O.duty] = 0.0
     else:
         o[O.command_A] = 1.0 if df > 0.0 else -1.0
-        o[O.duty] = min(1.0, d_min + abs(df) / f_scale)
+        scale = 1.0
+        if abs(df) <= p[PID_P.f_near]:
+            scale = _end_scale(p[PID_P.x_sched], df, i[I.x], i[I.pA], i[I.pB],
+                               i[I.p_supply], p0, A_cap, A_ann, p[PID_P.stroke],
+                               p[PID_P.V_A0], p[PID_P.V_B0])
+        o[O.duty] = min(1.0, d_min + abs(df) / f_scale) / scale
     o[O.command_B] = 0.0
 
 
