@@ -151,8 +151,10 @@ def test_force_control_holds_its_set_point() -> None:
 #: (docs/control.md has the issue's targets over whole grids of steps, loads and supplies)
 MARGIN = 1.25
 MEASURED = [
-    ("position_bang_bang", "sse_mm", 0.0341),
-    ("position_bang_bang", "overshoot_mm", 0.0341),
+    # issue 17: the integral also runs while stuck short of e_int (i_rest), 0.0341/0.0341
+    # before
+    ("position_bang_bang", "sse_mm", 0.0255),
+    ("position_bang_bang", "overshoot_mm", 0.0523),
     ("position_pid", "sse_mm", 0.0562),
     ("dual_pressure", "sse_mm", 0.0113),
     ("speed_pwm", "speed_error_pct", 6.61),

@@ -157,7 +157,7 @@ def speed_pwm_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray) -
 #: the parameters the cascade position -> speed -> force reads (position_bang_bang and
 #: dual_pressure both begin with these, in this order)
 CASCADE_P = slots("kx", "a_brake", "kv", "ki", "f_band", "tol", "tau", "i_max", "f_max",
-                  "v_stop", "t_lag", "e_int", "f_fric")
+                  "v_stop", "t_lag", "e_int", "f_fric", "i_rest")
 #: the states of the cascade and of its force loop (both controllers have exactly these)
 CASCADE_S = slots("x_prev", "v", "init", "integral", "f_target", "f_prev", "f_init", "f_rate",
                   "locked")
@@ -169,7 +169,7 @@ _CASCADE_DIMENSIONS = {
     "ki": "stiffness_rate",  # dI/dt = ki e [N/(m s)]
     "f_band": "force", "tol": "length", "tau": "time", "i_max": "force", "f_max": "force",
     "v_stop": "velocity", "t_lag": "time", "e_int": "length", "f_fric": "force",
-    **_PLANT_DIMENSIONS,
+    "i_rest": "count", **_PLANT_DIMENSIONS,
 }
 
 
@@ -178,8 +178,11 @@ def _cascade_force(p: np.ndarray, s: np.ndarray, e: float, v: float, dt: float) 
 
     ``v* = sign(e) min(kx |e|, sqrt(2 a_brake |e|))``; ``F* = kv (v* - v) + f_fric
     sign(e) + I`` clamped to ``f_max``, with ``dI/dt = ki e`` inside ``e_int`` (reset
-    outside it, frozen inside ``tol``, clamped to ``i_max``).  Parameters
-    ``CASCADE_P``; states ``integral`` and ``f_target``.
+    outside it, frozen inside ``tol``, clamped to ``i_max``).  With ``i_rest`` = 1
+    the integral also runs outside ``e_int`` while the piston is slower than the
+    speed wanted at ``e_int``, ``kx e_int`` (stuck on friction short of the target),
+    on the error clamped to ``e_int``.  Parameters ``CASCADE_P``; states ``integral``
+    and ``f_target``.
     """
     kx, a_brake, kv, ki, tol = (p[CASCADE_P.kx], p[CASCADE_P.a_brake], p[CASCADE_P.kv],
                                 p[CASCADE_P.ki], p[CASCADE_P.tol])
@@ -189,8 +192,14 @@ def _cascade_force(p: np.ndarray, s: np.ndarray, e: float, v: float, dt: float) 
     v_want = min(kx * ae, math.sqrt(2.0 * a_brake * ae))
     if e < 0.0:
         v_want = -v_want
-    if ae > e_int:
-        # far from the target: no integral (no wind-up during the travel)
+    if ae > e_int and p[CASCADE_P.i_rest] > 0.5 and abs(v) < kx * e_int:
+        # stuck beyond e_int (friction holds it; slower than the speed wanted at e_int):
+        # integrate the error clamped to e_int, so that the force grows slowly until
+        # the piston breaks away
+        e_c = e_int if e > 0.0 else -e_int
+        s[CASCADE_S.integral] = min(i_max, max(-i_max, s[CASCADE_S.integral] + ki * e_c * dt))
+    elif ae > e_int:
+        # far from the target and moving: no integral (no wind-up during the travel)
         s[CASCADE_S.integral] = 0.0
     elif ae > tol:
         s[CASCADE_S.integral] = min(i_max, max(-i_max, s[CASCADE_S.integral] + ki * e * dt))
@@ -233,12 +242,13 @@ def _force_command(s: np.ndarray, ae: float, v: float, tol: float, v_stop: float
 
 def _flow_share(p_up: float, p_down: float, p_supply: float) -> float:
     """The flow of a valve path from ``p_up`` to ``p_down`` [Pa abs] as a share of the
-    choked flow from the supply [-]: ``(p_up / p_supply) sqrt(1 - (p_down / p_up)^2)``,
-    0 when nothing flows (a smooth stand-in for ISO 6358's law)."""
-    if p_up <= p_down or p_up <= 0.0 or p_supply <= 0.0:
+    choked flow from the supply [-]: ``sqrt(p_up^2 - p_down^2) / p_supply``, that is
+    ``(p_up / p_supply) sqrt(1 - r^2)`` with ``r = p_down / p_up`` (a smooth stand-in
+    for ISO 6358's law: 1 from the supply to a vacuum, 0 when nothing flows)."""
+    d = p_up * p_up - max(0.0, p_down) * max(0.0, p_down)
+    if d <= 0.0 or p_up <= 0.0 or p_supply <= 0.0:
         return 0.0
-    r = max(0.0, p_down / p_up)
-    return min(1.0, p_up / p_supply) * math.sqrt(1.0 - r * r)
+    return math.sqrt(d) / p_supply
 
 
 def _end_scale(x_sched: float, direction: float, x: float, pA: float, pB: float,
@@ -269,13 +279,15 @@ def _end_scale(x_sched: float, direction: float, x: float, pA: float, pB: float,
     return max(1.0, x_sched * g)
 
 
-def _pulse_limit(s: np.ndarray, k_credit: int, command: float, scale: float) -> float:
-    """At most one scan of command in ``scale`` scans (state ``k_credit``, the credit):
-    the valve's mean opening, and so the force rate, cut by the schedule's factor."""
-    s[k_credit] = min(1.0, s[k_credit] + 1.0 / scale)
+def _pulse_limit(s: np.ndarray, k_since: int, command: float, scale: float) -> float:
+    """At most one scan of command in ``scale`` scans: a command passes when at least
+    ``scale`` scans have gone by since the last one that passed (state ``k_since``,
+    the scans counted), else the valve holds; so the valve's mean opening, and with it
+    the force rate, is cut by the schedule's factor.  ``scale`` = 1 passes every one."""
+    s[k_since] = min(1e6, s[k_since] + 1.0)
     if command != 0.0:
-        if s[k_credit] >= 1.0 - 1e-9:
-            s[k_credit] = s[k_credit] - 1.0
+        if s[k_since] >= scale - 1e-9:
+            s[k_since] = 0.0
         else:
             command = 0.0
     return command
@@ -283,14 +295,15 @@ def _pulse_limit(s: np.ndarray, k_credit: int, command: float, scale: float) -> 
 
 BANG_BANG_P = slots(*CASCADE_P._fields, "x_sched", "f_near", "A_cap", "A_ann", "A_rod", "p0",
                     "stroke", "V_A0", "V_B0")
-BANG_BANG_S = slots(*CASCADE_S._fields, "credit")
+BANG_BANG_S = slots(*CASCADE_S._fields, "since")
 
 
 @controller(
     BANG_BANG_P, BANG_BANG_S, setpoint="length",
     defaults={"kx": 20.0, "a_brake": 8.0, "kv": 1500.0, "ki": 5e5, "f_band": 10.0,
               "tol": 0.03e-3, "tau": 3e-3, "i_max": 300.0, "f_max": 2000.0, "v_stop": 0.002,
-              "t_lag": 7e-3, "e_int": 1e-3, "f_fric": 40.0, "x_sched": 0.05, "f_near": 400.0,
+              "t_lag": 7e-3, "e_int": 1e-3, "f_fric": 40.0, "i_rest": 1.0, "x_sched": 0.05,
+              "f_near": 400.0,
               **_PLANT, **_GEOMETRY},
     dimensions={**_CASCADE_DIMENSIONS, "x_sched": "length", "f_near": "force",
                 **_GEOMETRY_DIMENSIONS}, positive=("tau", "f_band", "kx", "a_brake"),
@@ -335,11 +348,11 @@ def position_bang_bang_step(p: np.ndarray, s: np.ndarray, i: np.ndarray,
     f_p = _led_force(s, i[I.pA] * A_cap - i[I.pB] * A_ann - p0 * A_rod, tau, t_lag, i[I.dt])
     stroke, V_A0, V_B0 = p[BANG_BANG_P.stroke], p[BANG_BANG_P.V_A0], p[BANG_BANG_P.V_B0]
     command = _force_command(s, ae, v, tol, v_stop, f_target, f_p, f_band)
-    scale = _end_scale(p[BANG_BANG_P.x_sched], command, i[I.x], i[I.pA], i[I.pB],
-                       i[I.p_supply], p0, A_cap, A_ann, stroke, V_A0, V_B0)
-    if abs(f_target - f_p) > p[BANG_BANG_P.f_near]:
-        scale = 1.0
-    o[O.command_A] = _pulse_limit(s, BANG_BANG_S.credit, command, scale)
+    scale = 1.0
+    if command != 0.0 and abs(f_target - f_p) <= p[BANG_BANG_P.f_near]:
+        scale = _end_scale(p[BANG_BANG_P.x_sched], command, i[I.x], i[I.pA], i[I.pB],
+                           i[I.p_supply], p0, A_cap, A_ann, stroke, V_A0, V_B0)
+    o[O.command_A] = _pulse_limit(s, BANG_BANG_S.since, command, scale)
     o[O.command_B] = 0.0
     o[O.duty] = 1.0
 
@@ -474,7 +487,7 @@ DUAL_P = slots(*CASCADE_P._fields, "band_B", "margin", "single", "f_assist", "A_
     DUAL_P, CASCADE_S, setpoint="length", arrangement="pair",
     defaults={"kx": 20.0, "a_brake": 8.0, "kv": 1500.0, "ki": 5e5, "f_band": 10.0,
               "tol": 0.03e-3, "tau": 3e-3, "i_max": 2000.0, "f_max": 2000.0, "v_stop": 0.002,
-              "t_lag": 7e-3, "e_int": 10e-3, "f_fric": 40.0, "band_B": 0.05e5,
+              "t_lag": 7e-3, "e_int": 10e-3, "f_fric": 40.0, "i_rest": 0.0, "band_B": 0.05e5,
               "margin": 0.3e5, "single": 0.0, "f_assist": 50.0, **_PLANT},
     dimensions={**_CASCADE_DIMENSIONS, "band_B": "pressure_difference",
                 "margin": "pressure_difference", "single": "count", "f_assist": "force"},
