@@ -220,23 +220,46 @@ def position_rows(controller: str, start: str = "mid-stroke") -> list[Row]:
     return rows
 
 
-def robustness_rows(controller: str) -> list[Row]:
-    """One parameter set: 5 to 40 kg, 5 to 8 bar abs, friction +-50 %, 200 mm step."""
+def robustness_rows(controller: str, start: str = "mid-stroke") -> list[Row]:
+    """One parameter set: 5 to 40 kg, 5 to 8 bar abs, friction +-50 %, 200 mm step
+    from rest at ``start`` (at an end stop the driving chamber at that supply)."""
     name = f"{controller}.toml"
     jobs, labels = [], []
+    t_end = 1.5 if start == "mid-stroke" else 2.0
     for mass in (5, 40):
         for supply in (5, 8):
+            at = _start(start)[1:]
+            if start != "mid-stroke":
+                at = [o.replace('"7 bar abs"', f'"{supply} bar abs"') for o in at]
             for fr in (0.5, 1.5):
-                jobs.append((name, ['simulation.t_end="1.5 s"', _sp(f"{START_MM + 200:g} mm"),
-                                    f"components.load.mass={mass}",
+                jobs.append((name, [f'simulation.t_end="{t_end:g} s"', *at,
+                                    _sp(_target(start, 200)), f"components.load.mass={mass}",
                                     f'components.supply.p="{supply} bar abs"', *_friction(fr)]))
                 labels.append(f"{mass} kg, {supply} bar, friction x{fr:g}")
     res = _grid(_position_run, jobs)
     sse = [m["sse_mm"] for m in res]
     k = int(np.argmax(sse))
-    return [(f"robustness ({controller}): steady-state error",
+    return [(f"robustness ({controller}), from {start}: steady-state error",
              f"200 mm step, corners of 5-40 kg x 5-8 bar abs x friction +-50 % "
-             f"(8 runs; worst {labels[k]})", _fmt(sse[k], "mm"), "<= 0.2 mm", sse[k] <= 0.2)]
+             f"({t_end:g} s runs, 8 runs; worst {labels[k]})", _fmt(sse[k], "mm"), "<= 0.2 mm",
+             sse[k] <= 0.2)]
+
+
+def pid_limit_rows() -> list[Row]:
+    """position_pid's steady-state error without the seals' stiction (static friction
+    = Coulomb, 40 N): what its 12 ms PWM period costs on the example's friction."""
+    rows: list[Row] = []
+    for start in STARTS:
+        jobs = [("position_pid.toml", [*_start(start), _sp(_target(start, step)),
+                                       f"components.load.mass={mass}",
+                                       'components.load.static="40 N"'])
+                for step in (1, 10, 100, 300, 200) for mass in (5, 25)]
+        res = _grid(_position_run, jobs)
+        sse = max(m["sse_mm"] for m in res)
+        rows.append(("comparison: position_pid without stiction (static = Coulomb 40 N)",
+                     f"from {start}, the same 10 runs (steps 1/10/100/300/200 mm x 5/25 kg)",
+                     _fmt(sse, "mm steady-state error"), "-", None))
+    return rows
 
 
 def speed_rows() -> list[Row]:
@@ -463,9 +486,11 @@ def main() -> None:
         for c in ("position_bang_bang", "position_pid"):
             for start in STARTS:
                 rows += position_rows(c, start)
+        rows += pid_limit_rows()
     if "robustness" in groups:
         for c in ("position_bang_bang", "position_pid"):
-            rows += robustness_rows(c)
+            for start in STARTS:
+                rows += robustness_rows(c, start)
     if "speed" in groups:
         rows += speed_rows()
     if "force" in groups:
