@@ -420,7 +420,14 @@ def plot_runs() -> list[str]:
             ("force", "force.toml", []),
             ("dual_pressure", "dual_pressure.toml", []),
             ("dual_pressure_single", "dual_pressure.toml", ["control.gains.single=1"]),
-            ("sequencer", "sequencer.toml", [])]
+            ("sequencer", "sequencer.toml", []),
+            # issue 17: 10 mm up from the retracted end stop, with and without the
+            # end-stop schedule
+            ("position_bang_bang_end_stop", "position_bang_bang.toml",
+             [*_start("retracted end stop")[1:], _sp("10 mm"), 'simulation.t_end="0.6 s"']),
+            ("position_bang_bang_end_stop_unscheduled", "position_bang_bang.toml",
+             [*_start("retracted end stop")[1:], _sp("10 mm"), 'simulation.t_end="0.6 s"',
+              "control.gains.x_sched=0"])]
     written = []
     for tag, name, ov in runs:
         r = pneumo.load(EX / name, ov).run()

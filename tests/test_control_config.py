@@ -226,4 +226,4 @@ def test_the_documented_defaults_read_as_the_declared_dimensions() -> None:
             si = parse_quantity(value, spec.dimensions[name])
             assert si == pytest.approx(spec.defaults[name], rel=1e-12), (name, value)
             checked.append(name)
-    assert len(checked) == 13, checked  # every parameter but the plant's
+    assert len(checked) == 16, checked  # every parameter but the plant's

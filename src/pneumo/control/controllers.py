@@ -329,11 +329,14 @@ def position_bang_bang_step(p: np.ndarray, s: np.ndarray, i: np.ndarray,
     up to 10 times faster than in mid-stroke, so that the force loop limit-cycles
     (+-300 N, the piston bouncing on the stop).  There, while the force error is
     within ``f_near``, the valve gets at most one scan of command in ``scale``
-    scans, ``scale = x_sched (A_cap / V_A + A_ann / V_B)`` (at least 1; the chamber
-    volumes from ``x``, the stroke and the dead volumes ``V_A0``, ``V_B0``): the
-    force rate is cut back to about that of mid-stroke.  With ``x_sched`` = 30 mm
-    the schedule is 1 (no change) between about 23 and 380 mm on the seed's
-    cylinder.
+    scans, ``scale = x_sched (qA A_cap / V_A + qB A_ann / V_B)`` (at least 1; the
+    chamber volumes from ``x``, the stroke and the dead volumes ``V_A0``, ``V_B0``;
+    ``q`` each path's share of the choked flow in the commanded direction, see
+    :func:`_end_scale`): the force rate is cut back to about that of mid-stroke.
+    With ``x_sched`` = 50 mm the schedule is 1 (no change) from 50 to 355 mm on the
+    seed's cylinder even at full flow, wider at the pressures of a run.  With
+    ``i_rest`` = 1 the integral also runs while the piston is stuck beyond
+    ``e_int`` (see :func:`_cascade_force`).
     """
     f_band, tol, tau, v_stop, t_lag = (p[BANG_BANG_P.f_band], p[BANG_BANG_P.tol],
                                        p[BANG_BANG_P.tau], p[BANG_BANG_P.v_stop],
@@ -389,7 +392,9 @@ def position_pid_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray
     where ``F = pA A_cap - pB A_ann - p0 A_rod + t_lag dF/dt`` is the measured
     pressure force, led by the valve's lag; it holds (closed centre) when
     ``|F* - F| < f_band`` or inside the dead band at rest.  The duty is taken at
-    the start of every PWM period.
+    the start of every PWM period.  Near an end stop, while ``|F* - F| <= f_near``,
+    the duty is divided by the schedule of ``position_bang_bang`` (:func:`_end_scale`
+    with ``x_sched``): there the same opening changes the force up to 10 times faster.
     """
     kp, ki, kd, f_fric, band, tau, i_max, f_max, e_int, d_min, f_scale, f_band, t_lag = (
         p[PID_P.kp], p[PID_P.ki], p[PID_P.kd], p[PID_P.f_fric], p[PID_P.band], p[PID_P.tau],
