@@ -240,15 +240,17 @@ def _force_command(s: np.ndarray, ae: float, v: float, tol: float, v_stop: float
     return command
 
 
-def _flow_share(p_up: float, p_down: float, p_supply: float) -> float:
-    """The flow of a valve path from ``p_up`` to ``p_down`` [Pa abs] as a share of the
-    choked flow from the supply [-]: ``sqrt(p_up^2 - p_down^2) / p_supply``, that is
-    ``(p_up / p_supply) sqrt(1 - r^2)`` with ``r = p_down / p_up`` (a smooth stand-in
-    for ISO 6358's law: 1 from the supply to a vacuum, 0 when nothing flows)."""
-    d = p_up * p_up - max(0.0, p_down) * max(0.0, p_down)
-    if d <= 0.0 or p_up <= 0.0 or p_supply <= 0.0:
+def _flow_root(p_up: float, p_down: float) -> float:
+    """``sqrt(p_up^2 - p_down^2)`` [Pa], 0 when nothing flows.  Over ``p_supply`` it is
+    the share of the choked flow from the supply that a valve path passes from
+    ``p_up`` to ``p_down`` [Pa abs], ``(p_up / p_supply) sqrt(1 - r^2)`` with ``r =
+    p_down / p_up``: a smooth stand-in for ISO 6358's law, 1 from the supply to a
+    vacuum, 0 from the supply to the supply."""
+    pd = max(0.0, p_down)
+    d = p_up * p_up - pd * pd
+    if d <= 0.0 or p_up <= 0.0:
         return 0.0
-    return math.sqrt(d) / p_supply
+    return math.sqrt(d)
 
 
 def _end_scale(x_sched: float, direction: float, x: float, pA: float, pB: float,
@@ -260,23 +262,31 @@ def _end_scale(x_sched: float, direction: float, x: float, pA: float, pB: float,
     A valve opening changes the pressure force at a rate proportional to
     ``A_cap / V_A + A_ann / V_B``, the chamber volumes ``V_A = V_A0 + A_cap x`` and
     ``V_B = V_B0 + A_ann (stroke - x)`` [m^3] (``V_B0`` = 0: a vented rod side, no
-    term), each weighted by the share of the choked flow its path passes in the
-    ``direction`` commanded (+1: A charges from the supply and B exhausts, -1 the
-    reverse; :func:`_flow_share` of the measured pressures [Pa abs]).  Near an end
-    stop the dead volume is small and the rate up to 10 times that of mid-stroke.
-    ``x_sched`` = 0 gives 1 (no schedule).
+    term), each weighted by ``q``, the share of the choked flow its path passes in
+    the ``direction`` commanded (+1: A charges from the supply and B exhausts, -1 the
+    reverse; :func:`_flow_root` of the measured pressures [Pa abs] over
+    ``p_supply``).  Near an end stop the dead volume is small and the rate up to 10
+    times that of mid-stroke.  ``x_sched`` = 0 gives 1 (no schedule).  Written with
+    one division, which costs most on an 8-bit controller without a floating-point
+    unit.
     """
     xc = min(stroke, max(0.0, x))
     if direction > 0.0:
-        qA = _flow_share(p_supply, pA, p_supply)
-        qB = _flow_share(pB, p0, p_supply)
+        rA = _flow_root(p_supply, pA)
+        rB = _flow_root(pB, p0)
     else:
-        qA = _flow_share(pA, p0, p_supply)
-        qB = _flow_share(p_supply, pB, p_supply)
-    g = qA * A_cap / max(1e-12, V_A0 + A_cap * xc)
+        rA = _flow_root(pA, p0)
+        rB = _flow_root(p_supply, pB)
+    V_A = max(1e-12, V_A0 + A_cap * xc)
+    num = rA * A_cap
+    den = p_supply * V_A
     if V_B0 > 0.0:
-        g = g + qB * A_ann / max(1e-12, V_B0 + A_ann * (stroke - xc))
-    return max(1.0, x_sched * g)
+        V_B = max(1e-12, V_B0 + A_ann * (stroke - xc))
+        num = num * V_B + rB * A_ann * V_A
+        den = den * V_B
+    if den <= 0.0:
+        return 1.0
+    return max(1.0, x_sched * num / den)
 
 
 def _pulse_limit(s: np.ndarray, k_since: int, command: float, scale: float) -> float:
