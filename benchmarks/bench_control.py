@@ -16,10 +16,12 @@ Every position controller is run from rest in mid-stroke (50 mm, pressures in
 balance) and from both end stops (the chambers at the pressures a stroke leaves
 there: the driving chamber at the supply, the other at ambient), steps away from the
 stop; from an end stop the 200 mm settling row also gives the time the valve held
-fully open takes to reach the band, which no controller of that valve can beat.
+fully open takes to reach the band, which no controller of that valve can beat.  The
+robustness corners are run from the same three starts.
 
-Two worker processes (``ProcessPoolExecutor(2)``); about 3 to 5 minutes on two cores
-(the position group alone, ``--only position --no-plots``, about 1 to 2 minutes).
+Two worker processes (``ProcessPoolExecutor(2)``); about 70 s on two cores with the
+compiled loop (``--only position,robustness --no-plots``: about 50 s; the first run
+in a fresh checkout also compiles the kernel, about a minute more).
 """
 
 from __future__ import annotations
