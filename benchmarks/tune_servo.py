@@ -19,9 +19,11 @@ run so far is not run further.
 
 Usage::
 
-    PYTHONPATH=src python benchmarks/tune_servo.py [--generations 25] [--seed 2]
+    PYTHONPATH=src python benchmarks/tune_servo.py [--generations 25] [--seed 2] [--compass 0.2]
 
-prints the best set after every generation and, at the end, the gains as they go
+then a compass search from the best set (each gain up and down by ``--compass``, 20 %
+at first, halved whenever no gain improves the worst case, down to 2 %); prints the
+best set after every generation and improvement and, at the end, the gains as they go
 into ``src/pneumo/control/servo.py`` and every condition's figures.  About 20 to 40
 minutes on two cores.  ``pneumo tune`` does the same for independent conditions
 (``--over``); the starts here couple the position with both chamber pressures, which
@@ -110,6 +112,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--generations", type=int, default=25)
     parser.add_argument("--seed", type=int, default=2)
+    parser.add_argument("--compass", type=float, default=0.2,
+                        help="first step of the compass search after it (0: none)")
     args = parser.parse_args(argv)
     grid = conditions()
     spec = grid[0][1].control.spec
@@ -146,12 +150,33 @@ def main(argv: list[str] | None = None) -> int:
         shown = ", ".join(f"{n} {v:.4g}" for n, v in zip(names, np.exp(z), strict=True))
         print(f"{time.perf_counter() - began:6.0f} s  J {worst(z):.3f}  {shown}", flush=True)
 
-    result = differential_evolution(worst, list(zip(lo, hi, strict=True)), seed=args.seed,
-                                    maxiter=args.generations, tol=1e-4, polish=False,
-                                    init=population, callback=report)
-    best = np.exp(result.x)
-    print(f"\nbest J {result.fun:.3f} after {result.nfev} sets "
-          f"({time.perf_counter() - began:.0f} s):")
+    if args.generations > 0:
+        result = differential_evolution(worst, list(zip(lo, hi, strict=True)),
+                                        seed=args.seed, maxiter=args.generations, tol=1e-4,
+                                        polish=False, init=population, callback=report)
+        z, j, sets = result.x, float(result.fun), int(result.nfev)
+    else:
+        z, sets = defaults.copy(), 1
+        j = worst(z)
+    # then a compass search from the best: each gain up and down by a factor, kept when
+    # the worst case improves, the factor halved when no gain improves it
+    factor = args.compass
+    while factor >= 0.02:
+        improved = False
+        for k in range(len(names)):
+            for sign in (1.0, -1.0):
+                trial = z.copy()
+                trial[k] = min(hi[k], max(lo[k], trial[k] + sign * np.log1p(factor)))
+                j_trial = worst(trial)
+                sets += 1
+                if j_trial < j:
+                    z, j, improved = trial, j_trial, True
+                    report(z)
+                    break
+        if not improved:
+            factor /= 2.0
+    best = np.exp(z)
+    print(f"\nbest J {j:.3f} after {sets} sets ({time.perf_counter() - began:.0f} s):")
     for n, v in zip(names, best, strict=True):
         print(f'    "{n}": {float(f"{v:.5g}")!r},')
     worst(np.log([float(f"{v:.5g}") for v in best]), verbose=True)

@@ -19,6 +19,9 @@ from pneumo.control.servo_loops import SERVO_LOOP_STEPS
 #: the plant's figures, which the cylinder supplies unless a gain overrides them
 _PLANT = {"A_cap": None, "A_ann": None, "A_rod": None, "p0": None}
 _PLANT_DIMENSIONS = {"A_cap": "area", "A_ann": "area", "A_rod": "area", "p0": "pressure"}
+#: the cylinder's stroke and dead volumes, for the controllers that schedule on them
+_GEOMETRY = {"stroke": None, "V_A0": None, "V_B0": None}
+_GEOMETRY_DIMENSIONS = {"stroke": "length", "V_A0": "volume", "V_B0": "volume"}
 
 SEQ_P = slots("dwell", "cycles")
 #: phase: 0 extending, 1 dwell out, 2 retracting, 3 dwell in, 4 done
@@ -156,7 +159,7 @@ def speed_pwm_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray) -
 #: the parameters the cascade position -> speed -> force reads (position_bang_bang and
 #: dual_pressure both begin with these, in this order)
 CASCADE_P = slots("kx", "a_brake", "kv", "ki", "f_band", "tol", "tau", "i_max", "f_max",
-                  "v_stop", "t_lag", "e_int", "f_fric")
+                  "v_stop", "t_lag", "e_int", "f_fric", "i_rest")
 #: the states of the cascade and of its force loop (both controllers have exactly these)
 CASCADE_S = slots("x_prev", "v", "init", "integral", "f_target", "f_prev", "f_init", "f_rate",
                   "locked")
@@ -168,7 +171,7 @@ _CASCADE_DIMENSIONS = {
     "ki": "stiffness_rate",  # dI/dt = ki e [N/(m s)]
     "f_band": "force", "tol": "length", "tau": "time", "i_max": "force", "f_max": "force",
     "v_stop": "velocity", "t_lag": "time", "e_int": "length", "f_fric": "force",
-    **_PLANT_DIMENSIONS,
+    "i_rest": "count", **_PLANT_DIMENSIONS,
 }
 
 
@@ -177,8 +180,11 @@ def _cascade_force(p: np.ndarray, s: np.ndarray, e: float, v: float, dt: float) 
 
     ``v* = sign(e) min(kx |e|, sqrt(2 a_brake |e|))``; ``F* = kv (v* - v) + f_fric
     sign(e) + I`` clamped to ``f_max``, with ``dI/dt = ki e`` inside ``e_int`` (reset
-    outside it, frozen inside ``tol``, clamped to ``i_max``).  Parameters
-    ``CASCADE_P``; states ``integral`` and ``f_target``.
+    outside it, frozen inside ``tol``, clamped to ``i_max``).  With ``i_rest`` = 1
+    the integral also runs outside ``e_int`` while the piston is slower than the
+    speed wanted at ``e_int``, ``kx e_int`` (stuck on friction short of the target),
+    on the error clamped to ``e_int``.  Parameters ``CASCADE_P``; states ``integral``
+    and ``f_target``.
     """
     kx, a_brake, kv, ki, tol = (p[CASCADE_P.kx], p[CASCADE_P.a_brake], p[CASCADE_P.kv],
                                 p[CASCADE_P.ki], p[CASCADE_P.tol])
@@ -188,8 +194,14 @@ def _cascade_force(p: np.ndarray, s: np.ndarray, e: float, v: float, dt: float) 
     v_want = min(kx * ae, math.sqrt(2.0 * a_brake * ae))
     if e < 0.0:
         v_want = -v_want
-    if ae > e_int:
-        # far from the target: no integral (no wind-up during the travel)
+    if ae > e_int and p[CASCADE_P.i_rest] > 0.5 and abs(v) < kx * e_int:
+        # stuck beyond e_int (friction holds it; slower than the speed wanted at e_int):
+        # integrate the error clamped to e_int, so that the force grows slowly until
+        # the piston breaks away
+        e_c = e_int if e > 0.0 else -e_int
+        s[CASCADE_S.integral] = min(i_max, max(-i_max, s[CASCADE_S.integral] + ki * e_c * dt))
+    elif ae > e_int:
+        # far from the target and moving: no integral (no wind-up during the travel)
         s[CASCADE_S.integral] = 0.0
     elif ae > tol:
         s[CASCADE_S.integral] = min(i_max, max(-i_max, s[CASCADE_S.integral] + ki * e * dt))
@@ -230,15 +242,83 @@ def _force_command(s: np.ndarray, ae: float, v: float, tol: float, v_stop: float
     return command
 
 
-BANG_BANG_P = slots(*CASCADE_P._fields, "A_cap", "A_ann", "A_rod", "p0")
+def _flow_root(p_up: float, p_down: float) -> float:
+    """``sqrt(p_up^2 - p_down^2)`` [Pa], 0 when nothing flows.  Over ``p_supply`` it is
+    the share of the choked flow from the supply that a valve path passes from
+    ``p_up`` to ``p_down`` [Pa abs], ``(p_up / p_supply) sqrt(1 - r^2)`` with ``r =
+    p_down / p_up``: a smooth stand-in for ISO 6358's law, 1 from the supply to a
+    vacuum, 0 from the supply to the supply."""
+    pd = max(0.0, p_down)
+    d = p_up * p_up - pd * pd
+    if d <= 0.0 or p_up <= 0.0:
+        return 0.0
+    return math.sqrt(d)
+
+
+def _end_scale(x_sched: float, direction: float, x: float, pA: float, pB: float,
+               p_supply: float, p0: float, A_cap: float, A_ann: float, stroke: float,
+               V_A0: float, V_B0: float) -> float:
+    """How much faster the force loop is at ``x`` [m] than in a chamber of length
+    ``x_sched`` [m] [-]: ``x_sched (qA A_cap / V_A + qB A_ann / V_B)``, at least 1.
+
+    A valve opening changes the pressure force at a rate proportional to
+    ``A_cap / V_A + A_ann / V_B``, the chamber volumes ``V_A = V_A0 + A_cap x`` and
+    ``V_B = V_B0 + A_ann (stroke - x)`` [m^3] (``V_B0`` = 0: a vented rod side, no
+    term), each weighted by ``q``, the share of the choked flow its path passes in
+    the ``direction`` commanded (+1: A charges from the supply and B exhausts, -1 the
+    reverse; :func:`_flow_root` of the measured pressures [Pa abs] over
+    ``p_supply``).  Near an end stop the dead volume is small and the rate up to 10
+    times that of mid-stroke.  ``x_sched`` = 0 gives 1 (no schedule).  Written with
+    one division, which costs most on an 8-bit controller without a floating-point
+    unit.
+    """
+    xc = min(stroke, max(0.0, x))
+    if direction > 0.0:
+        rA = _flow_root(p_supply, pA)
+        rB = _flow_root(pB, p0)
+    else:
+        rA = _flow_root(pA, p0)
+        rB = _flow_root(p_supply, pB)
+    V_A = max(1e-12, V_A0 + A_cap * xc)
+    num = rA * A_cap
+    den = p_supply * V_A
+    if V_B0 > 0.0:
+        V_B = max(1e-12, V_B0 + A_ann * (stroke - xc))
+        num = num * V_B + rB * A_ann * V_A
+        den = den * V_B
+    if den <= 0.0:
+        return 1.0
+    return max(1.0, x_sched * num / den)
+
+
+def _pulse_limit(s: np.ndarray, k_since: int, command: float, scale: float) -> float:
+    """At most one scan of command in ``scale`` scans: a command passes when at least
+    ``scale`` scans have gone by since the last one that passed (state ``k_since``,
+    the scans counted), else the valve holds; so the valve's mean opening, and with it
+    the force rate, is cut by the schedule's factor.  ``scale`` = 1 passes every one."""
+    s[k_since] = min(1e6, s[k_since] + 1.0)
+    if command != 0.0:
+        if s[k_since] >= scale - 1e-9:
+            s[k_since] = 0.0
+        else:
+            command = 0.0
+    return command
+
+
+BANG_BANG_P = slots(*CASCADE_P._fields, "x_sched", "f_near", "A_cap", "A_ann", "A_rod", "p0",
+                    "stroke", "V_A0", "V_B0")
+BANG_BANG_S = slots(*CASCADE_S._fields, "since")
 
 
 @controller(
-    BANG_BANG_P, CASCADE_S, setpoint="length",
+    BANG_BANG_P, BANG_BANG_S, setpoint="length",
     defaults={"kx": 20.0, "a_brake": 8.0, "kv": 1500.0, "ki": 5e5, "f_band": 10.0,
               "tol": 0.03e-3, "tau": 3e-3, "i_max": 300.0, "f_max": 2000.0, "v_stop": 0.002,
-              "t_lag": 7e-3, "e_int": 1e-3, "f_fric": 40.0, **_PLANT},
-    dimensions=_CASCADE_DIMENSIONS, positive=("tau", "f_band", "kx", "a_brake"),
+              "t_lag": 7e-3, "e_int": 1e-3, "f_fric": 40.0, "i_rest": 1.0, "x_sched": 0.05,
+              "f_near": 400.0,
+              **_PLANT, **_GEOMETRY},
+    dimensions={**_CASCADE_DIMENSIONS, "x_sched": "length", "f_near": "force",
+                **_GEOMETRY_DIMENSIONS}, positive=("tau", "f_band", "kx", "a_brake"),
     description="cascade position -> speed -> force, bang-bang on the pressure force")
 def position_bang_bang_step(p: np.ndarray, s: np.ndarray, i: np.ndarray,
                             o: np.ndarray) -> None:
@@ -256,6 +336,19 @@ def position_bang_bang_step(p: np.ndarray, s: np.ndarray, i: np.ndarray,
     closed centre in between.  Inside ``tol`` and slower than ``v_stop`` the valve
     holds (in-position lock).  A one-scan command opens the spool only partly (its
     ramp), so near the target the loop meters small amounts of air.
+
+    Near an end stop the dead volume is small and the same opening changes the force
+    up to 10 times faster than in mid-stroke, so that the force loop limit-cycles
+    (+-300 N, the piston bouncing on the stop).  There, while the force error is
+    within ``f_near``, the valve gets at most one scan of command in ``scale``
+    scans, ``scale = x_sched (qA A_cap / V_A + qB A_ann / V_B)`` (at least 1; the
+    chamber volumes from ``x``, the stroke and the dead volumes ``V_A0``, ``V_B0``;
+    ``q`` each path's share of the choked flow in the commanded direction, see
+    :func:`_end_scale`): the force rate is cut back to about that of mid-stroke.
+    With ``x_sched`` = 50 mm the schedule is 1 (no change) from 50 to 355 mm on the
+    seed's cylinder even at full flow, wider at the pressures of a run.  With
+    ``i_rest`` = 1 the integral also runs while the piston is stuck beyond
+    ``e_int`` (see :func:`_cascade_force`).
     """
     f_band, tol, tau, v_stop, t_lag = (p[BANG_BANG_P.f_band], p[BANG_BANG_P.tol],
                                        p[BANG_BANG_P.tau], p[BANG_BANG_P.v_stop],
@@ -268,13 +361,20 @@ def position_bang_bang_step(p: np.ndarray, s: np.ndarray, i: np.ndarray,
     ae = abs(e)
     f_target = _cascade_force(p, s, e, v, i[I.dt])
     f_p = _led_force(s, i[I.pA] * A_cap - i[I.pB] * A_ann - p0 * A_rod, tau, t_lag, i[I.dt])
-    o[O.command_A] = _force_command(s, ae, v, tol, v_stop, f_target, f_p, f_band)
+    stroke, V_A0, V_B0 = p[BANG_BANG_P.stroke], p[BANG_BANG_P.V_A0], p[BANG_BANG_P.V_B0]
+    command = _force_command(s, ae, v, tol, v_stop, f_target, f_p, f_band)
+    scale = 1.0
+    if command != 0.0 and abs(f_target - f_p) <= p[BANG_BANG_P.f_near]:
+        scale = _end_scale(p[BANG_BANG_P.x_sched], command, i[I.x], i[I.pA], i[I.pB],
+                           i[I.p_supply], p0, A_cap, A_ann, stroke, V_A0, V_B0)
+    o[O.command_A] = _pulse_limit(s, BANG_BANG_S.since, command, scale)
     o[O.command_B] = 0.0
     o[O.duty] = 1.0
 
 
 PID_P = slots("kp", "ki", "kd", "f_fric", "band", "tau", "i_max", "f_max", "e_int", "d_min",
-              "f_scale", "f_band", "t_lag", "v_stop", "A_cap", "A_ann", "A_rod", "p0")
+              "f_scale", "f_band", "t_lag", "v_stop", "x_sched", "f_near", "A_cap", "A_ann",
+              "A_rod", "p0", "stroke", "V_A0", "V_B0")
 PID_S = slots("x_prev", "v", "init", "integral", "f_prev", "f_init", "f_rate", "locked")
 
 
@@ -282,13 +382,15 @@ PID_S = slots("x_prev", "v", "init", "integral", "f_prev", "f_init", "f_rate", "
     PID_P, PID_S, setpoint="length", pwm=True,
     defaults={"kp": 3e4, "ki": 5e5, "kd": 800.0, "f_fric": 40.0, "band": 0.03e-3,
               "tau": 3e-3, "i_max": 300.0, "f_max": 2000.0, "e_int": 1e-3, "d_min": 0.1,
-              "f_scale": 800.0, "f_band": 10.0, "t_lag": 7e-3, "v_stop": 0.002, **_PLANT},
+              "f_scale": 800.0, "f_band": 10.0, "t_lag": 7e-3, "v_stop": 0.002,
+              "x_sched": 0.05, "f_near": 800.0, **_PLANT, **_GEOMETRY},
     dimensions={"kp": "stiffness",  # F* = kp e [N/m]
                 "ki": "stiffness_rate",  # dI/dt = ki e [N/(m s)]
                 "kd": "viscous", "f_fric": "force", "band": "length", "tau": "time",
                 "i_max": "force", "f_max": "force", "e_int": "length",
                 "d_min": "ratio", "f_scale": "force", "f_band": "force",
-                "t_lag": "time", "v_stop": "velocity", **_PLANT_DIMENSIONS},
+                "t_lag": "time", "v_stop": "velocity", "x_sched": "length",
+                "f_near": "force", **_PLANT_DIMENSIONS, **_GEOMETRY_DIMENSIONS},
     positive=("kp", "tau", "f_scale"),
     description="PWM + PID position control with friction compensation")
 def position_pid_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray) -> None:
@@ -302,7 +404,9 @@ def position_pid_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray
     where ``F = pA A_cap - pB A_ann - p0 A_rod + t_lag dF/dt`` is the measured
     pressure force, led by the valve's lag; it holds (closed centre) when
     ``|F* - F| < f_band`` or inside the dead band at rest.  The duty is taken at
-    the start of every PWM period.
+    the start of every PWM period.  Near an end stop, while ``|F* - F| <= f_near``,
+    the duty is divided by the schedule of ``position_bang_bang`` (:func:`_end_scale`
+    with ``x_sched``): there the same opening changes the force up to 10 times faster.
     """
     kp, ki, kd, f_fric, band, tau, i_max, f_max, e_int, d_min, f_scale, f_band, t_lag = (
         p[PID_P.kp], p[PID_P.ki], p[PID_P.kd], p[PID_P.f_fric], p[PID_P.band], p[PID_P.tau],
@@ -338,7 +442,12 @@ def position_pid_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray
         o[O.duty] = 0.0
     else:
         o[O.command_A] = 1.0 if df > 0.0 else -1.0
-        o[O.duty] = min(1.0, d_min + abs(df) / f_scale)
+        scale = 1.0
+        if abs(df) <= p[PID_P.f_near]:
+            scale = _end_scale(p[PID_P.x_sched], df, i[I.x], i[I.pA], i[I.pB],
+                               i[I.p_supply], p0, A_cap, A_ann, p[PID_P.stroke],
+                               p[PID_P.V_A0], p[PID_P.V_B0])
+        o[O.duty] = min(1.0, d_min + abs(df) / f_scale) / scale
     o[O.command_B] = 0.0
 
 
@@ -395,7 +504,7 @@ DUAL_P = slots(*CASCADE_P._fields, "band_B", "margin", "single", "f_assist", "A_
     DUAL_P, CASCADE_S, setpoint="length", arrangement="pair",
     defaults={"kx": 25.0, "a_brake": 8.0, "kv": 1500.0, "ki": 3e5, "f_band": 10.0,
               "tol": 0.03e-3, "tau": 3e-3, "i_max": 2000.0, "f_max": 2000.0, "v_stop": 0.002,
-              "t_lag": 7e-3, "e_int": 7e-3, "f_fric": 40.0, "band_B": 0.05e5,
+              "t_lag": 7e-3, "e_int": 7e-3, "f_fric": 40.0, "i_rest": 0.0, "band_B": 0.05e5,
               "margin": 0.3e5, "single": 0.0, "f_assist": 50.0, **_PLANT},
     dimensions={**_CASCADE_DIMENSIONS, "band_B": "pressure_difference",
                 "margin": "pressure_difference", "single": "count", "f_assist": "force"},
