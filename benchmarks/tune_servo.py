@@ -3,8 +3,8 @@ case of the servo targets over the benchmark's grid.
 
 The grid is ``bench_servo``'s: steps of 1, 10, 100, 300 and 200 mm from mid-stroke and
 from both end stops, with 5 and 25 kg, each with two realisations of the sensors'
-noise (seeds 1 and 2: a set tuned on one realisation alone met the targets there and
-missed them by up to six times on the other), 60 runs of 1.2 s.  A set of gains scores the
+noise (seeds 1, 2 and 3: a set tuned on one realisation alone met the targets there
+and missed them by up to six times on another), 90 runs of 1.2 s.  A set of gains scores the
 worst over the grid of
 
     J = max(sse / 0.05 mm, overshoot / 0.5 mm, t_settle(200 mm) / 0.5 s)
@@ -13,8 +13,8 @@ worst over the grid of
 scores ``(1.2 s + sse) / 0.5 s``.  The gains vary on a log scale within the bounds
 below; scipy's ``differential_evolution`` (seeded, deterministic) starts from a
 seeded random population that includes the previous defaults.  Each condition's
-scenario is loaded once and its gains set in place, so a set costs 60 compiled
-closed-loop runs (about 2 s); a set already worse than ``J = 2`` on the conditions
+scenario is loaded once and its gains set in place, so a set costs 90 compiled
+closed-loop runs (about 3 s); a set already worse than ``J = 2`` on the conditions
 run so far is not run further.
 
 Usage::
@@ -67,7 +67,7 @@ BOUNDS_SI = {
     "tol": (1e-5, 4.5e-5),
 }
 #: the sensors' noise realisations every condition is run with
-SEEDS = (1, 2)
+SEEDS = (1, 2, 3)
 #: stop running a set's conditions once it is this bad
 HOPELESS = 2.0
 
@@ -124,7 +124,9 @@ def main(argv: list[str] | None = None) -> int:
     defaults = np.log([float(grid[0][1].control.params[k]) for k in index])
 
     def worst(z: np.ndarray, verbose: bool = False) -> float:
-        values = np.exp(z)
+        # four significant digits, so that the gains written are the gains that ran: the
+        # stick-slip at the target makes a run sensitive to the fifth
+        values = np.array([float(f"{v:.4g}") for v in np.exp(z)])
         j_max = 0.0
         for key, sim, target in grid:
             sim.control.params[index] = values
@@ -178,8 +180,8 @@ def main(argv: list[str] | None = None) -> int:
     best = np.exp(z)
     print(f"\nbest J {j:.3f} after {sets} sets ({time.perf_counter() - began:.0f} s):")
     for n, v in zip(names, best, strict=True):
-        print(f'    "{n}": {float(f"{v:.5g}")!r},')
-    worst(np.log([float(f"{v:.5g}") for v in best]), verbose=True)
+        print(f'    "{n}": {float(f"{v:.4g}")!r},')
+    worst(np.log(best), verbose=True)
     return 0
 
 
