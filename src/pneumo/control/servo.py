@@ -76,12 +76,12 @@ def _filtered_rate(s: np.ndarray, k_prev: int, k_rate: int, value: float, first:
 
 @controller(
     SERVO_P, SERVO_S, setpoint="length", arrangement="proportional",
-    defaults={"kx": 20.0, "a_brake": 6.672, "kv": 1181.0, "ki": 62720.0, "r_break": 14.8,
+    defaults={"kx": 20.0, "a_brake": 6.672, "kv": 1181.0, "ki": 82790.0, "r_break": 13.45,
               "e_int": 2e-3,
               "tol": 1.294e-05, "i_max": 300.0, "f_fric": 62.56, "e_fric": 0.0001431,
               "f_max": 3000.0,
-              "f_scale": 137.04, "t_lead": 3e-3, "v_free": 1.0, "u_overlap": 0.02473,
-              "u_band": 0.001599,
+              "f_scale": 137.0, "t_lead": 3e-3, "v_free": 1.0, "u_overlap": 0.02473,
+              "u_band": 0.001919,
               "tau": 3e-3, "v_stop": 0.01, "A_cap": None, "A_ann": None, "A_rod": None,
               "p0": None, "stroke": None, "V_A0": None, "V_B0": None},
     dimensions={"kx": "frequency", "a_brake": "acceleration", "kv": "viscous",
