@@ -79,6 +79,7 @@ def run_rows(repeat: int) -> list[str]:
 
 def tuning_rows(budget: int, workers: int, write: str | None) -> list[str]:
     from pneumo.studies.tune import tune
+    from pneumo.studies.tune_report import summary, write_scenario
 
     os.chdir(ROOT)  # the command in the tuned file names the example as from the checkout
     start = time.perf_counter()
@@ -89,14 +90,14 @@ def tuning_rows(budget: int, workers: int, write: str | None) -> list[str]:
     after, where = t.after.worst("sse_mm")
     gains = ", ".join(f"{k.removeprefix('control.gains.')} = {v}" for k, v in t.values.items())
     if write:
-        t.write_scenario(ROOT / write)
+        write_scenario(t, ROOT / write)
     return ["| tuning | runs | sets of gains | search | whole command | runs/s | worst sse_mm "
             "start -> tuned | targets |", "|---|---|---|---|---|---|---|---|",
             f"| position_bang_bang, 4 gains, 3x3 grid, {workers} workers | {t.runs} | "
             f"{t.evaluations} | {t.elapsed_s:.1f} s | {total:.1f} s | {t.runs_per_s:.0f} | "
             f"{before:.4f} -> {after:.4f} mm ({t.label(where)}) | "
             f"{'met' if t.feasible else 'missed'} |",
-            "", f"tuned: {gains}", "", t.summary()]
+            "", f"tuned: {gains}", "", summary(t)]
 
 
 def main() -> int:

@@ -27,6 +27,7 @@ from pneumo.studies.runner import Worker
 from pneumo.studies.sweep import load_study
 from pneumo.studies.tomlout import set_in_table
 from pneumo.studies.tune import Evaluation, Tuning, tune
+from pneumo.studies.tune_report import summary, write_scenario
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "control" / "position_bang_bang.toml"
 VARY = ["control.gains.kv=500:3000 N s/m"]
@@ -82,7 +83,7 @@ def test_targets_are_reported_as_they_are(tuned: Tuning) -> None:
     overshoot_after = max(row["overshoot_mm"] for row in tuned.after.rows)
     assert overshoot_before > 1 >= overshoot_after  # detuned, it overshoots
     assert tuned.feasible
-    text = tuned.summary()
+    text = summary(tuned)
     assert "overshoot_mm<=1: met (before: missed)" in text
     assert "every target met in every condition" in text
     assert f"{tuned.runs} closed-loop runs" in text and "runs/s" in text
@@ -92,7 +93,7 @@ def test_a_target_out_of_reach_is_reported_missed(scenario: Path) -> None:
     t = tune(scenario, VARY, OVER[:1], minimize="sse_mm", targets=["rise_s<=1 ms"],
              grid_n=2, budget=22, workers=1)
     assert not t.feasible
-    assert "rise_s<=1 ms: MISSED (before: missed)" in t.summary()
+    assert "rise_s<=1 ms: MISSED (before: missed)" in summary(t)
     # infeasible everywhere: the least violation wins, still a real set of gains
     rises = [row["rise_s"] for row in t.after.rows]
     assert max(rises) == min(max(r["rise_s"] for r in ev.rows) for ev in t.history)
@@ -101,7 +102,7 @@ def test_a_target_out_of_reach_is_reported_missed(scenario: Path) -> None:
 def test_the_written_file_gives_the_reported_worst_figure(tuned: Tuning, scenario: Path,
                                                           tmp_path: Path) -> None:
     out = tmp_path / "tuned.toml"
-    tuned.write_scenario(out)
+    write_scenario(tuned, out)
     text = out.read_text()
     # the original file, comments and all, with the tuned gain and how it was found
     assert text.count("# >>> pneumo tune") == 1 and "# <<< pneumo tune" in text
@@ -110,7 +111,7 @@ def test_the_written_file_gives_the_reported_worst_figure(tuned: Tuning, scenari
     assert f'kv = "{kv}"' in text and "kv = 300\n" not in text
     assert "#   pneumo tune " in text and "--over 'load.mass=5:40 kg'" in text
     assert "--minimize sse_mm --target 'overshoot_mm<=1' --grid 2" in text
-    assert f"sse_mm: {tuned.summary().split('sse_mm')[2].split()[0]}" in text
+    assert f"sse_mm: {summary(tuned).split('sse_mm')[2].split()[0]}" in text
     doc = tomllib.loads(text)
     original = tomllib.loads(scenario.read_text())
     assert doc["control"]["gains"] == {"kv": kv}

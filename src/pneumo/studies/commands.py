@@ -317,7 +317,7 @@ def _run_sensitivity(args: argparse.Namespace) -> int:
 def _run_tune(args: argparse.Namespace) -> int:
     from pneumo.studies import store
     from pneumo.studies.tune import tune
-    from pneumo.studies.tune_report import check_report_path
+    from pneumo.studies.tune_report import check_report_path, summary, write_report, write_scenario
 
     _output(args.output)
     if args.report:
@@ -330,13 +330,13 @@ def _run_tune(args: argparse.Namespace) -> int:
                      overrides=args.overrides, solver=args.solver, workers=workers,
                      progress=not args.quiet)
     if not args.quiet:
-        print(tuned.summary())
+        print(summary(tuned))
     if args.output:
-        tuned.write_scenario(args.output)
+        write_scenario(tuned, args.output)
         if not args.quiet:
             print(f"tuned scenario written to {args.output}")
     if args.report:
-        tuned.write_report(args.report)
+        write_report(tuned, args.report)
         if not args.quiet:
             print(f"report written to {args.report}")
     return 0 if tuned.feasible else 1

@@ -209,24 +209,6 @@ class Tuning:
         return ", ".join(f"{v.key.removeprefix('components.')}={point[v.key]}"
                          for v in self.over)
 
-    def summary(self) -> str:
-        """Readable lines: the gains before and after, the worst figures, the targets."""
-        from pneumo.studies.tune_report import summary
-
-        return summary(self)
-
-    def write_scenario(self, path: str | Path) -> None:
-        """Write the scenario file with the tuned gains (see :mod:`pneumo.studies.tune_report`)."""
-        from pneumo.studies.tune_report import write_scenario
-
-        write_scenario(self, path)
-
-    def write_report(self, path: str | Path) -> None:
-        """Write the report: Markdown (``.md``) or JSON (``.json``)."""
-        from pneumo.studies.tune_report import write_report
-
-        write_report(self, path)
-
 
 def _check_figures(setpoint: str, objective: str, targets: Sequence[Constraint]) -> None:
     """An InputError for a control figure that this controller's runs never give."""
