@@ -383,7 +383,8 @@ def speed_pulse_rows(tmp: Path) -> list[Row]:
 def force_rows(controller: str = "force") -> list[Row]:
     """600 N, then a step to 200, 1000 or 2000 N at 0.8 s (1.5 s runs): the deviation
     over the last 30 % and the settling to +-2 % from the step; ``controller`` is the
-    example run (force: on/off valves; force_servo: the proportional valve)."""
+    example run (force: on/off valves; force_servo: the proportional valve;
+    force_regulated: a proportional pressure regulator per chamber)."""
     jobs, labels = [], []
     for f in (200, 1000, 2000):
         # press with 600 N, then the force step at 0.8 s (settling counted from it)
@@ -629,6 +630,7 @@ def main() -> None:
     if "force" in groups:
         rows += force_rows("force")
         rows += force_rows("force_servo")
+        rows += force_rows("force_regulated")
     if "dual" in groups:
         rows += dual_overshoot_rows()
         r, info = dual_rows()

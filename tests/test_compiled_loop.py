@@ -41,8 +41,10 @@ def test_both_loops_give_the_same_commands_and_figures(path: Path) -> None:
         np.testing.assert_allclose(compiled[name], signal.values, rtol=1e-9, atol=1e-12,
                                    err_msg=name)
     assert compiled.info["valve_switches"] == python.info["valve_switches"]
-    if sim.control is not None and sim.control.spec.arrangement != "proportional":
-        assert compiled.info["valve_switches"] > 0  # a proportional valve does not switch
+    if sim.control is not None and sim.control.spec.arrangement not in ("proportional",
+                                                                         "regulators"):
+        # a proportional valve or regulator does not switch
+        assert compiled.info["valve_switches"] > 0
     assert compiled.events == python.events
 
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 import re
 import shutil
 import subprocess
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +25,20 @@ from pneumo.simulation import load
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "control"
 SCENARIOS = sorted(EXAMPLES.rglob("*.toml"))
 IDS = [p.stem for p in SCENARIOS]
+
+
+def _one_per_controller(paths: list[Path]) -> list[Path]:
+    """The first example of each controller: the text a parse reads differs between two
+    examples of one controller only in the tunables' starting values."""
+    seen: dict[str, Path] = {}
+    for path in paths:
+        with path.open("rb") as f:
+            seen.setdefault(tomllib.load(f)["control"]["controller"], path)
+    return sorted(seen.values())
+
+
+#: one example per controller, for the slow structured-text parse
+ST_SCENARIOS = _one_per_controller(SCENARIOS)
 
 
 def _controller(path: Path) -> Controller:
@@ -95,7 +110,7 @@ def test_sil_command_prints_the_samples_compared(capsys: pytest.CaptureFixture[s
     assert "300 samples compared, 0 with a different command" in out and "identical" in out
 
 
-@pytest.mark.parametrize("path", SCENARIOS, ids=IDS)
+@pytest.mark.parametrize("path", ST_SCENARIOS, ids=[p.stem for p in ST_SCENARIOS])
 def test_structured_text_parses(path: Path) -> None:
     blark = pytest.importorskip("blark.parse", reason="blark (a test dependency) parses ST")
     text = structured_text(_controller(path))

@@ -206,11 +206,12 @@ extern SerialPort Serial;
 """
 
 
-@pytest.mark.parametrize("name", ["dual_pressure", "position_servo"])
+@pytest.mark.parametrize("name", ["dual_pressure", "position_servo", "force_regulated"])
 def test_arduino_sketch_compiles_for_the_uno(name: str, tmp_path: Path) -> None:
     """The sketch and its C compile for the ATmega328P (the sketch as C++ against a
     stub of the Arduino API, the controller as C), with every warning an error: four
-    coils, or a proportional valve's spool command as PWM on D6."""
+    coils, a proportional valve's spool command as PWM on D6, or two regulators' set
+    pressures on D6 and D5."""
     _need("avr-gcc", "gcc-avr")
     _need("avr-g++", "gcc-avr")
     sim = load(EXAMPLES / f"{name}.toml")
@@ -219,7 +220,11 @@ def test_arduino_sketch_compiles_for_the_uno(name: str, tmp_path: Path) -> None:
         (tmp_path / file).write_text(text)
     (tmp_path / "Arduino.h").write_text(ARDUINO_STUB)
     if name == "position_servo":
-        assert "analogWrite(6, " in files["position_servo.ino"]
+        assert "analogWrite(6, (int)(127.5 * (1.0 + " in files["position_servo.ino"]
+    if name == "force_regulated":  # two regulators: D6 for chamber A, D5 for B, 0..1
+        ino_text = files["force_regulated.ino"]
+        assert "analogWrite(6, (int)(255.0 * (o[0]" in ino_text
+        assert "analogWrite(5, (int)(255.0 * (o[1]" in ino_text
     ino = tmp_path / f"{name}.ino"
     flags = ["-Wall", "-Wextra", "-Werror", "-Os", "-mmcu=atmega328p", "-c"]
     cxx = subprocess.run(["avr-g++", *flags, "-x", "c++", "-include", "Arduino.h",

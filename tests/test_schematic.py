@@ -162,8 +162,12 @@ def _check_valves(sim: Any, diagram: Any, root: ET.Element) -> None:
         (slider,) = sliders
         squares = [g for g in slider if _cls(g) == "position"]
         assert [g.get("data-position") for g in squares] == list(comp.positions)
-        shown = sim.scenario.schedule[name].initial
-        shown = comp.schedule_names().get(shown, shown)
+        schedule = sim.scenario.schedule.get(name)
+        if schedule is not None:
+            shown = comp.schedule_names().get(schedule.initial, schedule.initial)
+        else:  # a valve a controller drives has none: the rest position, centre or first
+            names, rest = list(comp.positions), comp.rest()
+            shown = rest if rest is not None else names[1] if len(names) == 3 else names[0]
         dx = _translate(slider)
         for sq in squares:
             pos = sq.get("data-position")
@@ -198,8 +202,8 @@ def test_every_example_draws_every_component_and_a_line_per_connection(path: Pat
     valves = [rows[n] for n in rows if types[n] in VALVES]
     supplies = [rows[n] for n in rows if types[n] in ("source", "bottle")]
     actuators = [rows[n] for n in rows if types[n].startswith("cylinder")]
-    if actuators:
-        assert max(actuators) == 0 and min(valves) > 0
+    if actuators:  # a circuit of regulators feeding the chambers has no valve
+        assert max(actuators) == 0 and all(row > 0 for row in valves)
     if valves and supplies:
         assert min(supplies) > max(valves)
 

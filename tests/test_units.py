@@ -148,6 +148,9 @@ CONVERSIONS = [
     ("5e5 N/(m s)", "stiffness_rate", 5e5),
     ("500 N/(mm s)", "stiffness_rate", 5e5),
     ("500 N / (mm*s)", "stiffness_rate", 5e5),
+    ("250 N/s", "force_rate", 250.0),
+    ("0.25 kN/s", "force_rate", 250.0),
+    ("2 N/ms", "force_rate", 2000.0),
     # acceleration
     ("8 m/s^2", "acceleration", 8.0),
     ("8 m/s2", "acceleration", 8.0),

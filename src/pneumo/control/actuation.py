@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from pneumo.circuit.openings import OpeningTrack
+from pneumo.components.base import Component
 from pneumo.components.valves import Valve
 
 
@@ -56,17 +57,22 @@ class ValveDriver:
 
 
 class SpoolDriver:
-    """A proportional valve under control: each command sets the valve's spool command.
+    """A proportional valve or pressure regulator under control: each command sets the
+    component's command channel (its analogue 0 to 10 V input).
 
-    The command ``u`` [-] (clipped to -1 to 1: the 0 to 10 V input as ``U/5 V - 1``)
-    steps the valve's command channel to the input opening ``(u + 1)/2`` after the
-    ``delay`` [s] of the analogue output; the spool follows through its own
+    A valve's command ``u`` [-] (clipped to -1 to 1: the input as ``U/5 V - 1``) steps
+    the channel to the input opening ``(u + 1)/2``; a regulator's (``centred`` False,
+    clipped to 0 to 1: ``U/10 V``) to ``u``; after the ``delay`` [s] of the analogue
+    output.  The spool, or the regulator's set point, follows through its own
     second-order response (the plant's states).  A switching controller's +1, 0, -1
-    open the spool fully to either side or centre it.
+    open a valve's spool fully to either side or centre it.
     """
 
-    def __init__(self, valve: Valve[Any], edge: int, initial: float, delay: float):
+    def __init__(self, valve: Component[Any], edge: int, initial: float, delay: float,
+                 centred: bool = True):
         self.valve = valve
+        #: whether a command of 0 is the middle of the input (a valve's centre)
+        self.centred = centred
         self.edges = [edge]
         #: the command channel, a path from P to P that passes no gas
         self.paths = ["command"]
@@ -86,7 +92,10 @@ class SpoolDriver:
 
     def command(self, t: float, u: float) -> None:
         """Set the spool command ``u`` [-] at ``t`` [s]; it reaches the valve after the delay."""
-        level = 0.5 * (min(1.0, max(-1.0, float(u))) + 1.0)
+        if self.centred:
+            level = 0.5 * (min(1.0, max(-1.0, float(u))) + 1.0)
+        else:
+            level = min(1.0, max(0.0, float(u)))
         if level == self.level:
             return
         assert self.track is not None, "bind the driver to an opening track first"

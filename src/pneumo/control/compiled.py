@@ -153,7 +153,8 @@ def _driver_tables(run: ControlledRun) -> tuple[np.ndarray, ...]:
     """The drivers as the compiled loop takes them (see :data:`pneumo.control.scan.Drivers`)."""
     n_drv = len(run.drivers)
     most_paths = max(len(d.paths) for d in run.drivers)
-    most_positions = max(len(d.valve.positions) for d in run.drivers)
+    most_positions = max(len(d.valve.positions) if isinstance(d, ValveDriver) else 1
+                         for d in run.drivers)
     edges = np.full((n_drv, most_paths), -1, dtype=np.int64)
     n_paths = np.zeros(n_drv, dtype=np.int64)
     pos_open = np.zeros((n_drv, most_positions, most_paths))
@@ -163,7 +164,7 @@ def _driver_tables(run: ControlledRun) -> tuple[np.ndarray, ...]:
     analog = np.zeros(n_drv, dtype=np.int64)
     for d, driver in enumerate(run.drivers):
         if isinstance(driver, SpoolDriver):
-            analog[d], n_paths[d], edges[d, 0] = 1, 1, driver.edges[0]
+            analog[d], n_paths[d], edges[d, 0] = 1 if driver.centred else 2, 1, driver.edges[0]
             continue
         positions = list(driver.valve.positions)
         n_paths[d] = len(driver.paths)
@@ -193,7 +194,8 @@ def _track_tables(track: OpeningTrack) -> tuple[np.ndarray, np.ndarray, np.ndarr
 def _replay_commands(run: ControlledRun, commands: np.ndarray) -> None:
     """Write the compiled loop's valve switches into the drivers' logs, as the reference
     loop leaves them."""
-    names = [list(driver.valve.positions) for driver in run.drivers]
+    names = [list(driver.valve.positions) if isinstance(driver, ValveDriver) else []
+             for driver in run.drivers]
     for t, d, position in commands.tolist():
         driver = run.drivers[int(d)]
         assert isinstance(driver, ValveDriver), "a proportional valve logs no switches"

@@ -30,6 +30,7 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 from pneumo.components.actuators import Piston
 from pneumo.components.base import Params
 from pneumo.components.proportional import ProportionalValve53
+from pneumo.components.regulator import Regulator
 from pneumo.components.valves import Valve
 from pneumo.control.interface import ControllerSpec
 from pneumo.control.registry import ControllerNotFoundError, find_controller, resolve
@@ -281,6 +282,15 @@ class ControlSettings(Params):
         for chamber, name in sorted(self.commanded().items()):
             loc: tuple[str, ...] = ("valve",) if self.valve is not None else ("valves", chamber)
             valve = components[name]
+            regulator = _commanded_regulator(valve)
+            if (spec.arrangement == "regulators") != regulator:
+                wanted = ("a proportional pressure regulator (type regulator, mode "
+                          "proportional) feeding the chamber" if not regulator else
+                          "a valve: a proportional regulator is commanded by a controller "
+                          "of arrangement 'regulators'")
+                raise invalid("control", [(loc, name, f"{spec.name} commands {wanted}")])
+            if regulator:
+                continue
             proportional = isinstance(valve, ProportionalValve53)
             if spec.arrangement == "proportional" and not proportional:
                 raise invalid("control", [(loc, name, f"{spec.name} meters with a proportional "
@@ -319,6 +329,12 @@ class ControlSettings(Params):
         return {str(chamber): name for chamber, name in sorted((self.valves or {}).items())}
 
 
+def _commanded_regulator(component: Any) -> bool:
+    """Whether ``component`` is a pressure regulator a controller can command (mode
+    ``proportional``)."""
+    return isinstance(component, Regulator) and component.takes_commands()
+
+
 def _spec_or_none(info: ValidationInfo) -> ControllerSpec | None:
     """The spec of the controller validated before (None when it was refused)."""
     name = info.data.get("controller")
@@ -349,9 +365,11 @@ def _check_valves(names: dict[str, str], info: ValidationInfo) -> None:
     if components is None:
         return
     wrong = [(key, name) for key, name in names.items()
-             if not isinstance(components.get(name), Valve)]
+             if not (isinstance(components.get(name), Valve) or _commanded_regulator(
+                 components.get(name)))]
     if wrong:
         key, name = wrong[0]
-        allowed = "the name of a valve: " + ", ".join(
-            n for n, c in components.items() if isinstance(c, Valve))
+        allowed = "the name of a valve (or of a proportional regulator): " + ", ".join(
+            n for n, c in components.items() if isinstance(c, Valve)
+            or _commanded_regulator(c))
         raise invalid("valves", [(() if key == "valve" else (key,), name, allowed)])

@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from pneumo.control.interface import ControllerSpec, I, O, controller, slots, spec_of
+from pneumo.control.regulated import REGULATED_STEPS
 from pneumo.control.servo import SERVO_STEPS
 from pneumo.control.servo_loops import SERVO_LOOP_STEPS
 
@@ -563,4 +564,4 @@ def _specs(*steps: object) -> dict[str, ControllerSpec]:
 #: the built-in controllers by name, in the order docs/control.md describes them
 CONTROLLERS: dict[str, ControllerSpec] = _specs(
     sequencer_step, speed_pwm_step, position_bang_bang_step, position_pid_step, force_step,
-    dual_pressure_step, *SERVO_STEPS, *SERVO_LOOP_STEPS)
+    dual_pressure_step, *SERVO_STEPS, *SERVO_LOOP_STEPS, *REGULATED_STEPS)

@@ -41,8 +41,10 @@ INPUTS = {
 #: the outputs of one scan
 OUTPUTS = {
     "command_A": "command of the valve (or of chamber A's valve): +1, 0 or -1; of a "
-                 "proportional valve, its spool command from -1 to 1",
-    "command_B": "command of chamber B's valve, for a pair: +1 charge, 0 hold, -1 exhaust",
+                 "proportional valve, its spool command from -1 to 1; of a proportional "
+                 "regulator, its set-pressure command from 0 to 1",
+    "command_B": "command of chamber B's valve, for a pair: +1 charge, 0 hold, -1 exhaust; "
+                 "of a proportional regulator, its set-pressure command from 0 to 1",
     "duty": "PWM duty of the command in [0, 1] (1: held all period)",
 }
 INPUT_NAMES = tuple(INPUTS)
@@ -77,7 +79,7 @@ Step = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], None]
 
 #: what a controller may say about its set-point and its valves
 SETPOINTS = ("length", "velocity", "force", "none")
-ARRANGEMENTS = ("single", "pair", "proportional")
+ARRANGEMENTS = ("single", "pair", "proportional", "regulators")
 #: parameters the cylinder supplies when their default is None
 PLANT_PARAMS = {"A_cap": "area", "A_ann": "area", "A_rod": "area", "p0": "pressure",
                 "stroke": "length", "V_A0": "volume", "V_B0": "volume"}
@@ -90,9 +92,10 @@ class ControllerSpec:
     ``defaults`` gives every parameter's default (SI) or None when the plant supplies
     it (:data:`PLANT_PARAMS`: areas, ambient pressure, stroke, dead volumes);
     ``setpoint`` is the set-point's dimension; ``arrangement`` is ``"single"`` (one
-    valve), ``"pair"`` (one per chamber) or ``"proportional"`` (one proportional
-    valve); ``pwm`` says whether the duty output is used; ``positive`` names the
-    parameters that must be > 0 (every other one is >= 0); ``dimensions`` gives every
+    valve), ``"pair"`` (one per chamber), ``"proportional"`` (one proportional
+    valve) or ``"regulators"`` (proportional pressure regulators); ``pwm`` says
+    whether the duty output is used; ``positive`` names the parameters that must be
+    > 0 (every other one is >= 0); ``dimensions`` gives every
     parameter's dimension (a key of :data:`pneumo.units.DIMENSIONS`), by which a gain
     written with a unit (``t_lag = "7 ms"``) is read into SI once, at
     load.  ``source`` is the file of a controller of one's own (None for a built-in).
@@ -161,7 +164,9 @@ def controller(params: Any, states: Any, *, setpoint: str,
     arrangement : str
         ``"single"`` (one valve, ``command_A``), ``"pair"`` (one per chamber) or
         ``"proportional"`` (one proportional valve: ``command_A`` is its spool command,
-        continuous from -1 to 1).
+        continuous from -1 to 1) or ``"regulators"`` (a proportional pressure regulator
+        feeding chamber A and optionally one feeding B: ``command_A``, ``command_B`` are
+        their set-pressure commands from 0 to 1, the 0 to 10 V input as ``U/10 V``).
     pwm : bool
         Whether ``duty`` is used: the command is held ``duty * pwm_period``.
     positive : tuple of str

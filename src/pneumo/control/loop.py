@@ -20,6 +20,7 @@ from pneumo.circuit.openings import OpeningTrack
 from pneumo.components.actuators import Piston
 from pneumo.components.base import Component, Schedule
 from pneumo.components.proportional import ProportionalValve53
+from pneumo.components.regulator import Regulator
 from pneumo.components.valves import Valve
 from pneumo.control.actuation import SpoolDriver, ValveDriver
 from pneumo.control.config import ControlSettings, command_codes
@@ -114,12 +115,13 @@ class ControlledRun:
         drivers: list[ValveDriver | SpoolDriver] = []
         for _, name in sorted(s.commanded().items()):
             valve = comps[name]
-            assert isinstance(valve, Valve)
-            if isinstance(valve, ProportionalValve53):
+            if isinstance(valve, ProportionalValve53 | Regulator):
                 edge = self.net.path_indices(name, ["command"])[0]
                 drivers.append(SpoolDriver(valve, edge, self.net.openings[edge][0][1],
-                                           s.actuation.switching_delay))
+                                           s.actuation.switching_delay,
+                                           centred=isinstance(valve, ProportionalValve53)))
                 continue
+            assert isinstance(valve, Valve)
             schedule = self.schedule.get(name)
             positions = command_codes(valve)
             assert positions is not None  # checked with the scenario
@@ -130,10 +132,12 @@ class ControlledRun:
         return drivers
 
     def _supply_node(self) -> int:
-        """The node at the first commanded valve's P port: where the supply is measured."""
+        """The node at the first commanded valve's P port (a regulator's inlet): where the
+        supply is measured."""
         driver = self.drivers[0]
         for k, path in enumerate(driver.paths):
-            # a proportional valve's command channel runs from P to P
+            # the command channel of a proportional valve runs from P to P, a regulator's
+            # from its inlet to its inlet
             if path.startswith("P_") or path == "command":
                 return int(self.net.edge_i[driver.edges[k], nw.EI_A])
         return -1

@@ -63,7 +63,8 @@ LI = LoopI(*range(len(LoopI._fields)))
 #: path in each position, the switching time into each position, the position each
 #: command code (-1, 0, +1) selects (-1: none), the initial position, and whether the
 #: driver is a proportional valve's (1: its one path is the command channel, which the
-#: command steps to ``(u + 1)/2`` after the delay)
+#: command steps to ``(u + 1)/2`` after the delay) or a proportional regulator's (2: the
+#: command, clipped to 0..1, is the channel's opening)
 Drivers = namedtuple("Drivers", ["edges", "n_paths", "pos_open", "pos_tau", "code_pos",
                                  "initial", "analog"])
 
@@ -193,8 +194,12 @@ def closed_loop(step: Step, P: PlantArrays, y0: np.ndarray, atol: np.ndarray,
         if not pwm or period_starts(t0, cf[LF.pwm_period], scan):
             for d in range(n_drv):
                 if D.analog[d] != 0:
-                    # a continuous command (no PWM for a proportional valve: refused at load)
-                    target_level = 0.5 * (min(1.0, max(-1.0, outputs[d])) + 1.0)
+                    # a continuous command (no PWM for a proportional valve: refused at load):
+                    # a valve's -1..1 about its centre, a regulator's 0..1
+                    if D.analog[d] == 1:
+                        target_level = 0.5 * (min(1.0, max(-1.0, outputs[d])) + 1.0)
+                    else:
+                        target_level = min(1.0, max(0.0, outputs[d]))
                     if target_level != level[d]:
                         level[d] = target_level
                         if not track_ramp(bp_t, bp_v, bp_n, D.edges[d, 0], t0 + cf[LF.delay],

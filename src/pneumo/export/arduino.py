@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from pneumo.circuit import network as nw
+from pneumo.control.actuation import SpoolDriver
 from pneumo.control.interface import N_INPUTS, N_OUTPUTS
 from pneumo.export.codegen import SETPOINT_UNITS, Controller, c_files, identifier
 from pneumo.export.emit import number
@@ -13,9 +14,10 @@ from pneumo.export.emit import number
 POSITION_PIN, PA_PIN, PB_PIN, PS_PIN = "A0", "A1", "A2", "A3"
 REED_RETRACTED, REED_EXTENDED = 2, 3
 COILS = (7, 8, 9, 10)
-#: the spool command of a proportional valve: PWM on D6 (timer 0, 980 Hz; timer 1 runs
-#: the scan), filtered and amplified to the valve's 0 to 10 V input
-SPOOL_PIN = 6
+#: the analogue commands of proportional valves and regulators (chamber A's, B's): PWM on
+#: D6 and D5 (timer 0, 980 Hz; timer 1 runs the scan), filtered and amplified to the
+#: component's 0 to 10 V input
+ANALOG_PINS = (6, 5)
 #: pressure transmitters of the usual kind: 0.5 V at 0 bar gauge, 4.5 V at full scale
 P_V0, P_V1 = 0.5, 4.5
 
@@ -29,6 +31,28 @@ def _coil_table(ctl: Controller) -> tuple[list[str], list[str]]:
     return lines, code
 
 
+def _analog_outputs(drivers: list[Any]) -> list[tuple[str, str]]:
+    """Pin comment and C of each proportional valve's or regulator's analogue command:
+    PWM duty 0..1 for 0..5 V, amplified x2 to the component's 0 to 10 V input (a valve's
+    command -1..1 about 5 V, its centre; a regulator's 0..1)."""
+    out = []
+    analog = [(k, d) for k, d in enumerate(drivers) if isinstance(d, SpoolDriver)]
+    for (k, driver), pin in zip(analog, ANALOG_PINS, strict=False):
+        u = f"o[{k}]"
+        if driver.centred:
+            line = (f" *   D{pin}   {driver.valve.name}: spool command, PWM duty (1 + "
+                    f"command_{'AB'[k]})/2, filtered and amplified x2 to 0 to 10 V")
+            code = (f"    analogWrite({pin}, (int)(127.5 * (1.0 + ({u} > 1.0 ? 1.0 : ({u} < "
+                    f"-1.0 ? -1.0 : {u}))) + 0.5));  /* 5 V = centre */")
+        else:
+            line = (f" *   D{pin}   {driver.valve.name}: set-pressure command, PWM duty "
+                    f"command_{'AB'[k]}, filtered and amplified x2 to 0 to 10 V")
+            code = (f"    analogWrite({pin}, (int)(255.0 * ({u} > 1.0 ? 1.0 : ({u} < 0.0 ? "
+                    f"0.0 : {u})) + 0.5));")
+        out.append((line, code))
+    return out
+
+
 def sketch(ctl: Controller, sim: Any) -> dict[str, str]:
     """``NAME.ino`` plus the C files it includes."""
     base = f"pn_{identifier(ctl.name)}"
@@ -40,13 +64,10 @@ def sketch(ctl: Controller, sim: Any) -> dict[str, str]:
     scan = ctl.scan
     ticks = round(16e6 / 8 * scan) - 1
     coil_lines, coil_code = _coil_table(ctl)
-    if not ctl.stage.coils:
-        # a proportional valve: its command -1..1 as 0..5 V of PWM duty, U = 5 V (1 + u)
-        # after a x2 amplifier
-        coil_lines.append(f" *   D{SPOOL_PIN}   spool command: PWM duty (1 + command_A)/2, "
-                          "RC-filtered and amplified x2 to the valve's 0 to 10 V")
-        coil_code.append(f"    analogWrite({SPOOL_PIN}, (int)(127.5 * (1.0 + (o[0] > 1.0 ? 1.0 "
-                         ": (o[0] < -1.0 ? -1.0 : o[0]))) + 0.5));  /* 5 V = centre */")
+    analog = _analog_outputs(control.drivers)
+    for line, code in analog:
+        coil_lines.append(line)
+        coil_code.append(code)
     pins = [f"D{p}" for p in COILS[: len(ctl.stage.coils)]]
     first = float(control.setpoints[0][1])
     unit = SETPOINT_UNITS.get(ctl.setpoint, "")
@@ -102,7 +123,7 @@ def sketch(ctl: Controller, sim: Any) -> dict[str, str]:
         "void setup()",
         "{",
         *[f"    pinMode({p[1:]}, OUTPUT);" for p in pins],
-        *([f"    pinMode({SPOOL_PIN}, OUTPUT);"] if not ctl.stage.coils else []),
+        *[f"    pinMode({pin}, OUTPUT);" for pin in ANALOG_PINS[:len(analog)]],
         f"    pinMode({REED_RETRACTED}, INPUT_PULLUP);",
         f"    pinMode({REED_EXTENDED}, INPUT_PULLUP);",
         "    Serial.begin(115200);",
