@@ -24,7 +24,8 @@ EXAMPLE = CONTROL / "force_regulated.toml"
 
 def test_chamber_a_pressure_is_the_force_balance() -> None:
     """With the measured force on target (no error, no integral), regulator A is set
-    to pA* = (F + pB A_ann + p0 A_rod)/A_cap: the command (pA* - p0)/(p_full - p0)."""
+    to pA* = (F + pB A_ann + p0 A_rod)/A_cap: the command (pA* - p0)/full_gauge; B to
+    the larger of its own set pressure and (pA A_cap - p0 A_rod - F*)/A_ann."""
     a_cap, a_ann, a_rod, p0 = 5.0e-3, 4.0e-3, 1.0e-3, 1.0e5
     p = np.zeros(len(REGULATED_P))
     p[REGULATED_P.kp], p[REGULATED_P.ki], p[REGULATED_P.i_max] = 0.5, 5.0, 500.0
@@ -37,12 +38,24 @@ def test_chamber_a_pressure_is_the_force_balance() -> None:
     i[I.dt], i[I.setpoint], i[I.pA], i[I.pB] = 1e-3, f_set, p_a, p_b
     force_regulated_step(p, s, i, o)
     assert o[O.command_A] == pytest.approx((p_a - p0) / 6.0e5, rel=1e-12)
-    assert o[O.command_B] == pytest.approx(1.0 / 6.0, rel=1e-12)
-    # 100 N short: the proportional term adds half of it to the force wanted
-    i[I.pA] = p_a - 100.0 / a_cap
+    # on target chamber B is held where it is (2.5 bar abs, above its 2 bar abs)
+    assert o[O.command_B] == pytest.approx(1.5e5 / 6.0e5, rel=1e-12)
+    # 500 N short: the proportional term adds half of it to the force wanted, and B
+    # falls back to its own set pressure (what A as it is needs would be below it)
+    i[I.pA] = p_a - 500.0 / a_cap
     force_regulated_step(p, s, i, o)
-    wanted = (f_set + 0.5 * 100.0 + 5.0 * 100.0 * 1e-3 + p_b * a_ann + p0 * a_rod) / a_cap
+    f_cmd = f_set + 0.5 * 500.0 + 5.0 * 500.0 * 1e-3
+    wanted = (f_cmd + p_b * a_ann + p0 * a_rod) / a_cap
     assert o[O.command_A] == pytest.approx((wanted - p0) / 6.0e5, rel=1e-12)
+    assert (i[I.pA] * a_cap - p0 * a_rod - f_cmd) / a_ann < 2.0e5
+    assert o[O.command_B] == pytest.approx(1.0 / 6.0, rel=1e-12)
+    # 200 N too much: B is charged to what the force wanted needs against A as it is
+    s[:] = 0.0
+    i[I.pA] = p_a + 200.0 / a_cap
+    force_regulated_step(p, s, i, o)
+    f_cmd = f_set - 0.5 * 200.0 - 5.0 * 200.0 * 1e-3
+    p_b_wanted = (i[I.pA] * a_cap - p0 * a_rod - f_cmd) / a_ann
+    assert o[O.command_B] == pytest.approx((p_b_wanted - p0) / 6.0e5, rel=1e-12)
 
 
 def test_the_regulators_take_the_command_one_output_delay_later() -> None:

@@ -10,9 +10,14 @@ turns the force wanted into chamber A's pressure with the force balance (seed Eq
 
 from the measured ``pB``, with ``F* = F_set + kp e_F + I``, ``e_F = F_set - F_p`` the
 error of the measured pressure force, ``dI/dt = ki e_F`` clamped to ``i_max``; chamber
-B's regulator holds ``pB_gauge`` above the ambient.  A regulator's command is
-``(p* - p0)/full_gauge`` (``full_gauge`` its set pressure at 10 V above the ambient),
-clipped to 0..1.
+B's regulator holds ``pB_gauge`` above the ambient, or, for a falling force, what the
+force wanted needs against chamber A as it is,
+
+    pB* = max(p0 + pB_gauge, (pA A_cap - p0 A_rod - F*) / A_ann)
+
+since charging B is fast where venting A through the regulator's relief is slow.  A
+regulator's command is ``(p* - p0)/full_gauge`` (``full_gauge`` its set pressure at
+10 V above the ambient), clipped to 0..1.
 """
 
 from __future__ import annotations
@@ -28,7 +33,7 @@ REGULATED_S = slots("integral",)
 
 @controller(
     REGULATED_P, REGULATED_S, setpoint="force", arrangement="regulators",
-    defaults={"kp": 0.5, "ki": 5.0, "i_max": 500.0, "pB_gauge": "1 bar",
+    defaults={"kp": 0.0, "ki": 20.0, "i_max": 500.0, "pB_gauge": "1 bar",
               "full_gauge": "6 bar", "A_cap": None, "A_ann": None, "A_rod": None, "p0": None},
     dimensions={"kp": "count", "ki": "frequency", "i_max": "force",
                 "pB_gauge": "pressure_difference", "full_gauge": "pressure_difference",
@@ -51,9 +56,12 @@ def force_regulated_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndar
                                              + p[REGULATED_P.ki] * e * i[I.dt]))
     f_cmd = f_set + p[REGULATED_P.kp] * e + s[REGULATED_S.integral]
     p_a = (f_cmd + i[I.pB] * a_ann + p0 * a_rod) / a_cap
+    # a falling force: chamber B also pushes back, charged to what the force wanted
+    # needs against chamber A as it is (A vents slowly through the regulator's relief)
+    p_b = max(p0 + p[REGULATED_P.pB_gauge], (i[I.pA] * a_cap - p0 * a_rod - f_cmd) / a_ann)
     span = p[REGULATED_P.full_gauge]
     o[O.command_A] = min(1.0, max(0.0, (p_a - p0) / span))
-    o[O.command_B] = min(1.0, max(0.0, p[REGULATED_P.pB_gauge] / span))
+    o[O.command_B] = min(1.0, max(0.0, (p_b - p0) / span))
     o[O.duty] = 1.0
 
 
