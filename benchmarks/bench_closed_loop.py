@@ -99,8 +99,8 @@ def open_rows(repeat: int) -> list[str]:
             "| records | target |", "|---|---|---|---|---|---|---|"]
     for k in range(1, 10):
         sim = pneumo.load(f"S{k}")
+        first, warm = timed(sim.run, repeat * 4)  # the first run before any other
         result = sim.run()
-        first, warm = timed(sim.run, repeat * 4)
         alone = integration_only(sim, repeat * 4)
         rows.append(f"| S{k} | {first * 1e3:.2f} ms | {warm * 1e3:.3f} ms | "
                     f"{alone * 1e3:.3f} ms | {warm / alone:.2f} | {result.t.size} | <= 0.6 ms |")

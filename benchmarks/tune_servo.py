@@ -14,8 +14,8 @@ scores ``(1.2 s + sse) / 0.5 s``.  The gains vary on a log scale within the boun
 below; scipy's ``differential_evolution`` (seeded, deterministic) starts from a
 seeded random population that includes the previous defaults.  Each condition's
 scenario is loaded once and its gains set in place, so a set costs 90 compiled
-closed-loop runs (about 3 s); a set already worse than ``J = 2`` on the conditions
-run so far is not run further.
+closed-loop runs (about 3 s); a set already run (as rounded) is not run again, and a
+set already worse than ``J = 2`` on the conditions run so far is not run further.
 
 Usage::
 
@@ -123,16 +123,22 @@ def main(argv: list[str] | None = None) -> int:
     hi = np.log([BOUNDS_SI[n][1] for n in names])
     defaults = np.log([float(grid[0][1].control.params[k]) for k in index])
 
+    #: J of every set of gains run (as rounded): a set met again is not run again
+    known: dict[tuple[float, ...], float] = {}
+
     def worst(z: np.ndarray, verbose: bool = False) -> float:
         # four significant digits, so that the gains written are the gains that ran: the
         # stick-slip at the target makes a run sensitive to the fifth
         values = np.array([float(f"{v:.4g}") for v in np.exp(z)])
+        if not verbose and tuple(values) in known:
+            return known[tuple(values)]
         j_max = 0.0
         for key, sim, target in grid:
             sim.control.params[index] = values
             try:
                 j, sse, overshoot, settle = score(sim, target, key[1])
             except SolverError:
+                known[tuple(values)] = 1e3
                 return 1e3
             if verbose:
                 print(f"  {key[0]:>13} {key[1]:5g} mm {key[2]:3g} kg seed {key[3]}: "
@@ -141,6 +147,7 @@ def main(argv: list[str] | None = None) -> int:
             j_max = max(j_max, j)
             if j_max > HOPELESS and not verbose:
                 break
+        known[tuple(values)] = j_max
         return j_max
 
     rng = np.random.default_rng(args.seed)

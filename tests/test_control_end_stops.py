@@ -66,8 +66,9 @@ def test_the_pid_from_the_retracted_stop() -> None:
 
 def test_stuck_short_of_the_integral_band_the_integral_still_breaks_away() -> None:
     """200 mm down from the extended stop, 40 kg, 8 bar, friction x1.5: without i_rest
-    the piston stuck 0.97 mm short (the integral is off beyond e_int = 1 mm and the
-    friction feed-forward is below the 90 N break-away; 1.007 mm at 1.8 s); with it
+    the piston comes to rest just beyond e_int = 1 mm (1.30 mm at 1.0 s, 1.03 mm at
+    1.8 s: the integral is off there and the friction feed-forward is below the 90 N
+    break-away); with it
     0.032 mm at 1.8 s (it arrives at 0.85 s and the integral breaks it away)."""
     heavy = ["components.load.mass=40", 'components.supply.p="8 bar abs"',
              'components.cylinder.pA0="8 bar abs"', 'components.load.coulomb="60 N"',

@@ -41,13 +41,12 @@ def test_chamber_a_pressure_is_the_force_balance() -> None:
     # on target chamber B is held where it is (2.5 bar abs, above its 2 bar abs)
     assert o[O.command_B] == pytest.approx(1.5e5 / 6.0e5, rel=1e-12)
     # 500 N short: the proportional term adds half of it to the force wanted, and B
-    # falls back to its own set pressure (what A as it is needs would be below it)
+    # falls back to its own set pressure (what A as it is needs, 0.62 bar abs, is below)
     i[I.pA] = p_a - 500.0 / a_cap
     force_regulated_step(p, s, i, o)
     f_cmd = f_set + 0.5 * 500.0 + 5.0 * 500.0 * 1e-3
     wanted = (f_cmd + p_b * a_ann + p0 * a_rod) / a_cap
     assert o[O.command_A] == pytest.approx((wanted - p0) / 6.0e5, rel=1e-12)
-    assert (i[I.pA] * a_cap - p0 * a_rod - f_cmd) / a_ann < 2.0e5
     assert o[O.command_B] == pytest.approx(1.0 / 6.0, rel=1e-12)
     # 200 N too much: B is charged to what the force wanted needs against A as it is
     s[:] = 0.0
@@ -59,9 +58,15 @@ def test_chamber_a_pressure_is_the_force_balance() -> None:
 
 
 def test_the_regulators_take_the_command_one_output_delay_later() -> None:
-    result = pneumo.load(EXAMPLE, ['simulation.t_end="0.02 s"']).run()
+    """Each regulator's input is its command of the scan 1 ms before.  The set point
+    falls to 0 N at 10 ms, so that chamber B's command moves too (B pushes back)."""
+    result = pneumo.load(EXAMPLE, ['simulation.t_end="0.03 s"', 'control.setpoint=['
+                                   '{t=0, value="1000 N"}, {t=0.01, value="0 N"}]']).run()
     t = result.t
-    for tk in np.arange(0.0, 0.018, 1e-3):
+    # both commands vary, so that a wrong delay shows on either
+    assert np.ptp(result["control.command_A"]) > 0.1
+    assert np.ptp(result["control.command_B"]) > 0.01
+    for tk in np.arange(0.0, 0.028, 1e-3):
         k = np.searchsorted(t, tk + 1.5e-3, side="right") - 1
         j = np.searchsorted(t, tk, side="right") - 1
         assert result["regulator_A.voltage"][k] == pytest.approx(

@@ -1,4 +1,4 @@
-"""Speed and force control with the 5/3 proportional valve (``control/servo_loops.py``):
+"""Speed and force control with the 5/3 proportional valve (``control/servo.py``):
 the targets the on/off valves miss, met on short runs of the examples, and the compiled
 loop identical to the Python loop where the examples do not go (retracting, a falling
 force step).  The whole grids are ``benchmarks/bench_control.py``'s (docs/control.md)."""

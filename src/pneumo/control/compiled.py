@@ -28,7 +28,7 @@ from pneumo.solvers.base import RawSolution, failure_state
 #: room for breakpoints planned ahead on every path, beyond its schedule's own
 _TRACK_ROOM = 256
 
-_STEPS: dict[int, Any] = {}
+_STEPS: dict[int, tuple[Callable[..., None], Any]] = {}
 
 _REASONS = {
     **rodas.FAILURES,
@@ -43,8 +43,10 @@ def compiled_step(step: Callable[..., None]) -> Any:
     sees them, in its globals, as numba functions.  Integer constants and named
     tuples of integers (the slots) are frozen in as literals.
     """
+    # the step itself is kept with its compiled copy, so that its id is not reused by a
+    # later function (a wrapper built and dropped) while the entry stands
     key = id(step)
-    if key not in _STEPS:
+    if key not in _STEPS or _STEPS[key][0] is not step:
         import numba
 
         from pneumo.solvers.fast import cache_dir
@@ -62,7 +64,7 @@ def compiled_step(step: Callable[..., None]) -> Any:
                         and helper.__module__ == step.__module__:
                     namespace[name] = numba.njit(**options)(rebound(helper, namespace))
             assert isinstance(step, types.FunctionType), "a step is a plain function"
-            _STEPS[key] = numba.njit(STEP, **options)(rebound(step, namespace))
+            _STEPS[key] = (step, numba.njit(STEP, **options)(rebound(step, namespace)))
         except numba.core.errors.NumbaError as exc:
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             raise InputError("control.controller", step.__qualname__,
@@ -70,7 +72,7 @@ def compiled_step(step: Callable[..., None]) -> Any:
                              "(--loop python)") from None
         finally:
             config.CACHE_DIR = previous
-    return _STEPS[key]
+    return _STEPS[key][1]
 
 
 def _called_names(step: Callable[..., None]) -> set[str]:

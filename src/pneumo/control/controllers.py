@@ -12,17 +12,26 @@ import math
 
 import numpy as np
 
-from pneumo.control.interface import ControllerSpec, I, O, controller, slots, spec_of
+from pneumo.control.interface import (
+    PLANT_PARAMS,
+    ControllerSpec,
+    I,
+    O,
+    controller,
+    slots,
+    spec_of,
+)
 from pneumo.control.regulated import REGULATED_STEPS
 from pneumo.control.servo import SERVO_STEPS
-from pneumo.control.servo_loops import SERVO_LOOP_STEPS
 
 #: the plant's figures, which the cylinder supplies unless a gain overrides them
-_PLANT = {"A_cap": None, "A_ann": None, "A_rod": None, "p0": None}
-_PLANT_DIMENSIONS = {"A_cap": "area", "A_ann": "area", "A_rod": "area", "p0": "pressure"}
+_PLANT_NAMES = ("A_cap", "A_ann", "A_rod", "p0")
+_PLANT = dict.fromkeys(_PLANT_NAMES)
+_PLANT_DIMENSIONS = {name: PLANT_PARAMS[name] for name in _PLANT_NAMES}
 #: the cylinder's stroke and dead volumes, for the controllers that schedule on them
-_GEOMETRY = {"stroke": None, "V_A0": None, "V_B0": None}
-_GEOMETRY_DIMENSIONS = {"stroke": "length", "V_A0": "volume", "V_B0": "volume"}
+_GEOMETRY_NAMES = ("stroke", "V_A0", "V_B0")
+_GEOMETRY = dict.fromkeys(_GEOMETRY_NAMES)
+_GEOMETRY_DIMENSIONS = {name: PLANT_PARAMS[name] for name in _GEOMETRY_NAMES}
 
 SEQ_P = slots("dwell", "cycles")
 #: phase: 0 extending, 1 dwell out, 2 retracting, 3 dwell in, 4 done
@@ -564,4 +573,4 @@ def _specs(*steps: object) -> dict[str, ControllerSpec]:
 #: the built-in controllers by name, in the order docs/control.md describes them
 CONTROLLERS: dict[str, ControllerSpec] = _specs(
     sequencer_step, speed_pwm_step, position_bang_bang_step, position_pid_step, force_step,
-    dual_pressure_step, *SERVO_STEPS, *SERVO_LOOP_STEPS, *REGULATED_STEPS)
+    dual_pressure_step, *SERVO_STEPS, *REGULATED_STEPS)

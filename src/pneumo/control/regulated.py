@@ -24,7 +24,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from pneumo.control.interface import I, O, controller, slots
+from pneumo.control.interface import PLANT_PARAMS, I, O, controller, slots
+
+#: the plant's figures the step reads, which the cylinder supplies
+_PLANT_NAMES = ("A_cap", "A_ann", "A_rod", "p0")
 
 REGULATED_P = slots("kp", "ki", "i_max", "pB_gauge", "full_gauge", "A_cap", "A_ann", "A_rod",
                     "p0")
@@ -34,10 +37,10 @@ REGULATED_S = slots("integral",)
 @controller(
     REGULATED_P, REGULATED_S, setpoint="force", arrangement="regulators",
     defaults={"kp": 0.0, "ki": 20.0, "i_max": 500.0, "pB_gauge": "1 bar",
-              "full_gauge": "6 bar", "A_cap": None, "A_ann": None, "A_rod": None, "p0": None},
+              "full_gauge": "6 bar", **dict.fromkeys(_PLANT_NAMES)},
     dimensions={"kp": "count", "ki": "frequency", "i_max": "force",
                 "pB_gauge": "pressure_difference", "full_gauge": "pressure_difference",
-                "A_cap": "area", "A_ann": "area", "A_rod": "area", "p0": "pressure"},
+                **{name: PLANT_PARAMS[name] for name in _PLANT_NAMES}},
     positive=("full_gauge",),
     description="force control by two proportional pressure regulators: chamber A's "
                 "pressure from the force balance, B's held")

@@ -163,6 +163,7 @@ def closed_loop(step: Step, P: PlantArrays, y0: np.ndarray, atol: np.ndarray,
     status = OK
     t_stop = 0.0
     p_last = np.empty(3)
+    pwm = ci[LI.pwm] != 0
     for k in range(scans):
         t0 = k * scan
         t1 = cf[LF.t_end] if k == scans - 1 else (k + 1) * scan
@@ -190,7 +191,6 @@ def closed_loop(step: Step, P: PlantArrays, y0: np.ndarray, atol: np.ndarray,
         inputs[I_LIM_RET] = 1.0 if x_true <= band else 0.0
         inputs[I_LIM_EXT] = 1.0 if x_true >= cf[LF.stroke] - band else 0.0
         step(params, state, inputs, outputs)
-        pwm = ci[LI.pwm] != 0
         if not pwm or period_starts(t0, cf[LF.pwm_period], scan):
             for d in range(n_drv):
                 if D.analog[d] != 0:
@@ -244,7 +244,7 @@ def closed_loop(step: Step, P: PlantArrays, y0: np.ndarray, atol: np.ndarray,
                 force[ci[LI.body]] = force0[ci[LI.body]] + dist_v[j]
         track_forget_before(bp_t, bp_v, bp_n, t0)
         seg_t, seg_open = track_segments(bp_t, bp_v, bp_n, t0, t1)
-        u = Inputs(seg_t, seg_open, force.copy())
+        u = Inputs(seg_t, seg_open, force)  # used within this scan only: no copy
         if left <= 0:
             status = BUDGET
             t_stop = t0

@@ -329,10 +329,15 @@ def segment_flow_rate(q: float, pa: float, pb: float, T: float, d: float, L: flo
     """
     A = 0.25 * math.pi * d * d
     K = friction_factor(abs(q) * d / (A * mu), roughness / d) * L / d
-    r = 1.0 / math.sqrt(choking_z(K, 0.0))
-    if pa >= pb:
-        pb = max(pb, r * pa)
-    else:
-        pa = max(pa, r * pb)
+    # friction-choked only beyond the critical ratio, z - 1 - ln z > K with z the square
+    # of the pressure ratio (the left side grows with z): the Newton solve of the
+    # critical ratio is done only then, not at every evaluation
+    z = (pa / pb) ** 2 if pa >= pb else (pb / pa) ** 2
+    if z - 1.0 - math.log(z) > K:
+        r = critical_pressure_ratio(K)
+        if pa >= pb:
+            pb = max(pb, r * pa)
+        else:
+            pa = max(pa, r * pb)
     drop = R * T / ((pa + pb) * A * A) * (K * q * abs(q) + 2.0 * q * q * math.log(pa / pb))
     return A / L * (pa - pb - drop)
