@@ -86,7 +86,9 @@ def test_cli_prints_the_matrices_and_plots(pneumo_cli: Any, tmp_path: Path) -> N
     done = pneumo_cli(["linearize", SCENARIO, "--at", "t=0.2 s", "--plot", "bode.png"],
                       tmp_path)
     assert done.returncode == 0, done.stderr
-    assert "A (6 x 6)" in done.stdout and "natural frequencies: 104.2" in done.stdout
+    # the scenario's controller runs up to the instant (the schedule alone gave 104.2 rad/s)
+    assert "A (6 x 6)" in done.stdout and "at t = 0.2 s (closed loop)" in done.stdout
+    assert "natural frequencies: 87.4" in done.stdout
     assert (tmp_path / "bode.png").stat().st_size > 10_000
     held = pneumo_cli(["linearize", SCENARIO, "--at", "x=200 mm"], tmp_path)
     assert held.returncode == 0, held.stderr

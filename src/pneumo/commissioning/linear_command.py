@@ -26,14 +26,21 @@ def add_linear_command(sub: Any) -> None:
     lin.add_argument("scenario", metavar="FILE", help="scenario file or built-in name")
     lin.add_argument("--at", default="t=0 s", metavar="'t=TIME' | 'x=POSITION'",
                      help="the operating point: the plant run to a time, e.g. 't=0.2 s' "
-                     "(default 't=0 s'), or the first piston held at a position with both "
+                     "(default 't=0 s'; with the scenario's controller running, if it has "
+                     "one), or the first piston held at a position with both "
                      "chambers shut in at pressures that balance the load, e.g. 'x=0.2 m'")
     lin.add_argument("--plot", metavar="PATH",
                      help="write the Bode and pole-zero plot to a .png, .pdf or .svg file")
+    lin.add_argument("--json", dest="json_path", metavar="PATH",
+                     help="write states, inputs, outputs, A, B, C, D and the poles (and the "
+                     "transfer function of --input to --output) as JSON; '-' for standard "
+                     "output (the summary then goes to standard error)")
     lin.add_argument("--input", dest="input_name", metavar="NAME",
-                     help="input of the plot (default: the first load force)")
+                     help="input of the transfer function and the plot (default: the first "
+                     "load force)")
     lin.add_argument("--output", dest="output_name", metavar="NAME",
-                     help="output of the plot (default: the first piston position)")
+                     help="output of the transfer function and the plot (default: the "
+                     "first piston position)")
     lin.add_argument("--set", dest="overrides", metavar="KEY=VALUE", action="append",
                      default=[], help="override a parameter, as for 'pneumo run'")
     lin.set_defaults(handler=_linearize)
@@ -107,49 +114,121 @@ def _matrix(title: str, rows: list[str], cols: list[str], m: np.ndarray) -> list
     return lines
 
 
+def _polynomial(c: np.ndarray) -> str:
+    """``c`` (highest power first) as ``a s^2 + b s + c``."""
+    n = c.size - 1
+    terms = [f"{v:.6g}" + (f" s^{n - k}" if n - k > 1 else " s" if n - k == 1 else "")
+             for k, v in enumerate(c) if v != 0.0]
+    return " + ".join(terms).replace("+ -", "- ") or "0"
+
+
+def _complex(z: np.ndarray) -> str:
+    return ", ".join(f"{p.real:.4g}{p.imag:+.4g}j" if p.imag else f"{p.real:.4g}"
+                     for p in z) or "none"
+
+
+def _operating_plant(args: argparse.Namespace, key: str, value: float) -> tuple[Any, Any]:
+    """The plant and the operating point of ``--at``: a time reached by the scenario's
+    schedule or its closed loop, or a held position."""
+    from pneumo.plant.linear import result_point
+    from pneumo.simulation import load
+
+    if key == "x":
+        return held_plant(args.scenario, args.overrides, value), None
+    sim = load(args.scenario, args.overrides)
+    if sim.control is None or value == 0.0:
+        plant = sim.plant()
+        plant.advance_to(value)
+        return plant, None
+    # the controller decides the valves: run its closed loop up to the instant
+    result = load(args.scenario, [*args.overrides, f"simulation.t_end={value!r} s"]).run()
+    plant = sim.plant(follow_schedule=False)
+    return plant, result_point(plant, result)
+
+
 def _linearize(args: argparse.Namespace) -> int:
+    import json
+    import sys
+
     from pneumo.commissioning.commands import require
-    from pneumo.io.paths import check_output
+    from pneumo.io.output import write_atomic
+    from pneumo.io.paths import check_output, check_outputs
     from pneumo.plant.linear import linearize
     from pneumo.simulation import load
 
     key, value = operating_point(args.at)
     check_output("--plot", args.plot, ("png", "pdf", "svg"), stdout=False)
-    sim = load(args.scenario, args.overrides)
-    if key == "t":
-        plant = sim.plant()
-        plant.advance_to(value)
-    else:
-        plant = held_plant(args.scenario, args.overrides, value)
-    model = linearize(plant)
-    for option, name, pool in (("--input", args.input_name, model.inputs),
-                               ("--output", args.output_name, model.outputs)):
-        if name is not None and name not in pool:
-            raise InputError(option, name, "one of " + ", ".join(pool))
-    where = (f"t = {model.t:g} s" if key == "t" else
-             f"x = {value:g} m held, chambers shut in")
-    print(f"linear model of {sim.name} at {where}: {len(model.states)} states, "
-          f"{len(model.inputs)} inputs, {len(model.outputs)} outputs (SI units)")
-    lines = _matrix("A", model.states, model.states, model.A)
+    check_output("--json", args.json_path, ("json",))
+    check_outputs([("--json", args.json_path)])
+    name = load(args.scenario, args.overrides).name
+    plant, point = _operating_plant(args, key, value)
+    model = linearize(plant, point)
+    for option, signal, pool in (("--input", args.input_name, model.inputs),
+                                 ("--output", args.output_name, model.outputs)):
+        if signal is not None and signal not in pool:
+            raise InputError(option, signal, "one of " + ", ".join(pool))
+    input_name = args.input_name or next(
+        (n for n in model.inputs if n.endswith(".F_load")), model.inputs[0])
+    output_name = args.output_name or next(
+        (n for n in model.outputs if n.endswith(".x")), model.outputs[0])
+    siso = (model.siso(output_name, input_name)
+            if args.input_name or args.output_name or args.json_path else None)
+    out = sys.stderr if args.json_path == "-" else sys.stdout
+    where = (f"t = {model.t:g} s" + (" (closed loop)" if point is not None else "")
+             if key == "t" else f"x = {value:g} m held, chambers shut in")
+    lines = [f"linear model of {name} at {where}: {len(model.states)} states, "
+             f"{len(model.inputs)} inputs, {len(model.outputs)} outputs (SI units)"]
+    lines += _matrix("A", model.states, model.states, model.A)
     lines += _matrix("B", model.states, model.inputs, model.B)
     lines += _matrix("C", model.outputs, model.states, model.C)
     lines.append(f"D: zero ({len(model.outputs)} x {len(model.inputs)})"
                  if not model.D.any() else "D: see the API")
-    print("\n".join(lines))
-    poles = model.poles()
-    print("poles [1/s]: " + ", ".join(f"{p.real:.4g}{p.imag:+.4g}j" for p in poles))
+    lines.append("poles [1/s]: " + _complex(model.poles()))
     freqs = model.natural_frequencies()
     if freqs.size:
-        print("natural frequencies: " + ", ".join(
+        lines.append("natural frequencies: " + ", ".join(
             f"{w:.5g} rad/s ({w / (2 * np.pi):.4g} Hz)" for w in freqs))
+    if siso is not None and (args.input_name or args.output_name):
+        lines += [f"transfer function {input_name} -> {output_name} (minimal, order "
+                  f"{siso.order}):",
+                  f"  numerator:   {_polynomial(siso.num)}",
+                  f"  denominator: {_polynomial(siso.den)}",
+                  f"  poles [1/s]: {_complex(siso.poles)}",
+                  f"  zeros [1/s]: {_complex(siso.zeros)}",
+                  f"  steady-state gain: {siso.dcgain:.6g}"
+                  + (" (an integrator: no steady state)" if np.isinf(siso.dcgain) else "")]
+    print("\n".join(lines), file=out)
+    if args.json_path:
+        text = json.dumps(_as_json(model, siso), indent=1) + "\n"
+        if args.json_path == "-":
+            sys.stdout.write(text)
+        else:
+            write_atomic(args.json_path, lambda f: f.write(text.encode()))
+            print(f"wrote {args.json_path}", file=out)
     if args.plot:
         require("control", "linear")
-        _plot(model, args.plot, args.input_name or next(
-            (n for n in model.inputs if n.endswith(".F_load")), model.inputs[0]),
-            args.output_name or next((n for n in model.outputs if n.endswith(".x")),
-                                     model.outputs[0]))
-        print(f"wrote {args.plot}")
+        _plot(model, args.plot, input_name, output_name)
+        print(f"wrote {args.plot}", file=out)
     return 0
+
+
+def _as_json(model: Any, siso: Any) -> dict[str, Any]:
+    """The model as plain lists (SI units); an infinite gain is null, never Infinity."""
+    def pairs(z: np.ndarray) -> list[list[float]]:
+        return [[float(p.real), float(p.imag)] for p in z]
+
+    doc: dict[str, Any] = {
+        "t": model.t, "states": model.states, "inputs": model.inputs,
+        "outputs": model.outputs, "A": model.A.tolist(), "B": model.B.tolist(),
+        "C": model.C.tolist(), "D": model.D.tolist(), "x0": model.x0.tolist(),
+        "u0": model.u0.tolist(), "y0": model.y0.tolist(), "poles": pairs(model.poles())}
+    if siso is not None:
+        doc["transfer_function"] = {
+            "input": siso.input, "output": siso.output, "num": siso.num.tolist(),
+            "den": siso.den.tolist(), "poles": pairs(siso.poles),
+            "zeros": pairs(siso.zeros),
+            "dcgain": None if not np.isfinite(siso.dcgain) else siso.dcgain}
+    return doc
 
 
 def _plot(model: Any, path: str, input_name: str, output_name: str) -> None:
