@@ -41,8 +41,9 @@ def diagram_of(source: str | Path | Any, overrides: Iterable[str] = (),
     return layout(scenario, letters)
 
 
-def write_schematic(diagram: Diagram, path: str | Path) -> str:
-    """Write ``diagram`` to ``path`` (.svg or .png) atomically; returns the format."""
+def write_schematic(diagram: Diagram, path: str | Path, scale: float = 1.0) -> str:
+    """Write ``diagram`` to ``path`` (.svg or .png) atomically, a PNG at ``scale`` image
+    pixels per diagram pixel; returns the format."""
     from pneumo.io.output import write_atomic
 
     fmt = Path(path).suffix.lstrip(".").lower()
@@ -52,7 +53,7 @@ def write_schematic(diagram: Diagram, path: str | Path) -> str:
     elif fmt == "png":
         from pneumo.schematic.render import write_png
 
-        write_png(diagram, path)
+        write_png(diagram, path, scale)
     else:
         from pneumo.errors import InputError
 

@@ -17,6 +17,7 @@ down a vertical bus beside the components.
 from __future__ import annotations
 
 import itertools
+import math
 from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
@@ -82,6 +83,9 @@ class Route:
     follows: str = ""
     lines: list[list[Point]] = field(default_factory=list)
     dots: list[Point] = field(default_factory=list)
+    #: where a line of another connection crosses this one's without joining it: the
+    #: crossing point and whether this route's line there runs horizontally [px]
+    hops: list[Point] = field(default_factory=list)
     #: where a flow arrow goes on each port's line: endpoint, point, unit vector into
     #: the component [px]
     flows: list[tuple[Endpoint, Point, Point]] = field(default_factory=list)
@@ -187,7 +191,9 @@ def layout(scenario: Any, letters: bool = False) -> Diagram:
     junctions = [[resolve(e, comps, f"circuit.connections[{k}]", scenario.source) for e in conn]
                  for k, conn in enumerate(scenario.connections)]
     shown = _shown_positions(scenario)
-    symbols = {n: symbol_of(comps[n], shown.get(n), letters) for n in names}
+    silenced = _silenced(comps, junctions)
+    symbols = {n: symbol_of(comps[n], shown.get(n), letters, _entered(scenario, n),
+                            n in silenced) for n in names}
     rows = _rows(names, types, junctions, symbols)
     placed = {n: Placed(n, types[n], symbols[n], row=rows[n]) for n in names}
     rod_of: dict[str, tuple[str, str]] = {}  # load -> (cylinder, connection index)
@@ -200,6 +206,7 @@ def layout(scenario: Any, letters: bool = False) -> Diagram:
     _orient(placed, junctions)
     _place(placed, junctions, rod_of)
     routes = _route(placed, junctions)
+    _hops(routes)
     for pl in placed.values():
         pl.group = pl.symbol.group.placed(
             pl.x, pl.y, pl.symbol.height if pl.flipped else None)
@@ -213,6 +220,75 @@ def layout(scenario: Any, letters: bool = False) -> Diagram:
             width = max(width, *(p[0] for p in line))
     height = max((pl.y + pl.symbol.height for pl in placed.values()), default=0.0)
     return Diagram(scenario.info.name, width + MARGIN, height + MARGIN, placed, routes)
+
+
+def _entered(scenario: Any, name: str) -> dict[str, str]:
+    """A component's parameters as the scenario file wrote them, where it wrote text
+    (``"6 bar gauge"``): the diagram labels them in the file's own units."""
+    table = scenario.document.get("components", {}).get(name, {})
+    if not isinstance(table, dict):
+        return {}
+    return {k: v.strip() for k, v in table.items() if isinstance(v, str)}
+
+
+#: a valve's exhaust ports
+EXHAUST_PORTS = ("R", "RA", "RB")
+
+
+def _silenced(comps: dict[str, Any], junctions: list[list[Endpoint]]) -> set[str]:
+    """The exhausts joined to a directional valve's exhaust port: drawn as silencers."""
+    out = set()
+    for eps in junctions:
+        valves = any(e.port in EXHAUST_PORTS
+                     and isinstance(getattr(comps[e.component], "positions", None), dict)
+                     for e in eps)
+        if valves:
+            out |= {e.component for e in eps if comps[e.component].type_name == "ambient"}
+    return out
+
+
+#: radius of a hop where a line crosses another without joining it [px]
+HOP = 4.0
+
+
+def _vertical_segments(route: Route) -> list[tuple[float, float, float]]:
+    """``(x, top, bottom)`` of every vertical piece of a route's lines [px]."""
+    out = []
+    for line in route.lines:
+        for a, b in itertools.pairwise(line):
+            if a == a and b == b and abs(a[0] - b[0]) < 1e-6:
+                out.append((a[0], min(a[1], b[1]), max(a[1], b[1])))
+    return out
+
+
+def _hops(routes: list[Route]) -> None:
+    """Where a horizontal line of one connection crosses a vertical line of another,
+    the horizontal one hops over it in a half circle: ISO 1219-1 draws crossing lines
+    without a dot, and the hop makes it plain to every reader that they do not join.
+    ``Route.hops`` keeps the crossing points."""
+    gas = [r for r in routes if r.kind == "gas"]
+    verticals = {r.index: _vertical_segments(r) for r in gas}
+    for r in gas:
+        others = [v for o in gas if o is not r for v in verticals[o.index]]
+        for k, line in enumerate(r.lines):
+            new: list[Point] = [line[0]]
+            for a, b in itertools.pairwise(line):
+                if not (a == a and b == b) or abs(a[1] - b[1]) > 1e-6:
+                    new.append(b)
+                    continue
+                y, step = a[1], 1.0 if b[0] >= a[0] else -1.0
+                lo, hi = min(a[0], b[0]), max(a[0], b[0])
+                xs = sorted({x for x, top, bottom in others
+                             if lo + 2 * HOP < x < hi - 2 * HOP and top + 1.0 < y < bottom - 1.0},
+                            reverse=step < 0)
+                for x in xs:
+                    r.hops.append((x, y))
+                    for j in range(9):  # the half circle, from its near side to its far one
+                        angle = math.pi * j / 8
+                        new.append((x - step * HOP * math.cos(angle),
+                                    y - HOP * math.sin(angle)))
+                new.append(b)
+            r.lines[k] = new
 
 
 def _extent(pl: Placed) -> float:

@@ -197,16 +197,18 @@ class MplSchematic:
         return list(dict.fromkeys(out))
 
 
-def write_png(diagram: Diagram, path: str | Path) -> None:
-    """Draw ``diagram`` at one image pixel per diagram pixel into a PNG file, atomically."""
+def write_png(diagram: Diagram, path: str | Path, scale: float = 1.0) -> None:
+    """Draw ``diagram`` at ``scale`` image pixels per diagram pixel into a PNG file,
+    atomically (the drawing's own size times ``scale``; 2 for print or a projector)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     from pneumo.io.output import write_atomic
 
-    fig = Figure(figsize=(diagram.width / PNG_DPI, diagram.height / PNG_DPI), dpi=PNG_DPI)
+    dpi = PNG_DPI * scale
+    fig = Figure(figsize=(diagram.width / PNG_DPI, diagram.height / PNG_DPI), dpi=dpi)
     FigureCanvasAgg(fig)
     fig.patch.set_facecolor("#ffffff")
     ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
     MplSchematic(ax, diagram, scale=72.0 / PNG_DPI)
-    write_atomic(path, lambda fh: fig.savefig(fh, format="png", dpi=PNG_DPI))
+    write_atomic(path, lambda fh: fig.savefig(fh, format="png", dpi=dpi))

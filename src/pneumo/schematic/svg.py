@@ -3,11 +3,16 @@
 The structure is meant to be read by programs as well as people (the teaching
 page animates it, the tests check it):
 
-- ``<g class="component" data-name=NAME data-type=TYPE>`` holds a component's
-  symbol, a ``<circle class="port" data-port=PORT>`` at each of its ports and the
-  port's label (``<text class="port-label">``);
+- ``<g class="component" data-name=NAME data-type=TYPE>`` holds a ``<title>``
+  saying what the component is and its features (a tooltip, and what a screen reader
+  reads), the component's symbol, a ``<circle class="port" data-port=PORT>`` at each
+  of its ports and the port's label (``<text class="port-label">``);
 - ``<g class="connection" data-connection=K data-endpoints="a.P b.A">`` holds
-  the polylines of connection K of ``[circuit] connections`` and its junction dots;
+  the polylines of connection K of ``[circuit] connections`` and its junction dots
+  (where it crosses another connection without joining it, its line hops over in a
+  half circle); in the live drawing (``live=True``) also two hidden flow arrows per
+  port, ``polygon.flow-in`` and ``polygon.flow-out``, of which the page shows the one
+  in the flow's direction and neither at zero flow (a static diagram has none);
 - ``<g class="slider" data-slider=VALVE>`` is a valve's row of squares, drawn with
   ``transform="translate(dx,0)"`` to show its position; each square is a
   ``<g class="position" data-position=NAME>``;
@@ -68,11 +73,13 @@ def _shape(s: Poly | Circle | Text) -> str:
     return f"<text{_attrs(style)}>{escape(s.text)}</text>"
 
 
-def _group(g: Group, out: list[str], extra: str = "") -> None:
+def _group(g: Group, out: list[str], extra: str = "", title: str = "") -> None:
     attrs = dict(g.attrs)
     if g.shift != (0.0, 0.0):
         attrs["transform"] = f"translate({_n(g.shift[0])},{_n(g.shift[1])})"
     out.append(f"<g{_attrs(attrs)}>")
+    if title:
+        out.append(f"<title>{escape(title)}</title>")
     out += [_shape(s) for s in g.shapes]
     for c in g.children:
         _group(c, out)
@@ -109,7 +116,7 @@ def _ports(pl: Placed, out: list[str], diagram: Diagram) -> None:
             out.append(marker + label)
 
 
-def _route(r: Route, diagram: Diagram, out: list[str]) -> None:
+def _route(r: Route, diagram: Diagram, out: list[str], live: bool) -> None:
     attrs = {"class": "connection", "data-connection": str(r.index), "data-kind": r.kind,
              "data-endpoints": " ".join(str(e) for e in r.endpoints)}
     out.append(f"<g{_attrs(attrs)}>")
@@ -120,7 +127,7 @@ def _route(r: Route, diagram: Diagram, out: list[str]) -> None:
         pts = " ".join(f"{_n(x)},{_n(y)}" for x, y in line)
         out.append(f"<polyline class=\"line\" points=\"{pts}\" fill=\"none\" stroke=\"{INK}\" "
                    f"stroke-width=\"{'2.4' if r.kind == 'rod' else '1.6'}\"/>")
-    for e, at, into in r.flows:
+    for e, at, into in (r.flows if live else []):
         for kind, sign in (("in", 1.0), ("out", -1.0)):
             head = flow_head(at, (into[0] * sign, into[1] * sign))
             out.append(f"<polygon class=\"flow flow-{kind}\" data-endpoint=\"{e}\" points=\""
@@ -134,8 +141,9 @@ def _route(r: Route, diagram: Diagram, out: list[str]) -> None:
     out.append("</g>")
 
 
-def to_svg(diagram: Diagram, standalone: bool = True) -> str:
-    """The SVG document of ``diagram`` (without the XML declaration when not ``standalone``)."""
+def to_svg(diagram: Diagram, standalone: bool = True, live: bool = False) -> str:
+    """The SVG document of ``diagram`` (without the XML declaration when not
+    ``standalone``; with the flow arrows a live view shows when ``live``)."""
     w, h = diagram.width, diagram.height
     out = []
     if standalone:
@@ -148,7 +156,7 @@ def to_svg(diagram: Diagram, standalone: bool = True) -> str:
                f"height=\"{_n(h)}\" fill=\"#ffffff\"/>")
     out.append('<g class="connections">')
     for r in diagram.routes:
-        _route(r, diagram, out)
+        _route(r, diagram, out, live)
     out.append("</g>")
     out.append('<g class="components">')
     for pl in diagram.components.values():
@@ -157,7 +165,7 @@ def to_svg(diagram: Diagram, standalone: bool = True) -> str:
         if pl.follows:
             mover = diagram.components[pl.follows].symbol.mover
             out.append(f"<g{_attrs(_follower(pl.follows, mover.shift[0] if mover else 0.0))}>")
-        _group(pl.group, out, "".join(body))
+        _group(pl.group, out, "".join(body), pl.symbol.title)
         if pl.follows:
             out.append("</g>")
     out.append("</g>")

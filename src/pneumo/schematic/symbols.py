@@ -82,6 +82,9 @@ class Symbol:
     travel: float = 0.0
     #: extra width [px] kept free to the right (the rod's travel, the load beside it)
     reach: float = 0.0
+    #: what the symbol shows, in words (the SVG group's ``<title>``: a tooltip, for
+    #: screen readers and tests)
+    title: str = ""
 
 
 def _text_width(text: str, size: float) -> float:
@@ -299,19 +302,38 @@ PISTON = 5.0
 
 def cylinder_symbol(comp: Any, single: bool = False) -> Symbol:
     """A double-acting cylinder (single-acting with spring return when ``single``): barrel,
-    piston and rod at ``x0``, ports A at the cap end and B at the rod end."""
+    piston and rod at ``x0``, ports A at the cap end and B at the rod end; a cushioned
+    end has its cushion on the piston and the adjustment arrow (ISO 1219-1)."""
     p = comp.params
     top = 16.0
     group = Group()
     group.add(rect(0.0, top, CYL_W, CYL_H, fill="#ffffff"))
-    travel = CYL_W - 2 * 3.0 - PISTON
+    cap = CUSHION_W if getattr(p, "cushion_A", None) is not None else 0.0
+    rod_end = CUSHION_W if getattr(p, "cushion_B", None) is not None else 0.0
+    travel = CYL_W - 2 * 3.0 - PISTON - cap - rod_end
     mover = group.child(class_="piston", data_cylinder=comp.name)
     frac = float(p.x0) / float(p.stroke) if float(p.stroke) > 0 else 0.0
     mover.shift = (frac * travel, 0.0)
     rod_half = max(2.0, CYL_H * 0.5 * float(p.rod) / float(p.bore))
-    mover.add(rect(3.0, top + 1.5, PISTON, CYL_H - 3.0, fill="#333333", width=THIN),
-              rect(3.0 + PISTON, top + CYL_H / 2 - rod_half, CYL_W - 3.0 - PISTON + ROD_OUT,
-                   2 * rod_half, fill="#dddddd", width=THIN))
+    x_piston = 3.0 + cap
+    mover.add(rect(x_piston, top + 1.5, PISTON, CYL_H - 3.0, fill="#333333", width=THIN),
+              rect(x_piston + PISTON, top + CYL_H / 2 - rod_half,
+                   CYL_W - x_piston - PISTON + ROD_OUT, 2 * rod_half, fill="#dddddd",
+                   width=THIN))
+    half = max(rod_half + 4.0, CYL_H * 0.25)
+    ends = []
+    if cap:
+        # the spear on the cap side of the piston, the arrow across the cap end
+        mover.add(rect(3.0, top + CYL_H / 2 - half, cap, 2 * half, fill="#ffffff",
+                       width=THIN))
+        group.add(*arrow((2.0, top + CYL_H - 3.0), (16.0, top + 3.0)))
+        ends.append("cap end")
+    if rod_end:
+        # the cushion sleeve on the rod beside the piston, the arrow across the rod end
+        mover.add(rect(x_piston + PISTON, top + CYL_H / 2 - half, rod_end, 2 * half,
+                       fill="#ffffff", width=THIN))
+        group.add(*arrow((CYL_W - 16.0, top + CYL_H - 3.0), (CYL_W - 2.0, top + 3.0)))
+        ends.append("rod end")
     ports = {"A": Port(14.0, top + CYL_H, "down", "A")}
     if single:
         group.add(zigzag((CYL_W * 0.6, top + 7.0), (CYL_W - 2.0, top + 7.0), teeth=5,
@@ -327,7 +349,14 @@ def cylinder_symbol(comp: Any, single: bool = False) -> Symbol:
                    role="name"))
     sym = Symbol(group, CYL_W + ROD_OUT, top + CYL_H, ports, mover=mover, travel=travel)
     sym.reach = travel
+    cushions = ("" if not ends else "adjustable cushioning at "
+                + ("both ends" if len(ends) == 2 else f"the {ends[0]}"))
+    sym.title = f"cylinder {comp.name}: {kind}, {bore}" + (f", {cushions}" if cushions else "")
     return sym
+
+
+#: width of a cushion's rectangle on the piston [px] (ISO 1219-1: a quarter of l)
+CUSHION_W = 6.0
 
 
 def load_symbol(comp: Any) -> Symbol:
@@ -348,15 +377,17 @@ def load_symbol(comp: Any) -> Symbol:
 
 
 # ---------------------------------------------------------------------- supply
-def source_symbol(comp: Any) -> Symbol:
-    """A pneumatic pressure source: a circle with a dot, its pressure beside it."""
+def source_symbol(comp: Any, entered: str | None = None) -> Symbol:
+    """A pneumatic pressure source: a circle with a dot, its pressure beside it (as the
+    scenario file wrote it, ``entered``, else in bar abs)."""
     g = Group()
     r = 12.0
     g.add(Circle((r, 6.0 + r), r, fill="#ffffff"), Circle((r, 6.0 + r), 2.5, fill="#000"),
           Poly(((r, 0.0), (r, 6.0)), LINE))
-    text = _name(g, 2 * r + 6.0, 6.0 + r - 5.0, comp.name, _bar(float(comp.params.p)))
+    pressure = entered or _bar(float(comp.params.p))
+    text = _name(g, 2 * r + 6.0, 6.0 + r - 5.0, comp.name, pressure)
     return Symbol(g, 2 * r + 6.0 + text, 6.0 + 2 * r, {"port": Port(r, 0.0, "up")},
-                  flippable=True)
+                  flippable=True, title=f"pressure source {comp.name}: {pressure}")
 
 
 def ambient_symbol(comp: Any) -> Symbol:
@@ -365,7 +396,24 @@ def ambient_symbol(comp: Any) -> Symbol:
     g.add(Poly(((8.0, 0.0), (8.0, 6.0)), LINE),
           Poly(((0.0, 6.0), (16.0, 6.0), (8.0, 16.0)), closed=True, fill="#ffffff"))
     text = _name(g, 20.0, 9.0, comp.name)
-    return Symbol(g, 20.0 + text, 16.0, {"port": Port(8.0, 0.0, "up")}, flippable=True)
+    return Symbol(g, 20.0 + text, 16.0, {"port": Port(8.0, 0.0, "up")}, flippable=True,
+                  title=f"exhaust {comp.name} to the atmosphere")
+
+
+def silencer_symbol(comp: Any) -> Symbol:
+    """A valve's exhaust through a silencer (ISO 1219-1): the working line into a
+    rectangle standing on its short side, hatched across, open to the atmosphere."""
+    g = Group()
+    w, h = 12.0, 18.0
+    g.add(Poly(((w / 2, 0.0), (w / 2, 5.0)), LINE),
+          rect(0.0, 5.0, w, h, fill="#ffffff"))
+    for k in range(3):  # the hatching of the silencing element
+        y = 5.0 + h * (k + 1) / 4
+        g.add(Poly(((2.0, y + 2.0), (w - 2.0, y - 2.0)), THIN))
+    text = _name(g, w + 6.0, 11.0, comp.name, "silencer")
+    return Symbol(g, w + 6.0 + text, 5.0 + h, {"port": Port(w / 2, 0.0, "up")},
+                  flippable=True, title=f"silencer {comp.name}: the valve exhausts to the "
+                  "atmosphere through it")
 
 
 def tank_symbol(comp: Any) -> Symbol:
@@ -539,16 +587,31 @@ SYMBOLS: dict[str, Callable[..., Symbol]] = {
 }
 
 
-def symbol_of(comp: Any, shown: str | None = None, letters: bool = False) -> Symbol:
-    """The symbol of one component (``shown``: the valve position drawn at its ports)."""
+def symbol_of(comp: Any, shown: str | None = None, letters: bool = False,
+              entered: dict[str, str] | None = None, silenced: bool = False) -> Symbol:
+    """The symbol of one component (``shown``: the valve position drawn at its ports;
+    ``entered``: its parameters as the scenario file wrote them; ``silenced``: an
+    exhaust serving a valve's exhaust ports, drawn as a silencer)."""
     kind = comp.type_name
+    entered = entered or {}
     if isinstance(getattr(comp, "positions", None), dict):
-        return valve_symbol(comp, shown, letters)
-    if kind == "cylinder_single":
-        return cylinder_symbol(comp, single=True)
-    if kind == "regulator":
-        return regulator_symbol(comp, letters)
-    return SYMBOLS.get(kind, generic_symbol)(comp)
+        sym = valve_symbol(comp, shown, letters)
+        if not sym.title:
+            sym.title = (f"directional valve {comp.name}: {valve_kind(kind)}"
+                         + (f", drawn in position {shown}" if shown else ""))
+    elif kind == "cylinder_single":
+        sym = cylinder_symbol(comp, single=True)
+    elif kind == "regulator":
+        sym = regulator_symbol(comp, letters)
+    elif kind == "source":
+        sym = source_symbol(comp, entered.get("p"))
+    elif kind == "ambient" and silenced:
+        sym = silencer_symbol(comp)
+    else:
+        sym = SYMBOLS.get(kind, generic_symbol)(comp)
+    if not sym.title:
+        sym.title = f"{kind.replace('_', ' ')} {comp.name}"
+    return sym
 
 
 def shapes_of(group: Group) -> list[Shape]:

@@ -33,6 +33,9 @@ def add_sizing_commands(sub: Any) -> None:
     rep.add_argument("--pdf", action="store_true",
                      help="also print it to a PDF beside it (same name, .pdf) with headless "
                      "Chromium (Debian package 'chromium')")
+    rep.add_argument("--paper", choices=("a4", "letter"), default=None,
+                     help="the paper the report prints on (default: letter where the "
+                     "locale is a US-letter country's, such as en_US; A4 elsewhere)")
     rep.add_argument("--cycles-per-minute", metavar="N", type=float, default=10.0,
                      help="cycle rate for the air figures (default 10)")
     rep.add_argument("--t-extend", metavar="TIME",
@@ -86,7 +89,8 @@ def _report(args: argparse.Namespace) -> int:
     result = sim.run()
     metrics = result.metrics()
     figures = {k: v for k, v in figure_set(result).items() if k != "flows"}
-    text = report.render(sim.scenario, result, metrics, rate, targets, figures)
+    paper = args.paper or report.default_paper()
+    text = report.render(sim.scenario, result, metrics, rate, targets, figures, paper)
     report.write_report(args.output, text)
     if args.pdf:
         report.write_pdf(args.output, Path(args.output).with_suffix(".pdf"))

@@ -51,8 +51,36 @@ tr.pass td.status { color: #17692b; background: #e5f5e8; }
 tr.warn td.status { color: #8a4b00; background: #fff1d6; }
 tr.info td.status { color: #555; }
 img { max-width: 100%; } .muted { color: #666; } code { font-size: 0.95em; }
-@media print { body { margin: 0; max-width: none; } h2 { break-after: avoid; } }
+figure.schematic svg { max-width: 100%; height: auto; }
+@media print { body { margin: 0; max-width: none; } h2 { break-after: avoid; }
+  figure { break-inside: avoid; } }
 """
+
+#: the paper sizes a report prints on, as CSS ``@page`` sizes
+PAPER = {"a4": "A4", "letter": "letter"}
+#: territories of the locale that print on US letter (ISO 3166; the rest of the world
+#: prints A4)
+LETTER_TERRITORIES = ("US", "CA", "MX", "PH", "CL", "CO", "VE", "PR")
+
+
+def default_paper(environ: Mapping[str, str] | None = None) -> str:
+    """``letter`` where the locale (``LC_PAPER``, ``LC_ALL``, ``LANG``) is one that
+    prints on US letter, ``a4`` elsewhere and when no locale says.
+
+    >>> default_paper({"LANG": "en_US.UTF-8"}), default_paper({"LANG": "de_DE.UTF-8"})
+    ('letter', 'a4')
+    >>> default_paper({})
+    'a4'
+    """
+    import os
+
+    env = os.environ if environ is None else environ
+    for key in ("LC_ALL", "LC_PAPER", "LANG"):
+        value = env.get(key, "")
+        if value and value not in ("C", "POSIX") and not value.startswith("C."):
+            territory = value.split(".")[0].partition("_")[2].upper()
+            return "letter" if territory in LETTER_TERRITORIES else "a4"
+    return "a4"
 
 
 def _unwrap(annotation: Any) -> list[Any]:
@@ -136,8 +164,11 @@ def _metrics_rows(metrics: Mapping[str, Any]) -> list[tuple[str, str, str]]:
 
 def render(scenario: Scenario, result: Any, metrics: Mapping[str, Any],
            cycles_per_minute: float, targets: Mapping[str, float] | None = None,
-           figures: Mapping[str, Any] | None = None) -> str:
-    """The report as one HTML document (figures embedded as PNG)."""
+           figures: Mapping[str, Any] | None = None, paper: str = "a4") -> str:
+    """The report as one HTML document (the circuit diagram as SVG, figures embedded as
+    PNG), printing on ``paper`` (``a4`` or ``letter``)."""
+    from pneumo.schematic import layout, to_svg
+
     checks = sizing_checks(scenario, metrics, cycles_per_minute, targets)
     name = html.escape(scenario.info.name or Path(scenario.source).stem)
     warned = [c for c in checks if c.status == "warn"]
@@ -145,7 +176,8 @@ def render(scenario: Scenario, result: Any, metrics: Mapping[str, Any],
                if warned else "every check passes")
     parts = [
         "<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
-        f"<title>Sizing report: {name}</title><style>{_CSS}</style></head><body>",
+        f"<title>Sizing report: {name}</title><style>{_CSS}"
+        f"@page {{ size: {PAPER[paper]}; margin: 15mm; }}</style></head><body>",
         f"<h1>Sizing report: {name}</h1>",
         f"<p>{html.escape(scenario.info.description)}</p>",
         f'<p class="muted">Scenario <code>{html.escape(scenario.source)}</code>; pneumo '
@@ -164,6 +196,9 @@ def render(scenario: Scenario, result: Any, metrics: Mapping[str, Any],
         parts.append('<h2 id="notes">Notes on the run</h2><ul>'
                      + "".join(f"<li>{html.escape(n)}</li>" for n in notes) + "</ul>")
     parts.append('<h2 id="circuit">Circuit</h2>')
+    parts.append('<figure class="schematic">' + to_svg(layout(scenario), standalone=False)
+                 + "<figcaption>The circuit in ISO 1219-1 symbols, valves in their starting "
+                 "positions.</figcaption></figure>")
     parts.append(_table(["component", "type"], [(n, c.type_name)
                                                  for n, c in scenario.components.items()]))
     parts.append("<p>Connections (ports joined at one node):</p><ul>" + "".join(

@@ -106,7 +106,7 @@ class TeachingData:
         if self.schematic is not None:
             from pneumo.schematic import to_svg
 
-            out["schematic"] = {"svg": to_svg(self.schematic.diagram, standalone=False),
+            out["schematic"] = {"svg": to_svg(self.schematic.diagram, standalone=False, live=True),
                                 **self.schematic.to_json()}
         if self.valve is not None:
             out["valve"] = {"name": self.valve.name, "type": self.valve.type_name,
