@@ -91,7 +91,7 @@ def test_targets_are_reported_as_they_are(tuned: Tuning) -> None:
 
 def test_a_target_out_of_reach_is_reported_missed(scenario: Path) -> None:
     t = tune(scenario, VARY, OVER[:1], minimize="sse_mm", targets=["rise_s<=1 ms"],
-             grid_n=2, budget=22, workers=1)
+             grid_n=2, budget=26, workers=1)
     assert not t.feasible
     assert "rise_s<=1 ms: MISSED (before: missed)" in summary(t)
     # infeasible everywhere: the least violation wins, still a real set of gains
@@ -136,7 +136,7 @@ def test_a_failed_run_counts_as_infinitely_bad(scenario: Path,
     monkeypatch.setattr(Worker, "metrics", failing)
     runner._WORKERS.clear()
     try:
-        t = tune(scenario, VARY, OVER[:1], minimize="sse_mm", grid_n=2, budget=22, workers=1)
+        t = tune(scenario, VARY, OVER[:1], minimize="sse_mm", grid_n=2, budget=26, workers=1)
     finally:
         runner._WORKERS.clear()
     failed = [ev for ev in t.history if ev.failed]
@@ -185,7 +185,7 @@ def _main(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str
     (["--minimize", "speed_error_pct"], "speed_error_pct is a figure of velocity set-points"),
     (["--target", "overshoot<=1"], "--target = 'overshoot': one of t_move"),
     (["--target", "overshoot_mm<1"], "METRIC<=VALUE or METRIC>=VALUE"),
-    (["--budget", "10"], "--budget = 10: at least 22 runs"),
+    (["--budget", "10"], "--budget = 10: at least 26 runs"),
     (["--grid", "0"], "--grid: invalid count '0'"),
     (["-o", "tuned.txt"], "-o = 'tuned.txt': a file name ending in .toml"),
     (["--report", "report.txt"], "--report = 'report.txt': a file name ending in .md"),
@@ -196,7 +196,7 @@ def test_bad_input_is_one_line_exit_2_and_no_file(scenario: Path, tmp_path: Path
                                                   args: list[str], words: str) -> None:
     monkeypatch.chdir(tmp_path)
     base = {"--vary": VARY[0], "--over": OVER[0], "--minimize": "sse_mm", "--grid": "2",
-            "--budget": "22", "-o": "tuned.toml", "--workers": "1"}
+            "--budget": "26", "-o": "tuned.toml", "--workers": "1"}
     given = dict(zip(args[::2], args[1::2], strict=True))
     argv = ["tune", str(scenario), "-q"]
     for key, value in {**base, **given}.items():

@@ -147,7 +147,8 @@ def _add_tune(sub: Any) -> None:
         "counts as infinitely bad. Prints the gains and the worst figures before and after, "
         "and writes the scenario file with the tuned gains and how they were found.",
         epilog=_WHERE_EPILOG.replace("0 success;", "0 success; 1 a target is missed by the "
-                                     "best gains found (they are printed and written);"))
+                                     "best gains found, or the validation conditions do not "
+                                     "hold the worst case (they are printed and written);"))
     _common(tune, "a gain to tune and its range: control.gains.NAME=LO:HI (units allowed: "
             "control.gains.t_lag=2:12 ms, control.gains.kv=500:5000) (repeatable)")
     tune.add_argument("--over", metavar="KEY=SPEC", action="append", default=[], required=True,
@@ -170,7 +171,13 @@ def _add_tune(sub: Any) -> None:
                         help="N Latin hypercube samples of the --over ranges (seeded by "
                         "--seed) instead of a grid")
     tune.add_argument("--budget", metavar="RUNS", type=_positive, default=3000,
-                      help="closed-loop runs the search may make (default 3000)")
+                      help="closed-loop runs the search may make, validation included "
+                      "(default 3000)")
+    tune.add_argument("--validate", metavar="N", type=_positive,
+                      help="validation conditions, never tuned on: a seeded Latin hypercube "
+                      "of the --over ranges the tuned gains are checked over (default and "
+                      "least: twice the tuning conditions); where they miss what the tuning "
+                      "ones promise, their worst join the tuning set and the search goes on")
     tune.add_argument("--popsize", metavar="N", type=_positive, default=5,
                       help="differential evolution's population per gain (default 5)")
     tune.add_argument("-o", "--output", metavar="TUNED.toml",
@@ -328,7 +335,7 @@ def _run_tune(args: argparse.Namespace) -> int:
                      targets=args.target, grid_n=args.grid, samples=args.samples,
                      seed=args.seed, budget=args.budget, popsize=args.popsize,
                      overrides=args.overrides, solver=args.solver, workers=workers,
-                     progress=not args.quiet)
+                     progress=not args.quiet, validate=args.validate)
     if not args.quiet:
         print(summary(tuned))
     if args.output:
@@ -339,4 +346,4 @@ def _run_tune(args: argparse.Namespace) -> int:
         write_report(tuned, args.report)
         if not args.quiet:
             print(f"report written to {args.report}")
-    return 0 if tuned.feasible else 1
+    return 0 if tuned.feasible and tuned.validated else 1

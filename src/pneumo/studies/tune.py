@@ -22,6 +22,17 @@ worse than every set that meets them all, and worse the further it misses); a
 run that fails, or a figure a run does not give (a settling time never reached),
 counts as infinitely bad.  The scenario's own gains are run first: they are the
 figures "before", and the result is never worse than them.
+
+A worst case found at grid points is only held there.  The tuned gains are then
+run over *validation* conditions never used for tuning (a seeded Latin hypercube of
+the ``--over`` ranges, at least twice as many as the tuning conditions, see
+:func:`validation_conditions`), and the worst case there is reported beside the
+tuning one.  Where validation fails (a run fails, a target met in tuning is missed,
+or the objective's worst case exceeds the tuning one by more than
+:data:`VALIDATION_SLACK`), the worst validation conditions join the tuning set,
+fresh validation conditions replace them, and the search goes on from the gains
+found (a cutting-plane loop over the worst cases, at most :data:`MAX_ROUNDS`
+rounds), within ``budget`` runs in all.
 """
 
 from __future__ import annotations
@@ -47,6 +58,16 @@ from pneumo.studies.sweep import StudyError, check_keys, load_study
 #: significant digits the tuned gains are rounded to (what is written is what ran)
 DIGITS = 4
 _GAINS = "control.gains."
+#: a validation worst case this much above the tuning one fails the validation [-]
+#: (a switching controller's figures scatter by some tens of percent from one load to
+#: the next; a worst case that holds only at the grid is several times off)
+VALIDATION_SLACK = 1.5
+#: the validation sample's seed is this plus the tuning seed
+VALIDATION_SEED = 7919
+#: rounds of tuning and validation at most
+MAX_ROUNDS = 4
+#: worst validation conditions added to the tuning set per round
+ADDED_PER_ROUND = 2
 #: the control figures that only runs of one kind of set-point give
 _FIGURES = {"length": ("sse_mm", "overshoot_mm", "settling_s", "rise_s",
                        "max_following_error_mm"),
@@ -191,12 +212,33 @@ class Tuning:
     overrides: list[str] = field(default_factory=list)
     message: str = ""
     history: list[Evaluation] = field(default_factory=list, repr=False)
+    #: the tuned gains over the validation conditions (never tuned on)
+    validation: Evaluation | None = None
+    validation_conditions: list[Point] = field(default_factory=list)
+    validation_design: str = ""
+    #: rounds of tuning and validation, and the conditions validation added to tuning
+    rounds: int = 1
+    added: list[Point] = field(default_factory=list)
 
     @property
     def feasible(self) -> bool:
-        """Whether the tuned gains meet every target in every condition."""
-        return not self.after.failed and all(
-            c.violation(self.after.worst(c.metric, c.op)[0]) == 0 for c in self.targets)
+        """Whether the tuned gains meet every target in every condition, the validation
+        conditions included."""
+        evs = [self.after] + ([self.validation] if self.validation is not None else [])
+        return all(not ev.failed and all(c.violation(ev.worst(c.metric, c.op)[0]) == 0
+                                         for c in self.targets) for ev in evs)
+
+    @property
+    def validated(self) -> bool:
+        """Whether the validation conditions hold what the tuning ones promise."""
+        return self.validation is None or validation_holds(
+            self.after, self.validation, self.objective, self.targets)
+
+    def validation_label(self, i: int) -> str:
+        """Validation condition ``i`` written as :meth:`label` writes a condition."""
+        point = self.validation_conditions[i]
+        return ", ".join(f"{v.key.removeprefix('components.')}={point[v.key]}"
+                         for v in self.over)
 
     @property
     def runs_per_s(self) -> float:
@@ -283,11 +325,74 @@ def _conditions(over: Sequence[Variable], n_grid: int, samples: int | None,
     return grid(axes), f"{shape} grid"
 
 
+def validation_conditions(over: Sequence[Variable], n: int, seed: int | None,
+                          avoid: Sequence[Point] = ()) -> list[Point]:
+    """``n`` conditions never tuned on: a Latin hypercube of the ``--over`` ranges (a
+    list's values drawn among them), seeded apart from the tuning sample, each value
+    to 4 digits, none equal to a condition of ``avoid``."""
+    stream = VALIDATION_SEED + (0 if seed is None else int(seed))
+    points: list[Point] = []
+    draw = 0
+    while len(points) < n and draw < 20:
+        for row in unit_samples("lhs", n, len(over), stream + 104729 * draw):
+            point: Point = {}
+            for v, u in zip(over, row, strict=True):
+                if v.values and not v.is_range:
+                    value = v.values[min(int(u * len(v.values)), len(v.values) - 1)]
+                elif v.lo is not None and v.hi is not None:
+                    value = v.value_at(float(f"{v.lo + u * (v.hi - v.lo):.4g}"))[0]
+                else:
+                    value = v.at(u)[0]
+                v.assign(point, value)
+            if point not in avoid and point not in points and len(points) < n:
+                points.append(point)
+        draw += 1
+    return points
+
+
+def validation_holds(train: Evaluation, check: Evaluation, objective: str,
+                     targets: Sequence[Constraint]) -> bool:
+    """Whether the gains' figures over the validation conditions hold what the tuning
+    ones say: no run failed, no target met in tuning is missed, and the objective's
+    worst case is at most :data:`VALIDATION_SLACK` times the tuning one."""
+    if check.failed:
+        return False
+    worst_train, _ = train.worst(objective)
+    worst_check, _ = check.worst(objective)
+    if not math.isfinite(worst_check):
+        return False
+    if math.isfinite(worst_train) and worst_check > VALIDATION_SLACK * abs(worst_train) \
+            + 1e-12:
+        return False
+    for c in targets:
+        met = c.violation(train.worst(c.metric, c.op)[0]) == 0
+        if met and c.violation(check.worst(c.metric, c.op)[0]) > 0:
+            return False
+    return True
+
+
+def _worst_conditions(check: Evaluation, objective: str, targets: Sequence[Constraint],
+                      k: int) -> list[int]:
+    """The indices of the ``k`` worst validation conditions: failed runs first, then the
+    largest target violations, then the largest objective."""
+    def badness(i: int) -> tuple[float, float, float]:
+        row = check.rows[i]
+        if row.get(ERROR):
+            return (1.0, 0.0, 0.0)
+        single = Evaluation(check.values, [row])
+        violation = sum(c.violation(single.worst(c.metric, c.op)[0]) for c in targets)
+        value = single.worst(objective)[0]
+        return (0.0, violation, value if math.isfinite(value) else math.inf)
+
+    order = sorted(range(len(check.rows)), key=badness, reverse=True)
+    return order[:k]
+
+
 def tune(scenario: str | Path, vary: Sequence[str], over: Sequence[str], *, minimize: str,
          targets: Iterable[Constraint | str] = (), grid_n: int = 3,
          samples: int | None = None, seed: int | None = 0, budget: int = 3000,
          popsize: int = 5, overrides: Sequence[str] = (), solver: str | None = None,
-         workers: Any = None, progress: bool = False) -> Tuning:
+         workers: Any = None, progress: bool = False, validate: int | None = None) -> Tuning:
     """Find the gains whose worst case over the conditions is best, meeting the targets.
 
     Parameters
@@ -320,6 +425,8 @@ def tune(scenario: str | Path, vary: Sequence[str], over: Sequence[str], *, mini
         Where the runs go, as for :func:`pneumo.sweep`.
     progress : bool
         Print a line per generation on standard error.
+    validate : int, optional
+        Validation conditions (default, and at least, twice the tuning conditions).
 
     Returns
     -------
@@ -349,14 +456,22 @@ def tune(scenario: str | Path, vary: Sequence[str], over: Sequence[str], *, mini
     check_keys(study, over_vars, "--over")
     conditions, design = _conditions(over_vars, grid_n, samples, seed)
     n_cond = len(conditions)
+    n_val = 2 * n_cond if validate is None else validate
+    if n_val < 2 * n_cond:
+        raise InputError("--validate", validate, f"at least {2 * n_cond} conditions: twice "
+                         f"the {n_cond} tuning conditions")
     members = max(5, popsize * len(gains))
-    sets = budget // n_cond
-    if sets < 1 + 2 * members:
-        raise InputError("--budget", budget, f"at least {(1 + 2 * members) * n_cond} runs: "
-                         f"the scenario's gains and two generations of {members} sets of gains "
-                         f"over {n_cond} conditions (or fewer conditions, or a smaller "
+
+    def least(n_train: int) -> int:
+        return (1 + 2 * members) * n_train
+
+    if budget < least(n_cond) + n_val:
+        raise InputError("--budget", budget, f"at least {least(n_cond) + n_val} runs: the "
+                         f"scenario's gains and two generations of {members} sets of gains "
+                         f"over {n_cond} conditions, and the tuned gains over {n_val} "
+                         "validation conditions (or fewer conditions, or a smaller "
                          "--popsize)")
-    maxiter = (sets - 1 - members) // members
+    validation = validation_conditions(over_vars, n_val, seed, conditions)
     if workers is None or isinstance(workers, int):
         n = default_workers() if workers is None else workers
         where = f"{n} worker{'s' if n != 1 else ''}"
@@ -364,25 +479,29 @@ def tune(scenario: str | Path, vary: Sequence[str], over: Sequence[str], *, mini
         where = "a Dask cluster" if isinstance(workers, str) or hasattr(workers, "gather") \
             else "the executor given"
     history: list[Evaluation] = []
-    seen: dict[tuple[Any, ...], Evaluation] = {}
     runs = [0]
     generation = [0]
+    maxiter = [0]
 
-    def run_sets(sets_values: list[dict[str, Value]], pool: Any) -> list[Evaluation]:
+    def run_sets(sets_values: list[dict[str, Value]], pool: Any, conds: list[Point],
+                 seen: dict[tuple[Any, ...], Evaluation], record: bool = True
+                 ) -> list[Evaluation]:
+        n_c = len(conds)
         keys = [tuple(s.items()) for s in sets_values]  # in --vary order, as decoded
         todo = [s for s in dict.fromkeys(keys) if s not in seen]
-        tasks = [(k * n_cond + i, {**dict(s), **cond})
-                 for k, s in enumerate(todo) for i, cond in enumerate(conditions)]
+        tasks = [(k * n_c + i, {**dict(s), **cond})
+                 for k, s in enumerate(todo) for i, cond in enumerate(conds)]
         rows: dict[int, dict[str, Any]] = {}
         for chunk in execute(study, tasks, pool):
             for row in chunk:
                 rows[row["design"]] = row
         runs[0] += len(tasks)
         for k, s in enumerate(todo):
-            ev = Evaluation(dict(s), [rows[k * n_cond + i] for i in range(n_cond)])
+            ev = Evaluation(dict(s), [rows[k * n_c + i] for i in range(n_c)])
             ev.score = _score(ev, objective, cons)
             seen[s] = ev
-            history.append(ev)
+            if record:
+                history.append(ev)
         return [seen[key] for key in keys]
 
     def decode(u: Any) -> dict[str, Value]:
@@ -391,32 +510,71 @@ def tune(scenario: str | Path, vary: Sequence[str], over: Sequence[str], *, mini
             g.variable.assign(out, g.variable.value_at(g.number(float(ui)))[0])
         return out
 
-    def batch(x: Any, pool: Any) -> Any:
-        x = np.atleast_2d(x.T).T if x.ndim == 1 else x
-        evs = run_sets([decode(x[:, j]) for j in range(x.shape[1])], pool)
-        return np.array([ev.score for ev in evs])
-
     def report(*_: Any) -> None:
         generation[0] += 1
         if progress:
             best = min(history, key=lambda ev: ev.score)
             worst = best.worst(objective)[0]
             state = "" if best.score < _INFEASIBLE else " (targets missed)"
-            print(f"tune: generation {generation[0]}/{maxiter}, {runs[0]} runs, best worst "
-                  f"{objective} {worst:.4g}{state}", file=sys.stderr)
+            print(f"tune: generation {generation[0]}/{maxiter[0]}, {runs[0]} runs, best "
+                  f"worst {objective} {worst:.4g}{state}", file=sys.stderr)
+
+    def search(pool: Any, conds: list[Point], runs_allowed: int, x0: list[float]
+               ) -> tuple[Evaluation, Evaluation, str]:
+        """Differential evolution over ``conds`` within ``runs_allowed`` runs: the
+        scenario's gains over them, the best gains, the optimiser's message."""
+        history.clear()
+        generation[0] = 0
+        seen: dict[tuple[Any, ...], Evaluation] = {}
+        sets = runs_allowed // len(conds)
+        maxiter[0] = (sets - 1 - members) // members
+        [start] = run_sets([{}], pool, conds, seen)
+
+        def batch(x: Any) -> Any:
+            x = np.atleast_2d(x.T).T if x.ndim == 1 else x
+            evs = run_sets([decode(x[:, j]) for j in range(x.shape[1])], pool, conds, seen)
+            return np.array([ev.score for ev in evs])
+
+        result = differential_evolution(
+            batch, [(0.0, 1.0)] * len(gains), seed=seed, maxiter=maxiter[0],
+            popsize=popsize, tol=0.0, atol=0.0, polish=False, vectorized=True,
+            updating="deferred", init="latinhypercube", x0=x0, callback=report)
+        best = min(history, key=lambda ev: ev.score)  # the first of equals: the start
+        return start, best, str(result.message)
 
     started = time.perf_counter()
-    result_message = ""
+    train = list(conditions)
+    added: list[Point] = []
+    rounds = 0
+    x0 = [g.fraction(g.start_si) for g in gains]
     try:
         with open_workers(study, workers) as pool:
-            [before] = run_sets([{}], pool)
-            x0 = [g.fraction(g.start_si) for g in gains]
-            result = differential_evolution(
-                lambda x: batch(x, pool), [(0.0, 1.0)] * len(gains), seed=seed,
-                maxiter=maxiter, popsize=popsize,
-                tol=0.0, atol=0.0, polish=False, vectorized=True, updating="deferred",
-                init="latinhypercube", x0=x0, callback=report)
-            result_message = str(result.message)
+            while True:
+                rounds += 1
+                left = budget - runs[0] - n_val
+                # keep what another round needs, if the budget allows one
+                grown = least(len(train) + ADDED_PER_ROUND) + n_val
+                allowed = left - grown if rounds < MAX_ROUNDS and left - grown >= \
+                    least(len(train)) else left
+                before, best, result_message = search(pool, train, allowed, x0)
+                [check] = run_sets([best.values], pool, validation, {}, record=False)
+                if validation_holds(best, check, objective, cons) or rounds >= MAX_ROUNDS:
+                    break
+                worst = _worst_conditions(check, objective, cons, ADDED_PER_ROUND)
+                if budget - runs[0] < least(len(train) + len(worst)) + n_val:
+                    break  # no budget for another round: the validation is reported failed
+                if progress:
+                    print(f"tune: validation failed (worst {objective} "
+                          f"{check.worst(objective)[0]:.4g} against "
+                          f"{best.worst(objective)[0]:.4g} in tuning); {len(worst)} worst "
+                          "validation conditions join the tuning ones", file=sys.stderr)
+                for i in worst:
+                    train.append(validation[i])
+                    added.append(validation[i])
+                kept = [c for i, c in enumerate(validation) if i not in worst]
+                validation = kept + validation_conditions(
+                    over_vars, n_val - len(kept), (seed or 0) + 31 * rounds, train + kept)
+                x0 = [_fraction_of(g, best.values) for g in gains]
     except KeyboardInterrupt:
         print(f"tune: interrupted after {runs[0]} runs; nothing written", file=sys.stderr)
         raise
@@ -425,11 +583,29 @@ def tune(scenario: str | Path, vary: Sequence[str], over: Sequence[str], *, mini
             f"the runs stopped ({type(exc).__name__}: {exc})"
         raise StudyError(f"{what} after {runs[0]} runs; nothing written") from None
     elapsed = time.perf_counter() - started
-    best = min(history, key=lambda ev: ev.score)  # the first of equals: the scenario's own
     values = best.values or {g.variable.key: g.start_value for g in gains}
-    return Tuning(study=study, gains=gains, values=values, conditions=conditions,
-                  over=over_vars, design=design, objective=objective, targets=cons,
+    return Tuning(study=study, gains=gains, values=values, conditions=train,
+                  over=over_vars, design=design + (f" and {len(added)} validation "
+                                                   "conditions added" if added else ""),
+                  objective=objective, targets=cons,
                   before=before, after=best, runs=runs[0], evaluations=len(history),
                   elapsed_s=elapsed, workers=where, seed=seed, budget=budget,
                   popsize=popsize, grid_n=grid_n, samples=samples, overrides=list(overrides),
-                  message=result_message, history=history)
+                  message=result_message, history=list(history), validation=check,
+                  validation_conditions=validation,
+                  validation_design=f"{n_val} Latin hypercube samples of the ranges, never "
+                  f"tuned on (seed {VALIDATION_SEED + (seed or 0)})", rounds=rounds, added=added)
+
+
+def _fraction_of(g: Gain, values: dict[str, Value]) -> float:
+    """Where gain ``g`` of a set of tuned ``values`` lies in its range, in [0, 1]."""
+    value = values.get(g.variable.key)
+    if value is None:
+        return g.fraction(g.start_si)
+    number = float(value.split()[0]) if isinstance(value, str) else float(value)
+    lo, hi = float(g.variable.lo or 0.0), float(g.variable.hi or 0.0)
+    if g.log:
+        u = math.log(number / lo) / math.log(hi / lo) if number > 0 else 0.0
+    else:
+        u = (number - lo) / (hi - lo)
+    return min(max(u, 0.0), 1.0)

@@ -163,10 +163,39 @@ def summary(t: Tuning) -> str:
         first = t.after.failed[0]
         lines.append(f"  {len(t.after.failed)} runs of the tuned gains failed; "
                      f"{t.label(first)}: {t.after.rows[first][ERROR]}")
+    lines += validation_lines(t)
     if t.targets:
         lines.append("  every target met in every condition" if t.feasible else
                      "  targets missed: the gains that miss them least are the ones written")
     return "\n".join(lines)
+
+
+def validation_lines(t: Tuning) -> list[str]:
+    """What the validation conditions say of the tuned gains."""
+    check = t.validation
+    if check is None:
+        return []
+    worst, where = worst_text(check, t.objective)
+    tuned, _ = worst_text(t.after, t.objective)
+    lines = [f"  validation over {len(t.validation_conditions)} conditions never tuned on "
+             f"({t.validation_design}): worst {t.objective} {worst} at "
+             f"{t.validation_label(where)} (tuning: {tuned})"]
+    for c in t.targets:
+        value, at = worst_text(check, c.metric, c.op)
+        met = not check.failed and c.violation(check.worst(c.metric, c.op)[0]) == 0
+        lines.append(f"    {c.text}: worst {value} at {t.validation_label(at)}: "
+                     + ("met" if met else "MISSED"))
+    if check.failed:
+        first = check.failed[0]
+        lines.append(f"    {len(check.failed)} validation runs failed; "
+                     f"{t.validation_label(first)}: {check.rows[first][ERROR]}")
+    if t.added:
+        lines.append(f"  {t.rounds} rounds: validation failed {t.rounds - 1} time(s) and its "
+                     f"{len(t.added)} worst conditions joined the tuning ones")
+    if not t.validated:
+        lines.append("  VALIDATION FAILED: the worst case holds at the tuning conditions only"
+                     " (raise --budget, or tune over a finer --grid)")
+    return lines
 
 
 def comment(t: Tuning) -> str:
@@ -181,6 +210,7 @@ def comment(t: Tuning) -> str:
     before = ", ".join(f"{g.name} = {number_text(g.variable.display(g.start_si))} "
                        f"{g.variable.unit}".rstrip() for g in t.gains)
     lines.append(f"{t.runs} runs, differential evolution (seed {t.seed}); before: {before}")
+    lines += [line.strip() for line in validation_lines(t)]
     return "\n".join(lines)
 
 
@@ -245,6 +275,17 @@ def report_data(t: Tuning) -> dict[str, Any]:
         "runs_per_s": t.runs_per_s, "workers": t.workers, "seed": t.seed,
         "budget": t.budget, "popsize": t.popsize, "optimizer": "differential evolution",
         "message": t.message,
+        "validation": None if t.validation is None else {
+            "design": t.validation_design, "holds": t.validated, "rounds": t.rounds,
+            "added_to_tuning": [dict(p) for p in t.added],
+            "worst": _finite(t.validation.worst(t.objective)[0]),
+            "where": t.validation_label(t.validation.worst(t.objective)[1]),
+            "targets": [{"target": c.text,
+                         "worst": _finite(t.validation.worst(c.metric, c.op)[0]),
+                         "met": _met(c, t.validation)} for c in t.targets],
+            "conditions": [{"condition": t.validation_label(i), "values": dict(point),
+                            "after": figures(t.validation, i)}
+                           for i, point in enumerate(t.validation_conditions)]},
     }
 
 
@@ -277,6 +318,13 @@ def _markdown(t: Tuning) -> str:
         for m in metrics:
             cells.append(f"{_cell(t.before.rows[i], m)} -> {_cell(t.after.rows[i], m)}")
         out.append(f"| {cond['condition']} | " + " | ".join(cells) + " |")
+    if t.validation is not None:
+        out += ["", "Validation:", ""] + [line.strip() for line in validation_lines(t)]
+        out += ["", "| validation condition (never tuned on) | " + " | ".join(metrics) + " |",
+                "|---|" + "---|" * len(metrics)]
+        for i in range(len(t.validation_conditions)):
+            out.append(f"| {t.validation_label(i)} | "
+                       + " | ".join(_cell(t.validation.rows[i], m) for m in metrics) + " |")
     return "\n".join(out) + "\n"
 
 
