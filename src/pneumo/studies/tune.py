@@ -32,7 +32,8 @@ or the objective's worst case exceeds the tuning one by more than
 :data:`VALIDATION_SLACK`), the worst validation conditions join the tuning set,
 fresh validation conditions replace them, and the search goes on from the gains
 found (a cutting-plane loop over the worst cases, at most :data:`MAX_ROUNDS`
-rounds), within ``budget`` runs in all.
+rounds; each round takes half the runs left while the rest pays for another), within
+``budget`` runs in all.
 """
 
 from __future__ import annotations
@@ -552,10 +553,11 @@ def tune(scenario: str | Path, vary: Sequence[str], over: Sequence[str], *, mini
             while True:
                 rounds += 1
                 left = budget - runs[0] - n_val
-                # keep what another round needs, if the budget allows one
+                # half of what is left, if the other half still pays for another round
+                # (which starts from the gains found, so it needs fewer generations)
+                half = max(least(len(train)), left // 2)
                 grown = least(len(train) + ADDED_PER_ROUND) + n_val
-                allowed = left - grown if rounds < MAX_ROUNDS and left - grown >= \
-                    least(len(train)) else left
+                allowed = half if rounds < MAX_ROUNDS and left - half >= grown else left
                 before, best, result_message = search(pool, train, allowed, x0)
                 [check] = run_sets([best.values], pool, validation, {}, record=False)
                 if validation_holds(best, check, objective, cons) or rounds >= MAX_ROUNDS:
