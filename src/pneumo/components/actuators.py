@@ -9,7 +9,7 @@ from pydantic import model_validator
 
 from pneumo.components.base import Builder, Component, Params, PortKind, ScenarioContext
 from pneumo.components.thermal import ThermalParams, thermal_of
-from pneumo.components.valves import FlowPathParams, _check_complete, add_flow_path
+from pneumo.components.valves import FlowPathParams, _check_complete, add_flow_path, add_leak
 from pneumo.params.quantities import (
     Coefficient,
     Energy,
@@ -78,6 +78,8 @@ class CylinderParams(ThermalParams):
     retracted) and the initial chamber pressures [Pa abs] and temperatures [K].
     ``allowable_kinetic_energy`` [J], as ISO 15552 cylinders' catalogues publish
     it per bore, is checked against each run's impacts (not used by the physics).
+    ``piston_leak`` is the piston seal's leakage between the chambers, an ISO 6358
+    path that is always open (``C`` and ``b``, or a catalogue form).
     """
 
     type: Literal["cylinder"]
@@ -96,6 +98,7 @@ class CylinderParams(ThermalParams):
     cushion_B: CushionParams | None = None
     bumper_A: BumperParams | None = None
     bumper_B: BumperParams | None = None
+    piston_leak: FlowPathParams | None = None
 
     @model_validator(mode="after")
     def _geometry(self) -> CylinderParams:
@@ -166,6 +169,10 @@ class Cylinder(Piston[CylinderParams]):
             if bumper is not None:
                 b.add_bumper(self.index, side == "B", bumper.thickness, bumper.stiffness,
                              bumper.damping)
+        if p.piston_leak is not None:
+            # across the piston seal, between the chambers themselves (not a cushion's port)
+            add_leak(b, f"{self.name}.piston_leak", nodes["A"], nodes["B"], p.piston_leak,
+                     ctx, f"components.{self.name}.piston_leak")
         for side, cushion in (("A", p.cushion_A), ("B", p.cushion_B)):
             if cushion is not None:
                 nodes[side] = self._cushion(b, ctx, side, cushion, nodes[side])

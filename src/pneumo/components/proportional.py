@@ -17,7 +17,7 @@ import math
 import re
 from typing import Annotated, ClassVar
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from pneumo.components.base import (
     Breakpoints,
@@ -72,6 +72,14 @@ class ProportionalValveParams(ValveParams):
     damping_ratio: DampingRatio = 0.7
     overlap: Overlap = 0.0
     leakage: Leakage = 0.0
+
+    @model_validator(mode="after")
+    def _leakage_not_leak(self) -> ProportionalValveParams:
+        if self.leak is not None:
+            raise ValueError("a proportional valve's leakage is 'leakage', the opening of a "
+                             "closed path (a fraction of its flow, e.g. 0.005); 'leak' is the "
+                             "parallel leakage path of an on/off valve")
+        return self
 
 
 class ProportionalValve53(Valve[ProportionalValveParams]):

@@ -168,12 +168,18 @@ def add_flow_path(b: Builder, name: str, node_a: int, node_b: int,
 
 
 class ValveParams(Params):
-    """A directional valve: flow of each path, switching time [s], and per-path overrides."""
+    """A directional valve: flow of each path, switching time [s], and per-path overrides.
+
+    ``leak`` is the leakage of every path, an ISO 6358 path of its own in parallel to
+    it (``C`` and ``b``, or a catalogue form): a closed path passes it, an open one its
+    flow and the leak's (a spool's clearance leaks whether or not the land is open).
+    """
 
     type: str
     switching_time: TimeOrZero = 0.0
     flow: FlowPathParams
     paths: dict[str, FlowPathParams] = Field(default_factory=dict)
+    leak: FlowPathParams | None = None
 
     @field_validator("type")
     @classmethod
@@ -356,6 +362,20 @@ class Valve(Component[VP]):
                    else f"components.{self.name}.flow")
             add_flow_path(b, f"{self.name}.{path}", node_of[port_a], node_of[port_b],
                           self.path_flow(path), ctx, openings[path], key=key)
+        leak = self.params.leak
+        if leak is not None:
+            for path, (port_a, port_b) in self.paths.items():
+                add_leak(b, f"{self.name}.{path}.leak", node_of[port_a], node_of[port_b],
+                         leak, ctx, f"components.{self.name}.leak")
+
+
+def add_leak(b: Builder, name: str, node_a: int, node_b: int, leak: FlowPathParams,
+             ctx: ScenarioContext, key: str) -> int:
+    """A leakage path, always open, between two nodes: ISO 6358 with the leak's ``C``
+    and ``b`` (whatever the scenario's flow law: a clearance is no orifice of the seed's
+    law)."""
+    iso = leak if leak.law is not None else leak.model_copy(update={"law": "iso6358"})
+    return add_flow_path(b, name, node_a, node_b, iso, ctx, [], key=key)
 
 
 SP = TypeVar("SP", TwoPositionParams, Valve32Params)
