@@ -152,7 +152,7 @@ def test_the_piston_seal_leaks_one_chamber_into_the_other(tmp_path: Path) -> Non
 
 def test_a_leak_needs_its_size_and_a_proportional_valve_has_its_own(tmp_path: Path) -> None:
     bad = _write(tmp_path, "bad.toml", TANK.replace("{leak}", "leak = { b = 0.3 }"))
-    with pytest.raises(InputError, match="components.valve.leak"):
+    with pytest.raises(InputError, match=r"components\.valve\.leak"):
         pneumo.load(bad).run()
     servo = Path(__file__).resolve().parents[1] / "examples" / "control" / "position_servo.toml"
     with pytest.raises(InputError, match="'leakage', the opening of a closed path"):
