@@ -134,6 +134,9 @@ def add_study_commands(sub: Any) -> None:
                       help="write the indices as CSV")
     sens.set_defaults(handler=_finishing(_run_sensitivity))
     _add_tune(sub)
+    from pneumo.studies.fit_command import add_fit_command
+
+    add_fit_command(sub)
 
 
 def _add_tune(sub: Any) -> None:
