@@ -131,6 +131,9 @@ def test_invalid_value_is_shown_next_to_its_field(page: Any, console_errors: lis
                                                   tmp_path: Path) -> None:
     assert main(["run", "paper", "--set", "components.cylinder.bore=-5 mm"]) == 2
     cli = capsys.readouterr().err.strip().removeprefix("pneumo: error: ")
+    # the page says it as a form does: the field's label and the value, then the rule
+    label = page.text_content('.field[data-key="components.cylinder.bore"] label')
+    cli = f"{label}: -5 mm: " + cli.split(": ", 2)[2]
     field = page.locator('[name="components.cylinder.bore"]')
     error = page.locator('.field[data-key="components.cylinder.bore"] .field-error')
     # checked as soon as the field is left, before any run
@@ -301,3 +304,42 @@ def test_cushioned_example_shows_its_cushions(page: Any) -> None:
     assert page.locator("#cutaway rect.cushion").count() == 4
     assert page.locator('#cutaway rect.cushion[data-end="B"]').count() == 2
     assert page.text_content("#status").startswith("ran")
+
+
+def test_before_a_run_the_page_shows_the_circuit_and_the_cylinder_readably(
+        browser: Any, server: str, tmp_path: Path) -> None:
+    context = browser.new_context(viewport={"width": 1024, "height": 800})
+    page = context.new_page()
+    errors: list[str] = []
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    page.goto(server + "/")
+    page.wait_for_function("document.getElementById('status').textContent.startsWith('ready')")
+    page.wait_for_selector("#diagram svg g.component")
+    assert page.evaluate("window.pneumoPage.state.preview") is True
+    assert page.locator("#cutaway #piston").count() == 1
+    assert page.is_disabled("#play")
+    # every label of the diagram and the cut-away at least 11 px tall on a 1024 px screen
+    smallest = page.evaluate("""() => {
+      let least = Infinity;
+      for (const svg of [document.querySelector('#diagram svg'),
+                         document.getElementById('cutaway')]) {
+        const scale = svg.getBoundingClientRect().width / svg.viewBox.baseVal.width;
+        for (const t of svg.querySelectorAll('text')) {
+          if (!t.getBBox().width) continue;
+          least = Math.min(least, parseFloat(t.getAttribute('font-size')) * scale);
+        }
+      }
+      return least;
+    }""")
+    assert smallest >= 10.9, smallest
+    page.screenshot(path=str(_screenshot_path("teaching_preview.png", tmp_path)))
+    # a bare number in a length field: said as a form says it
+    field = page.locator('[name="components.cylinder.bore"]')
+    label = page.text_content('.field[data-key="components.cylinder.bore"] label')
+    field.fill("80")
+    field.press("Tab")
+    error = page.locator('.field[data-key="components.cylinder.bore"] .field-error')
+    error.wait_for()
+    assert error.text_content() == f"{label}: 80 needs a unit, e.g. 80 mm"
+    context.close()
+    assert errors == []

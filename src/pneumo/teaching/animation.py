@@ -39,6 +39,53 @@ DIAGRAM_WIDE = (0.005, 0.01, 0.6, 0.58)
 SCOPES_WIDE = ((0.665, 0.5, 0.32, 0.38), (0.665, 0.07, 0.32, 0.38))
 
 
+#: the video time the shortest stroke lasts at the default slow motion [s]
+STROKE_VIDEO_S = 2.0
+#: a piston moving slower than this is at rest, for the strokes [m/s]
+MOVING = 1e-3
+
+
+def stroke_durations(t: np.ndarray, x: np.ndarray, v: np.ndarray, stroke: float
+                     ) -> list[float]:
+    """How long each stroke of a run lasts [s]: each stretch of motion (``|v|`` above
+    :data:`MOVING`) that travels at least a tenth of the ``stroke`` [m].
+
+    >>> t = np.linspace(0.0, 1.0, 101)
+    >>> x = np.clip((t - 0.2) * 0.5, 0.0, 0.2)   # moves from 0.2 s to 0.6 s
+    >>> v = np.gradient(x, t)
+    >>> [round(d, 2) for d in stroke_durations(t, x, v, 0.2)]
+    [0.4]
+    """
+    moving = np.abs(v) > MOVING
+    out = []
+    k, n = 0, t.size
+    while k < n:
+        if not moving[k]:
+            k += 1
+            continue
+        j = k
+        while j + 1 < n and moving[j + 1]:
+            j += 1
+        if abs(x[j] - x[k]) >= 0.1 * stroke and t[j] > t[k]:
+            out.append(float(t[j] - t[k]))
+        k = j + 1
+    return out
+
+
+def slow_motion(durations: list[float], t_end: float, fps: float) -> float:
+    """The default playback speed: slow enough that the shortest stroke lasts
+    :data:`STROKE_VIDEO_S` of video, never faster than real time, and within
+    :data:`MAX_FRAMES` frames.
+
+    >>> slow_motion([0.27, 0.35], 1.5, 20.0)
+    0.135
+    >>> slow_motion([], 1.0, 20.0), slow_motion([5.0], 6.0, 20.0)
+    (1.0, 1.0)
+    """
+    speed = min([1.0, *(d / STROKE_VIDEO_S for d in durations)])
+    return max(speed, t_end * fps / MAX_FRAMES)
+
+
 def frame_times(t_end: float, fps: float, speed: float) -> np.ndarray:
     """Simulated times of the frames of a clip that plays ``t_end`` at ``speed`` x.
 

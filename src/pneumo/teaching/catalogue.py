@@ -50,12 +50,24 @@ def _describe(path: Path) -> str | None:
     return scenario.info.description
 
 
+def _digest(path: Path) -> bytes:
+    """The SHA-256 of a file's bytes (empty for a file that cannot be read)."""
+    import hashlib
+
+    try:
+        return hashlib.sha256(path.read_bytes()).digest()
+    except OSError:
+        return b""
+
+
 def catalogue(folders: Iterable[str | Path] = ()) -> dict[str, Entry]:
     """Built-in scenarios first, then the scenario files found (recursively) in ``folders``.
 
     Only scenarios with a cylinder are listed: the page animates one.  A file that is
-    a built-in scenario (a link to it, as in examples/reference) is listed once, as
-    the built-in one.
+    a built-in scenario (a link to it, as in examples/reference, or a copy of it) is
+    listed once, as the built-in one: files are told apart by their bytes, not their
+    paths, since an installed package's presets live elsewhere than the links of a
+    source tree's examples point to.
 
     Examples
     --------
@@ -67,9 +79,11 @@ def catalogue(folders: Iterable[str | Path] = ()) -> dict[str, Entry]:
 
     out: dict[str, Entry] = {}
     builtin: set[Path] = set()
+    contents: set[bytes] = set()
     for name in presets():
         path = preset_path(name)
         builtin.add(path.resolve())
+        contents.add(_digest(path))
         text = _describe(path)
         if text is not None:
             out[name] = Entry(name, "built-in", path, text)
@@ -78,7 +92,7 @@ def catalogue(folders: Iterable[str | Path] = ()) -> dict[str, Entry]:
         if not root.is_dir():
             raise InputError("--examples", str(folder), "a folder of scenario files")
         for path in sorted(root.rglob("*.toml")):
-            if path.resolve() in builtin:
+            if path.resolve() in builtin or _digest(path) in contents:
                 continue  # a link to a built-in scenario (examples/reference/S1.toml)
             rel = path.relative_to(root).with_suffix("").as_posix()
             key = f"{root.name}/{rel}"

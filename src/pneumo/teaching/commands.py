@@ -81,9 +81,10 @@ def add_teaching_commands(sub: Any) -> None:
                       help="scenario file, or the name of a built-in scenario (e.g. paper)")
     anim.add_argument("-o", "--output", metavar="OUT", required=True,
                       help="the animation to write: a .gif or .mp4 file")
-    anim.add_argument("--speed", type=_number("speed", 0.0, 100.0), default=1.0,
-                      help="simulated seconds per second of animation (default 1; 0.1 is "
-                      "ten times slower than real time)")
+    anim.add_argument("--speed", type=_number("speed", 0.0, 100.0), default=None,
+                      help="simulated seconds per second of animation (0.1 is ten times "
+                      "slower than real time; default: slow motion in which the shortest "
+                      "stroke lasts 2 s of video, at most real time)")
     anim.add_argument("--fps", type=_number("frame rate", 0.0, 120.0), default=20.0,
                       help="frames per second of the animation (default 20)")
     anim.add_argument("--set", dest="overrides", metavar="KEY=VALUE", action="append",
@@ -142,8 +143,10 @@ def _animate(args: argparse.Namespace) -> int:
     out = animate(args.scenario, args.output, args.overrides, speed=args.speed, fps=args.fps,
                   p_range=args.pressure_range)
     if not args.quiet:
+        how = ("" if args.speed is not None else
+               ", slow motion: the shortest stroke lasts 2 s" if out["speed"] < 1.0 else "")
         print(f"wrote {args.output}: {out['frames']} frames at {args.fps:g} fps, "
-              f"{args.speed:g}x speed (rendered in {out['render_s']:.1f} s)")
+              f"{out['speed']:.3g}x speed{how} (rendered in {out['render_s']:.1f} s)")
     return 0
 
 

@@ -134,6 +134,28 @@ def _simulate(target: str, overrides: list[str], limits: Limits) -> dict[str, An
     return {"body": body}
 
 
+def _preview(target: str, overrides: list[str], limits: Limits) -> dict[str, Any]:
+    from pneumo.teaching.data import teaching_data
+
+    sim = _load(target, overrides, limits)
+    # the plant at rest at t = 0, nothing run: what the page shows before Run
+    result = sim.plant().result()
+    answer = {"ok": True, "preview": True, "data": teaching_data(sim, result).to_json(),
+              "metrics": {}, "elapsed_s": 0.0, "samples": len(result.t), "commands": [],
+              "positions": {name: list(comp.schedule_names())
+                            for name, comp in sim.scenario.components.items()
+                            if hasattr(comp, "schedule_names")},
+              "control": None}
+    body = json.dumps(answer, allow_nan=False).encode()
+    _sized(body, limits, "answer")
+    return {"body": body}
+
+
+def preview(target: str, overrides: list[str], limits: Limits) -> dict[str, Any]:
+    """The circuit and the cylinder at rest, as :func:`simulate` answers, without a run."""
+    return _guard(_preview, target, overrides, limits)
+
+
 def _control(result: Any) -> dict[str, Any] | None:
     """The controller's set-point over time and the quantity it controls, for the scopes."""
     key = result.roles.get("setpoint")

@@ -288,6 +288,14 @@ def create_app(entries: dict[str, Entry] | None = None, limits: Limits | None = 
     async def schematic_file(request: Request) -> Response:
         return await _file(request, jobs.schematic, ".svg", "image/svg+xml")
 
+    @app.post("/api/preview")
+    async def preview(request: Request) -> Response:
+        # the circuit and the cylinder at rest, in a worker under the runs' budget
+        body = await _body(request, service.limits.max_body, service.limits.body_seconds)
+        target = service.target(body.get("scenario"))
+        return _answer(await service.submit(jobs.preview, target, body.get("overrides", []),
+                                            service.limits, request=request))
+
     app.mount("/static", StaticFiles(directory=static), name="static")
     guard = OriginGuard(app, hosts)
     guard.state = app.state  # type: ignore[attr-defined]

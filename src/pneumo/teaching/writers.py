@@ -48,8 +48,10 @@ def write_gif(frames: Iterable[np.ndarray], path: str | Path, fps: float) -> int
     duration = max(20, round(1000.0 / fps))
 
     def write(fh: object) -> None:
+        # every frame whole (disposal 2: each replaces the last), none stored as the
+        # offset rectangle of its change, which some viewers and editors show broken
         images[0].save(fh, format="GIF", save_all=True, append_images=images[1:],  # type: ignore[arg-type]
-                       duration=duration, loop=0, optimize=False, disposal=1)
+                       duration=duration, loop=0, optimize=False, disposal=2)
 
     write_atomic(path, write)
     return len(images)
@@ -99,27 +101,41 @@ def write_mp4(frames: Iterable[np.ndarray], path: str | Path, fps: float) -> int
     return count
 
 
-def animate(source: str, out: str | Path, overrides: Iterable[str] = (), speed: float = 1.0,
-            fps: float = 20.0, p_range: tuple[float, float] | None = None
-            ) -> dict[str, float]:
+def animate(source: str, out: str | Path, overrides: Iterable[str] = (),
+            speed: float | None = None, fps: float = 20.0,
+            p_range: tuple[float, float] | None = None) -> dict[str, float]:
     """Run a scenario and write its animation to ``out`` (.gif or .mp4); ``p_range``
     [Pa abs] is the colour scale (default: the scenario's, see
-    :func:`pneumo.schematic.live.pressure_range`).
+    :func:`pneumo.schematic.live.pressure_range`).  Without a ``speed`` the clip plays
+    in slow motion, the shortest stroke over 2 s of video
+    (:func:`pneumo.teaching.animation.slow_motion`).
 
-    Returns the frame count, the simulation time and the render time [s].
+    Returns the frame count, the playback speed, the simulation time and the render
+    time [s].
     """
+    from pneumo.circuit import network as nw
     from pneumo.simulation import load
-    from pneumo.teaching.animation import CutAway, frame_times
+    from pneumo.teaching.animation import CutAway, frame_times, slow_motion, stroke_durations
     from pneumo.teaching.data import teaching_data
 
     fmt = check_target(out)
     sim = load(source, overrides)
-    times = frame_times(sim.scenario.simulation.t_end, fps, speed)
+    t_end = sim.scenario.simulation.t_end
+    frame_times(t_end, fps, speed if speed is not None else 1.0)  # bad options: before the run
     started = time.perf_counter()
     result = sim.run()
     ran = time.perf_counter() - started
+    if speed is None:
+        net = sim.network
+        durations: list[float] = []
+        for c, name in enumerate(net.cyl_names):
+            durations += stroke_durations(result.t, result[f"{name}.x"], result[f"{name}.v"],
+                                          float(net.cyl_f[c, nw.CF_STROKE]))
+        speed = slow_motion(durations, t_end, fps)
+    times = frame_times(t_end, fps, speed)
     view = CutAway(teaching_data(sim, result, p_range))
     started = time.perf_counter()
     writer = write_gif if fmt == "gif" else write_mp4
     count = writer(view.frames(times), out, fps)
-    return {"frames": count, "run_s": ran, "render_s": time.perf_counter() - started}
+    return {"frames": count, "speed": speed, "run_s": ran,
+            "render_s": time.perf_counter() - started}

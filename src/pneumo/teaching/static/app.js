@@ -13,6 +13,7 @@
   const state = {
     scenario: null, form: null, run: null, overrides: [], t: 0, playing: false,
     lastFrame: null, plots: [], svg: null, norm: [1, 8], frames: 0, seq: 0,
+    preview: false, previewSeq: 0,
   };
 
   function colour(bar) {
@@ -135,6 +136,9 @@
 
   async function loadForm(id) {
     state.scenario = id;
+    pause();
+    state.run = null;
+    state.preview = false;
     const form = $("form");
     form.textContent = "";
     $("form-error").hidden = true;
@@ -157,6 +161,28 @@
       for (const f of g.fields) details.appendChild(fieldRow(f));
       form.appendChild(details);
     }
+    await preview();
+  }
+
+  // the circuit and the cylinder at rest before any run: the plant at t = 0, nothing run
+  async function preview() {
+    const seq = ++state.previewSeq;
+    const { ok, body } = await getJSON("/api/preview", {
+      method: "POST", headers: { "Content-Type": "application/json" },
+      body: JSON.stringify({ scenario: state.scenario, overrides: [] }),
+    });
+    // dropped when another scenario was chosen meanwhile, or a run answered first
+    if (!ok || seq !== state.previewSeq || (state.run && !state.preview)) return;
+    pause();
+    state.run = body;
+    show(body);
+    state.preview = true;
+    for (const u of state.plots) u.destroy();
+    state.plots = [];
+    for (const id of ["scope-p", "scope-x", "scope-c"]) $(id).textContent = "";
+    $("play").disabled = true;
+    $("scrub").disabled = true;
+    $("download-csv").disabled = true;
   }
 
   // "0 s: extend; 1 s: retract" as the TOML array of a schedule's switches or set-points
@@ -222,6 +248,18 @@
     }
   }
 
+  // "--set: components.cylinder.bore = 80: ... write the unit, e.g. '80 mm'" said as the
+  // page says it: "Bore: 80 needs a unit, e.g. 80 mm"
+  function fieldMessage(row, message) {
+    const m = /^--set: \S+ = (.*?): (.*)$/.exec(message);
+    if (!m) return message;
+    const label = row.querySelector("label").textContent;
+    const value = m[1].replace(/^'(.*)'$/, "$1");
+    const unit = /a bare number is in SI units: write the unit, e\.g\. '([^']+)'/.exec(m[2]);
+    if (unit) return `${label}: ${value} needs a unit, e.g. ${unit[1]}`;
+    return `${label}: ${value}: ${m[2]}`;
+  }
+
   function showError(body) {
     const message = body.error || "the request failed";
     setStatus("error", true);
@@ -236,7 +274,7 @@
       const err = document.createElement("div");
       err.className = "field-error";
       err.setAttribute("role", "alert");
-      err.textContent = message;
+      err.textContent = fieldMessage(row, message);
       row.appendChild(err);
       const details = row.closest("details");
       if (details) details.open = true;
@@ -265,6 +303,7 @@
       });
       if (!ok) { showError(body); return; }
       state.run = body;
+      state.preview = false;
       state.overrides = sent;
       const ms = performance.now() - started;
       setStatus(`ran ${body.data.name}: ${body.samples} samples, simulated in ` +
@@ -567,6 +606,24 @@
     return u;
   }
 
+  // text of an SVG at least MIN_TEXT_PX tall on the screen, however far it is scaled down
+  // (a diagram and a cut-away read on a projector at 1024 px)
+  const MIN_TEXT_PX = 11;
+  function readable(svg) {
+    if (!svg) return;
+    const box = svg.viewBox && svg.viewBox.baseVal;
+    const shown = svg.getBoundingClientRect().width;
+    if (!box || !box.width || !shown) return;
+    const unitsPerPx = box.width / shown;
+    for (const t of svg.querySelectorAll("text")) {
+      const size = parseFloat(t.getAttribute("font-size"));
+      if (!size) continue;
+      if (t.dataset.size === undefined) t.dataset.size = size;
+      const want = Math.max(parseFloat(t.dataset.size), MIN_TEXT_PX * unitsPerPx);
+      t.setAttribute("font-size", want.toFixed(2));
+    }
+  }
+
   function show(body) {
     const d = body.data;
     // the colour scale: the scenario's (the same for every run of it), or the teacher's
@@ -639,6 +696,8 @@
     $("play").disabled = false;
     $("scrub").disabled = false;
     drawAt(0);
+    readable($("cutaway"));
+    readable(state.diagram && state.diagram.svg);
   }
 
   // ------------------------------------------------------------------ playback
@@ -689,7 +748,7 @@
       return;
     }
     state.norm = mine || state.scenarioNorm || state.norm;
-    if (state.run) { buildCutaway(state.run.data); drawAt(state.t); }
+    if (state.run) { buildCutaway(state.run.data); drawAt(state.t); readable($("cutaway")); }
   }
 
   function init() {
@@ -710,6 +769,8 @@
     window.addEventListener("resize", () => {
       const width = Math.max(300, $("stage").clientWidth - 30);
       for (const u of state.plots) u.setSize({ width, height: 200 });
+      readable($("cutaway"));
+      readable(state.diagram && state.diagram.svg);
     });
     loadScenarios().then(() => setStatus("ready: press Run"));
   }
