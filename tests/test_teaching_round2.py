@@ -47,7 +47,7 @@ def test_the_default_slow_motion_shows_each_stroke_over_two_seconds() -> None:
     assert duration == pytest.approx(m["t_stroke_end"] - m["t_move"], abs=2e-3)
     speed = slow_motion([duration], 1.0, 20.0)
     assert duration / speed == pytest.approx(2.0)
-    assert 2.0 * 20.0 <= duration / speed * 20.0  # at least 40 frames of the stroke
+    assert duration / speed * 20.0 >= 2.0 * 20.0  # at least 40 frames of the stroke
     # a long slow stroke plays in real time; a clip never exceeds its frame cap
     assert slow_motion([5.0], 6.0, 20.0) == 1.0
     assert slow_motion([1e-4], 100.0, 20.0) == pytest.approx(100.0 * 20.0 / 5000)
