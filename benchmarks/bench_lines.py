@@ -6,11 +6,15 @@
 * the seed's exhaust-path statement: chamber B's peak pressure against the length of
   the pipe from the valve to chamber B (0.5 to 5 m), lumped and distributed;
 * the paper scenario with 5 m lines from the valve to each chamber;
-* the position PID example with 5 m lines from the valve to each chamber.
+* the position PID example with 5 m lines from the valve to each chamber;
+* the lumped pipe's steady laws, compiled and warm: nanoseconds per evaluation of
+  ``isothermal_pipe_flow`` (and of the Fanno law) on the pressures the paper scenario's
+  four pipes see, and on sets of arguments in each regime (laminar, blend, turbulent,
+  choked).
 
 Usage::
 
-    PYTHONPATH=src python benchmarks/bench_lines.py [--repeats 5]
+    PYTHONPATH=src python benchmarks/bench_lines.py [--repeats 5] [--only law]
 """
 
 from __future__ import annotations
@@ -123,10 +127,104 @@ def control() -> None:
         print(f"  {label:16s} {over:6.2f} {settle:6.3f} {err:6.3f}")
 
 
+def paper_pipe_arguments() -> np.ndarray:
+    """(p_up, p_down, T_up, d, L, roughness) of every lumped pipe of the paper scenario at
+    every recorded instant where its ends' pressures differ."""
+    from pneumo.circuit import network as nw
+    from pneumo.physics.flow import LAW_PIPE
+
+    sim = pneumo.load_preset("paper")
+    net, r = sim.network, sim.run()
+    rows = []
+    for e in range(net.edge_i.shape[0]):
+        if net.edge_i[e, nw.EI_LAW] != LAW_PIPE:
+            continue
+        length, diameter, roughness = net.pipe_f[net.edge_i[e, nw.EI_BLOCK], :3]
+        a, b = (net.node_names[net.edge_i[e, k]] for k in (nw.EI_A, nw.EI_B))
+        for pa, Ta, pb, Tb in zip(r[f"{a}.p"], r[f"{a}.T"], r[f"{b}.p"], r[f"{b}.T"],
+                                  strict=True):
+            if pa != pb:
+                up = (pa, Ta, pb) if pa > pb else (pb, Tb, pa)
+                rows.append((up[0], up[2], up[1], diameter, length, roughness))
+    return np.array(rows)
+
+
+def regime_arguments(rng: np.random.Generator, n: int = 2000) -> dict[str, np.ndarray]:
+    """Arguments drawn in each regime of the isothermal law (1 to 10 bar abs inlets,
+    2 to 20 mm bores, 0.1 to 10 m, smooth and drawn tubing)."""
+    from pneumo.physics.lines import air_viscosity
+    from pneumo.physics.pipeflow import RE_LAMINAR, RE_TURBULENT, isothermal_pipe_flow
+
+    sets: dict[str, list[tuple[float, ...]]] = {k: [] for k in (
+        "laminar", "blend", "turbulent", "choked")}
+    while min(len(v) for v in sets.values()) < n:
+        p1 = 10 ** rng.uniform(5.0, 6.0)
+        p2 = p1 * (1.0 - 10 ** rng.uniform(-6.0, -0.05))
+        d, L = 10 ** rng.uniform(-2.7, -1.7), 10 ** rng.uniform(-1.0, 1.0)
+        eps = rng.choice([0.0, 1.5e-6])
+        q = isothermal_pipe_flow(p1, p2, 293.15, d, L, eps, air_viscosity(293.15), 287.05)
+        Re = 4.0 * q / (np.pi * d * air_viscosity(293.15))
+        # choked: the outlet moves at the isothermal sound speed, G sqrt(R T) = p_out
+        choked = q / (0.25 * np.pi * d * d) * np.sqrt(287.05 * 293.15) > p2 * (1.0 - 1e-9)
+        key = ("choked" if choked else "laminar" if Re <= RE_LAMINAR
+               else "blend" if Re < RE_TURBULENT else "turbulent")
+        if len(sets[key]) < n:
+            sets[key].append((p1, p2, 293.15, d, L, eps))
+    return {k: np.array(v) for k, v in sets.items()}
+
+
+def law_cost(repeats: int) -> None:
+    import numba
+
+    from pneumo._jit import compile_graph
+    from pneumo.physics.fanno import fanno_pipe_flow
+    from pneumo.physics.lines import air_viscosity
+    from pneumo.physics.pipeflow import isothermal_pipe_flow
+
+    # the columns: p_up, p_down, T_up, d, L, roughness and the viscosity at T_up
+    iso = compile_graph(isothermal_pipe_flow, entry=False)
+    fanno = compile_graph(fanno_pipe_flow, entry=False)
+
+    @numba.njit
+    def iso_loop(args: np.ndarray) -> float:  # pragma: no cover - compiled
+        total = 0.0
+        for i in range(args.shape[0]):
+            total += iso(args[i, 0], args[i, 1], args[i, 2], args[i, 3], args[i, 4],
+                         args[i, 5], args[i, 6], 287.05)
+        return total
+
+    @numba.njit
+    def fanno_loop(args: np.ndarray) -> float:  # pragma: no cover - compiled
+        total = 0.0
+        for i in range(args.shape[0]):
+            total += fanno(args[i, 0], args[i, 1], args[i, 2], args[i, 3], args[i, 4],
+                           args[i, 5], args[i, 6], 1.4, 287.05)
+        return total
+
+    def per_call(loop: object, args: np.ndarray) -> float:
+        loop(args[:2])  # type: ignore[operator]
+        times = []
+        for _ in range(max(11, repeats)):
+            t0 = time.perf_counter()
+            loop(args)  # type: ignore[operator]
+            times.append(time.perf_counter() - t0)
+        # the best of the loops: on a shared machine the others wait for a core
+        return 1e9 * min(times) / args.shape[0]
+
+    sets = {"paper's four pipes": paper_pipe_arguments()}
+    sets.update(regime_arguments(np.random.default_rng(1)))
+    print("lumped pipe law, compiled, warm: ns per evaluation, best of repeated loops")
+    print(f"  {'arguments':20s} {'n':>6s} {'isothermal':>11s} {'adiabatic':>10s}")
+    for label, args in sets.items():
+        args = np.column_stack([args, [air_viscosity(T) for T in args[:, 2]]])
+        print(f"  {label:20s} {args.shape[0]:6d} {per_call(iso_loop, args):11.0f} "
+              f"{per_call(fanno_loop, args):10.0f}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--only", choices=("cost", "exhaust", "long", "control"))
+    parser.add_argument("--only", choices=("cost", "exhaust", "long", "control", "law"))
     args = parser.parse_args()
     if args.only in (None, "cost"):
         cost(args.repeats)
@@ -136,6 +234,8 @@ def main() -> None:
         long_lines()
     if args.only in (None, "control"):
         control()
+    if args.only in (None, "law"):
+        law_cost(args.repeats)
 
 
 if __name__ == "__main__":

@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 
 from pneumo._jit import jitable
-from pneumo.physics.pipeflow import friction_slope
+from pneumo.physics.pipeflow import friction_slope, isothermal_pipe_flow
 
 
 @jitable
@@ -94,7 +94,8 @@ def mach_squared(G: float, p: float, T0: float, k: float, R: float) -> tuple[flo
     a = 0.5 * (k - 1.0)
     Y = (G / p) ** 2 * R * T0 / k
     root = math.sqrt(1.0 + 4.0 * a * Y)
-    return (root - 1.0) / (2.0 * a), 2.0 * Y / root
+    # (root - 1)/(2 a) without the cancellation at small Y
+    return 2.0 * Y / (1.0 + root), 2.0 * Y / root
 
 
 @jitable
@@ -107,8 +108,10 @@ def fanno_pipe_flow(p1: float, p2: float, T0: float, d: float, L: float, roughne
     the mass flux G, with :math:`M_1, M_2` of G at the static pressures
     :math:`p_1, p_2` (:func:`mach_squared`) and :math:`Re = G d/\mu`: a back pressure
     below the sonic outlet's chokes the flow.  Newton's method on :math:`\ln G` with
-    the residual's exact slope, kept inside the bracket where the inlet is subsonic
-    (bisection when a step leaves it).  Sources: Shapiro (1953) ch. 6.4; White,
+    the residual's exact slope from the isothermal law's flux
+    (:func:`pneumo.physics.pipeflow.isothermal_pipe_flow`, which it meets at low Mach
+    numbers), kept inside the bracket where the inlet is subsonic (bisection when a
+    step leaves it).  Sources: Shapiro (1953) ch. 6.4; White,
     *Fluid Mechanics*, Sec. 9.7.
 
     Parameters
@@ -148,9 +151,10 @@ def fanno_pipe_flow(p1: float, p2: float, T0: float, d: float, L: float, roughne
     # the inlet sonic: the largest flux there can be
     hi = math.log(p1 * math.sqrt(k / (R * T0)) * math.sqrt(0.5 * (k + 1.0)))
     lo = hi - 60.0
-    # start: the isothermal estimate at f = 0.02
-    K0 = 0.02 * L / d + 2.0 * math.log(p1 / p2)
-    u = min(hi - 1e-3, 0.5 * math.log((p1 * p1 - p2 * p2) / (R * T0 * K0)))
+    # start: the isothermal law's flux, which the adiabatic one meets at low Mach numbers
+    area = 0.25 * math.pi * d * d
+    u = min(hi - 1e-3, math.log(isothermal_pipe_flow(p1, p2, T0, d, L, roughness, mu, R)
+                                / area))
     for _ in range(100):
         G = math.exp(u)
         f, slope = friction_slope(G * d / mu, roughness / d)
@@ -172,8 +176,9 @@ def fanno_pipe_flow(p1: float, p2: float, T0: float, d: float, L: float, roughne
         new = u - step
         if not (lo < new < hi) or dr >= 0.0:
             new = 0.5 * (lo + hi)
-        if abs(new - u) < 1e-12 or hi - lo < 1e-13:
+        # Newton converges quadratically: after a step of 1e-8 the error is below 1e-15
+        if abs(new - u) < 1e-8 or hi - lo < 1e-13:
             u = new
             break
         u = new
-    return math.exp(u) * 0.25 * math.pi * d * d
+    return math.exp(u) * area
