@@ -309,3 +309,74 @@ def test_adiabatic_distributed_pipe_is_refused(tmp_path: Path) -> None:
         'model = "distributed"', 'model = "distributed"\nflow = "adiabatic"')
     with pytest.raises(InputError, match=r"components\.line.*adiabatic"):
         load_text(tmp_path, text)
+
+
+# --------------------------------------------------------------------------- by regime
+
+def balance_residual(q: float, p1: float, p2: float, d: float, L: float,
+                     roughness: float) -> float:
+    """Relative residual of the isothermal balance (7.2a), or of the choked flux, at q."""
+    G = q / (0.25 * math.pi * d * d)
+    K = friction_factor(G * d / MU, roughness / d) * L / d
+    A = 2.0 * math.log(p1 / p2)
+    if (p1 / p2) ** 2 - 1.0 - A > K:  # choked: G = p1 / sqrt(z R T)
+        return G * math.sqrt(R_AIR * T_AMB * critical_pressure_ratio(K) ** -2) / p1 - 1.0
+    return G * G * R_AIR * T_AMB * (K + A) / ((p1 - p2) * (p1 + p2)) - 1.0
+
+
+@pytest.mark.parametrize(("p1", "p2", "d", "L", "roughness", "regime"), [
+    (2e5, 1.9999e5, 4e-3, 2.0, 0.0, "laminar"),
+    (2e5, 1.998e5, 2e-3, 0.1, 0.0, "blend"),
+    # a rough tube: the former iteration stopped at Re = 5051, its residual 3.6
+    (1.679e5, 1.6739e5, 2.91e-3, 0.47, 7.19e-5, "blend"),
+    (7e5, 6e5, 10e-3, 2.0, 1.5e-6, "turbulent"),
+    (7e5, 1e5, 4e-3, 2.0, 5e-5, "choked"),
+    (1.2e5, 5e3, 0.5e-3, 2.0, 0.0, "laminar choked"),
+])
+def test_the_law_solves_its_balance_in_every_regime(p1: float, p2: float, d: float, L: float,
+                                                    roughness: float, regime: str) -> None:
+    q = isothermal_pipe_flow(p1, p2, T_AMB, d, L, roughness, MU, R_AIR)
+    Re = 4.0 * q / (math.pi * d * MU)
+    # choked, the outlet sits at the critical pressure G sqrt(R T), above p2
+    G = q / (0.25 * math.pi * d * d)
+    assert (G * math.sqrt(R_AIR * T_AMB) > p2) == ("choked" in regime)
+    if regime.startswith("laminar"):
+        assert Re <= RE_LAMINAR
+    elif regime == "blend":
+        assert RE_LAMINAR < Re < RE_TURBULENT
+    else:
+        assert Re >= RE_TURBULENT
+    assert abs(balance_residual(q, p1, p2, d, L, roughness)) < 1e-10
+
+
+def test_tiny_drops_keep_their_digits() -> None:
+    # p1^2 - p2^2 and ln(p1/p2) at a drop of 1.2e-9 p1: laminar, so the law is the closed
+    # form A G^2 + B G = N, which for so small an A is Hagen-Poiseuille's B G = N
+    p1, d, L = 523456.789, 4e-3, 2.0
+    p2 = p1 * (1.0 - 1.234e-9)  # the former law: 1.9e-8 off
+    q = isothermal_pipe_flow(p1, p2, T_AMB, d, L, 0.0, MU, R_AIR)
+    N = (p1 - p2) * (p1 + p2) / (R_AIR * T_AMB)
+    G = N / (64.0 * MU * L / (d * d))
+    assert q == pytest.approx(G * 0.25 * math.pi * d * d, rel=1e-12, abs=0.0)
+
+
+def test_fanno_at_tiny_drops_solves_its_equation() -> None:
+    # the Mach number's square from its quadratic without cancellation, written here
+    k, d, L, p1 = 1.4, 10e-3, 2.0, 7e5
+    A = 0.25 * math.pi * d * d
+
+    def mach2(G: float, p: float) -> float:
+        Y = (G / p) ** 2 * R_AIR * T_AMB / k
+        return 2.0 * Y / (1.0 + math.sqrt(1.0 + 2.0 * (k - 1.0) * Y))
+
+    for drop in (1e-4, 1e-6):
+        p2 = p1 * (1.0 - drop)
+        G = fanno_pipe_flow(p1, p2, T_AMB, d, L, 0.0, MU, k, R_AIR) / A
+        length = fanno_length(mach2(G, p1), k)[0] - fanno_length(mach2(G, p2), k)[0]
+        assert length == pytest.approx(friction_factor(G * d / MU, 0.0) * L / d, rel=1e-8)
+        q = G * A
+        assert q == pytest.approx(isothermal_pipe_flow(p1, p2, T_AMB, d, L, 0.0, MU, R_AIR),
+                                  rel=1e-3)
+    # a drop of 1e-12: a flow, no division by a vanished Mach number
+    q = fanno_pipe_flow(p1, p1 * (1.0 - 1e-12), T_AMB, d, L, 0.0, MU, k, R_AIR)
+    assert 0.0 < q < 1e-9
