@@ -7,6 +7,8 @@ the friction of each segment to a path between them whose flow law is in
 
 from __future__ import annotations
 
+import math
+
 from pneumo._jit import jitable
 
 #: Sutherland's law for air: reference viscosity [Pa s] at the reference temperature [K],
@@ -37,7 +39,9 @@ def air_viscosity(T: float) -> float:
     >>> round(air_viscosity(293.15) * 1e6, 2)
     18.13
     """
-    return MU_REF * (T / T_MU_REF) ** 1.5 * (T_MU_REF + SUTHERLAND_S) / (T + SUTHERLAND_S)
+    ratio = T / T_MU_REF
+    # ratio^1.5 as ratio sqrt(ratio): a square root costs a fraction of a power
+    return MU_REF * ratio * math.sqrt(ratio) * (T_MU_REF + SUTHERLAND_S) / (T + SUTHERLAND_S)
 
 
 @jitable

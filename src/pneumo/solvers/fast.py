@@ -44,6 +44,7 @@ _KERNEL_SOURCES = (
     "physics/gas.py",
     "physics/lines.py",
     "physics/mechanics.py",
+    "physics/pipe_regimes.py",
     "physics/pipeflow.py",
     "physics/spool.py",
     "solvers/kernel.py",
