@@ -310,7 +310,7 @@ def main() -> None:
     def ratio(label: str, anchor: str, warm: float, warm_anchor: float) -> str:
         if anchor not in BEST:
             return "(no numbalsoda)"
-        return f"{warm / warm_anchor:.2f}x ({BEST[label] / BEST[anchor]:.2f}x)"
+        return f"{warm / warm_anchor:.3g}x ({BEST[label] / BEST[anchor]:.3g}x)"
 
     sweep_ratio = f"{warm_sw / warm_sp:.0f}x ({warm_sw / BEST['scipy']:.0f}x)"
     rows = [
