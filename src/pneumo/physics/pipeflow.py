@@ -25,11 +25,17 @@ from __future__ import annotations
 import math
 
 from pneumo._jit import jitable
-
-#: the laminar friction factor holds up to this Reynolds number [-]
-RE_LAMINAR = 2300.0
-#: Colebrook-White holds from this Reynolds number on [-]
-RE_TURBULENT = 4000.0
+from pneumo.physics.pipe_regimes import (
+    COLEBROOK_C,
+    HALLEY_TOLERANCE,
+    RE_LAMINAR,
+    RE_TURBULENT,
+    choked_turbulent,
+    choking_z_start,
+    subsonic_blend_reynolds,
+    subsonic_laminar_flux,
+    subsonic_turbulent_x,
+)
 
 
 @jitable
@@ -37,8 +43,9 @@ def colebrook(Re: float, rel_roughness: float) -> tuple[float, float]:
     r"""Darcy friction factor of turbulent pipe flow by the Colebrook-White equation.
 
     :math:`1/\sqrt f = -2 \log_{10}\left(\epsilon/(3.7 d) + 2.51/(Re \sqrt f)\right)`
-    (Colebrook, J. Inst. Civ. Eng. 11, 1939), solved by Newton's method from the
-    explicit Swamee-Jain estimate (J. Hydraul. Div. 102, 1976) to round-off, and its
+    (Colebrook, J. Inst. Civ. Eng. 11, 1939), solved by Halley's method from the
+    explicit Swamee-Jain estimate (J. Hydraul. Div. 102, 1976) to round-off (two
+    steps), and its
     slope :math:`d\ln f/d\ln Re` by implicit differentiation.
 
     Parameters
@@ -61,13 +68,17 @@ def colebrook(Re: float, rel_roughness: float) -> tuple[float, float]:
     """
     a = rel_roughness / 3.7
     b = 2.51 / Re
-    x = -2.0 * math.log10(a + 5.74 / Re**0.9)  # Swamee-Jain, 1/sqrt(f)
-    c = 2.0 / math.log(10.0)
+    c = COLEBROOK_C
+    x = -c * math.log(a + 5.74 / Re**0.9)  # Swamee-Jain, 1/sqrt(f)
     for _ in range(20):
         arg = a + b * x
-        step = (x + 2.0 * math.log10(arg)) / (1.0 + c * b / arg)
+        g = x + c * math.log(arg)
+        cb = c * b / arg
+        dg = 1.0 + cb
+        # Halley's step (g'' = -c b^2/arg^2): from Swamee-Jain's 1 % two steps
+        step = g / dg / (1.0 + 0.5 * g * cb * b / (arg * dg * dg))
         x -= step
-        if abs(step) < 1e-6 * x:
+        if abs(step) < HALLEY_TOLERANCE * x:
             break
     arg = a + b * x
     dx = c * b * x / arg / (1.0 + c * b / arg)  # dx/d ln Re
@@ -149,15 +160,15 @@ def choking_z(K: float, z: float) -> float:
 
     With the outlet velocity at the isothermal sound speed :math:`\sqrt{RT}` the
     isothermal balance gives :math:`z - 1 - \ln z = f L/d` (Shapiro, Eq. 6.52);
-    solved by Newton's method, which converges from above because the left side is
-    convex in z.
+    solved by Newton's method (from :func:`choking_z_start` unless a start is given),
+    which converges from above because the left side is convex in z.
 
     Parameters
     ----------
     K : float
         Friction length f L / d of the pipe [-]
     z : float
-        A start above the root, or 0 for the built-in one [-]
+        A start, or 0 for :func:`choking_z_start` [-]
 
     Returns
     -------
@@ -171,7 +182,7 @@ def choking_z(K: float, z: float) -> float:
     """
     K = max(K, 1e-300)
     if z <= 1.0:
-        z = 1.0 + K + math.log(1.0 + K) + math.sqrt(2.0 * K) / (1.0 + K)
+        z = choking_z_start(K)
     for _ in range(60):
         step = (z - 1.0 - math.log(z) - K) / (1.0 - 1.0 / z)
         z -= step
@@ -211,10 +222,14 @@ def isothermal_pipe_flow(p1: float, p2: float, T: float, d: float, L: float,
     flux G with :math:`Re = G d/\mu`, the outlet pressure held at or above the
     critical one (:func:`choking_z`): friction choking, where the flux is
     :math:`p_1/\sqrt{z R T}`.  Sources: Shapiro (1953) ch. 6.3, White, *Fluid
-    Mechanics* Sec. 9.7.  The friction factor depends on the flow, so
-    :math:`u = \ln G` is found by Newton's method on :math:`u = \phi(u)`, the law's
-    :math:`\ln G` at the friction factor of :math:`e^u`, whose slope is
-    :math:`-\tfrac12 K\,(d\ln f/d\ln Re)/(K + 2\ln(p_1/p_2))` choked or not.
+    Mechanics* Sec. 9.7.
+
+    The balance is monotonic in G, so a regime's solution that falls in its own
+    regime is the solution.  Tried in turn: laminar with the outlet subsonic (a
+    closed form), turbulent subsonic (Colebrook in the pipe's terms), turbulent
+    choked, the blend subsonic (:mod:`pneumo.physics.pipe_regimes`); what none of
+    them holds (a laminar choked flow, the blend choked) goes to
+    :func:`isothermal_flux_by_iteration`.
 
     Parameters
     ----------
@@ -248,10 +263,88 @@ def isothermal_pipe_flow(p1: float, p2: float, T: float, d: float, L: float,
     """
     if p1 <= p2:
         return 0.0
+    area = 0.25 * math.pi * d * d
     RT = R * T
+    L_d = L / d
+    A = 2.0 * math.log1p((p1 - p2) / p2)  # ln z2, z2 the squared pressure ratio
+    ratio = p1 / p2
+    # the friction length at which this pressure ratio just chokes the pipe
+    choke = ratio * ratio - 1.0 - A
+    N = (p1 - p2) * (p1 + p2) / RT
+    re_per_flux = d / mu
+    G = subsonic_laminar_flux(N, A, 64.0 * L_d / re_per_flux)
+    if G * re_per_flux <= RE_LAMINAR:
+        if 64.0 * L_d / (G * re_per_flux) >= choke:
+            return G * area
+    else:
+        rootN = math.sqrt(N)
+        a = roughness / (3.7 * d)
+        x = subsonic_turbulent_x(N, A, L_d, a, 2.51 / (re_per_flux * rootN))
+        G = x * rootN / math.sqrt(L_d + A * x * x)
+        if G * re_per_flux >= RE_TURBULENT:
+            if L_d / (x * x) >= choke:
+                return G * area
+            # choked; at least as turbulent as the subsonic flow it exceeds
+            x, z = choked_turbulent(L_d, a, 2.51 * math.sqrt(RT) / (re_per_flux * p1), x)
+            if L_d / (x * x) < choke:
+                return p1 / math.sqrt(z * RT) * area
+        else:
+            lam = subsonic_laminar_flux(N, A, 64.0 * L_d / re_per_flux) * re_per_flux
+            Re, f = subsonic_blend_reynolds(N * re_per_flux * re_per_flux, A, L_d, a,
+                                            max(RE_LAMINAR, G * re_per_flux),
+                                            min(RE_TURBULENT, lam), x)
+            if Re > 0.0 and f * L_d >= choke:
+                return Re / re_per_flux * area
+    return isothermal_flux_by_iteration(p1, p2, T, d, L, roughness, mu, R) * area
+
+
+@jitable
+def isothermal_flux_by_iteration(p1: float, p2: float, T: float, d: float, L: float,
+                                 roughness: float, mu: float, R: float) -> float:
+    r"""Mass flux of :func:`isothermal_pipe_flow` by iteration on the flow, for every
+    regime.
+
+    :math:`u = \ln G` is found by Newton's method on :math:`u = \phi(u)`, the law's
+    :math:`\ln G` at the friction factor of :math:`e^u` (:func:`friction_slope`),
+    whose slope is :math:`-\tfrac12 K\,(d\ln f/d\ln Re)/(K + 2\ln(p_1/p_2))`
+    choked or not; the choked flux is :math:`p_1/\sqrt{z R T}` with z of
+    :func:`choking_z`.  The regime solvers of :func:`isothermal_pipe_flow` do not
+    reach laminar choked flows nor the blend choked; this does.
+
+    Parameters
+    ----------
+    p1 : float
+        Inlet (higher) pressure [Pa]
+    p2 : float
+        Outlet (lower) pressure [Pa]
+    T : float
+        Gas temperature [K]
+    d : float
+        Inner diameter [m]
+    L : float
+        Length [m]
+    roughness : float
+        Wall roughness [m]
+    mu : float
+        Dynamic viscosity [Pa s]
+    R : float
+        Specific gas constant [J/(kg K)]
+
+    Returns
+    -------
+    float
+        Mass flux [kg/(s m^2)]
+
+    Examples
+    --------
+    >>> G = isothermal_flux_by_iteration(7e5, 1e5, 293.15, 0.01, 2.0, 0.0, 1.813e-5, 287.05)
+    >>> round(G * 0.25 * math.pi * 1e-4 * 1e3, 1)
+    83.0
+    """
+    RT = R * T
+    ln_z2 = 2.0 * math.log1p((p1 - p2) / p2)
     z2 = (p1 / p2) ** 2
-    ln_z2 = math.log(z2)
-    half_ln_N = 0.5 * math.log((p1 * p1 - p2 * p2) / RT)
+    half_ln_N = 0.5 * math.log((p1 - p2) * (p1 + p2) / RT)
     ln_p1 = math.log(p1) - 0.5 * math.log(RT)
     # start: a Blasius-like friction factor of 0.02
     u = half_ln_N - 0.5 * math.log(0.02 * L / d + ln_z2)
@@ -272,7 +365,7 @@ def isothermal_pipe_flow(p1: float, p2: float, T: float, d: float, L: float,
         # Newton converges quadratically: after a step of 1e-6 the error is below 1e-12
         if abs(step) < 1e-6:
             break
-    return math.exp(u) * 0.25 * math.pi * d * d
+    return math.exp(u)
 
 
 @jitable
