@@ -22,9 +22,10 @@ class BuildPyWithKernel(build_py):
         target = os.path.join(self.build_lib, "pneumo", "solvers")
         sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "src"))
         try:
+            from pneumo.kernel_entries import ENTRIES
             from pneumo.solvers.aot import build
 
-            build(target)
+            build(target, ENTRIES)
         except Exception as exc:  # the JIT path remains: never fail the install for it
             print(f"pneumo: kernel not compiled ahead of time ({type(exc).__name__}: {exc}); "
                   "numba will compile it on first use", file=sys.stderr)

@@ -15,7 +15,7 @@ from pneumo import cli
 from pneumo._jit import compile_graph
 from pneumo.circuit.openings import OpeningTrack
 from pneumo.control import noise, sensing, track
-from pneumo.control.compiled import _track_tables
+from pneumo.control.actuation import track_arrays
 from pneumo.errors import InputError, SolverError
 
 CONTROL = Path(__file__).resolve().parents[1] / "examples" / "control"
@@ -79,7 +79,7 @@ def test_rounding_is_pythons(x: float) -> None:
 def test_the_track_arrays_are_the_opening_track() -> None:
     rng = np.random.default_rng(5)
     reference = OpeningTrack([[(0.0, 0.0)], [(0.0, 1.0), (0.3, 0.0), (0.35, 1.0)], []])
-    bp_t, bp_v, bp_n = _track_tables(reference)
+    bp_t, bp_v, bp_n = track_arrays(reference.bp, 256)
     t = 0.0
     for _ in range(300):
         t += float(rng.uniform(0.0, 0.01))

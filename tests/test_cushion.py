@@ -17,6 +17,7 @@ from helpers import energy_balance, mass_balance, mechanical_balance, relative_d
 from pneumo.circuit.builder import NetworkBuilder
 from pneumo.circuit.layout import ADIABATIC, Inputs
 from pneumo.circuit.network import CF_AROD, CF_P0, CI_STATE
+from pneumo.components.base import PathSpec
 from pneumo.physics.catalogue import conductance_from_area
 from pneumo.physics.cushion import adiabatic_stop, bumper_force, spear_opening
 from pneumo.physics.flow import LAW_ISO6358
@@ -90,9 +91,9 @@ def launched_into_cushion(mass: float, v0: float, V_dead: float, L_c: float
     taper = 1e-5
     spear = b.add_spear(cyl, x_entry, x_entry + taper)
     area = math.pi * (0.022**2 - rod**2) / 4.0
-    b.add_restriction("cyl.B_bore", chamber_b, ambient, LAW_ISO6358,
-                      conductance_from_area(area), 0.528, 0.5, 0.0, area, 0.999, [],
-                      spear=spear)
+    b.add_restriction(PathSpec(
+        "cyl.B_bore", chamber_b, ambient, LAW_ISO6358, conductance_from_area(area), 0.528, 0.5, 0.0,
+        area, 0.999, [], spear=spear))
     net = b.build(0.2)
     sx = int(net.cyl_i[0, CI_STATE])
     y0 = net.y0.copy()

@@ -3,6 +3,7 @@ against the export subset at load, run, exported and proven like a built-in."""
 
 from __future__ import annotations
 
+import ast
 import shutil
 import textwrap
 from pathlib import Path
@@ -12,7 +13,7 @@ import pytest
 
 from pneumo import cli
 from pneumo.control.controllers import CONTROLLERS
-from pneumo.control.interface import I, O, controller, slots, spec_of
+from pneumo.control.interface import I, O, controller, slots, spec_of, with_helpers
 from pneumo.errors import InputError
 from pneumo.export.commands import compare
 from pneumo.simulation import load
@@ -197,19 +198,15 @@ def test_input_error_names_the_file(tmp_path: Path) -> None:
 
 
 def test_every_step_compiles_with_numba_and_computes_the_same() -> None:
-    """What the compiled loop needs of a controller: with its module's helpers compiled,
-    the step compiles (the slots frozen into literals) and gives Python's outputs."""
+    """What the compiled loop needs of a controller: with the helpers it may call compiled
+    (its module's functions and the shared blocks), the step compiles (the slots frozen
+    into literals) and gives Python's outputs."""
     numba = pytest.importorskip("numba")
-    import types
 
     specs = [*CONTROLLERS.values(), load(SCENARIO).control.spec]  # type: ignore[union-attr]
     rng = np.random.default_rng(5)
     for spec in specs:
-        namespace = dict(spec.step.__globals__)
-        for name, obj in list(namespace.items()):
-            if isinstance(obj, types.FunctionType) and obj.__module__ == spec.step.__module__:
-                namespace[name] = numba.njit(types.FunctionType(obj.__code__, namespace, name))
-        fast = namespace[spec.step.__name__]
+        fast = numba.njit(with_helpers(spec.step, numba.njit))
         p = np.array([1.0 if v is None else v for v in spec.defaults.values()])
         s_py, s_nb = np.zeros(len(spec.states)), np.zeros(len(spec.states))
         for k in range(200):
@@ -221,3 +218,87 @@ def test_every_step_compiles_with_numba_and_computes_the_same() -> None:
             spec.step(p, s_py, i, o_py)
             fast(p, s_nb, i, o_nb)
             assert np.array_equal(o_py, o_nb) and np.array_equal(s_py, s_nb), (spec.name, k)
+
+
+BLOCKS = '''
+import numpy as np
+from pneumo.control import I, O, controller, slots
+from pneumo.control.blocks import filtered_rate, pressure_force
+
+P = slots("k", "tau", "A_cap", "A_ann", "A_rod", "p0")
+S = slots("x_prev", "v", "f_prev", "f_rate", "init")
+
+
+@controller(P, S, setpoint="length", dimensions={"k": "ratio", "tau": "time",
+            "A_cap": "area", "A_ann": "area", "A_rod": "area", "p0": "pressure"},
+            defaults={"k": 1.0, "tau": "5 ms", "A_cap": None, "A_ann": None, "A_rod": None,
+                      "p0": None})
+def step(p, s, i, o):
+    """Extend below the set-point, the duty from the speed and force rates."""
+    first = s[S.init] == 0.0
+    s[S.init] = 1.0
+    v = filtered_rate(s, S.x_prev, S.v, i[I.x], first, p[P.tau], i[I.dt])
+    f = pressure_force(i[I.pA], i[I.pB], p[P.A_cap], p[P.A_ann], p[P.p0], p[P.A_rod])
+    f_rate = filtered_rate(s, S.f_prev, S.f_rate, f, first, p[P.tau], i[I.dt])
+    e = p[P.k] * (i[I.setpoint] - i[I.x]) - 0.01 * v - 1e-9 * f_rate
+    o[O.command_A] = 1.0 if e > 1e-3 else (-1.0 if e < -1e-3 else 0.0)
+    o[O.command_B] = 0.0
+    o[O.duty] = 1.0
+'''
+
+
+def test_a_step_may_call_the_shared_blocks(tmp_path: Path) -> None:
+    """The one rule of what a step may call (``step_helper``): the shared blocks of
+    pneumo.control.blocks are helpers for the exporter, the compiled step and single
+    precision alike, each state kept by its slot."""
+    pytest.importorskip("numba")
+    from pneumo.control.compiled import compiled_step
+    from pneumo.control.flatten import flatten
+    from pneumo.control.precision import single_precision
+
+    sim = load(_scenario(tmp_path, "mine.py:step", BLOCKS))
+    assert sim.control is not None
+    step, params = sim.control.spec.step, sim.control.params
+    flat = flatten(step)  # inlined: the blocks' bodies, under the step's names
+    calls = {ast.unparse(node.func) for statement in flat.body for node in ast.walk(statement)
+             if isinstance(node, ast.Call)}
+    assert calls <= {"abs", "min", "max", "sqrt", "exp"}
+    assert any(ast.unparse(st).startswith("filtered_rate1_") for st in flat.body)
+    fast, single = compiled_step(step), single_precision(step)
+    rng = np.random.default_rng(3)
+    s_py, s_nb, s_32 = (np.zeros(5), np.zeros(5), np.zeros(5, dtype=np.float32))
+    rates = []
+    for k in range(50):
+        i = np.array([k * 1e-3, 1e-3, 0.1 + 1e-3 * k, 4e5, 3e5, 6e5, 0.2, 0.0, 0.0])
+        i[3] += rng.normal() * 1e4
+        o_py, o_nb, o_32 = np.zeros(3), np.zeros(3), np.zeros(3, dtype=np.float32)
+        step(params, s_py, i, o_py)
+        fast(params, s_nb, i, o_nb)
+        single(params.astype(np.float32), s_32, i.astype(np.float32), o_32)
+        assert np.array_equal(o_py, o_nb) and np.array_equal(s_py, s_nb), k
+        assert np.allclose(s_32, s_py, rtol=1e-3, atol=1e-2), k
+        rates.append(s_py[3])
+    # the speed estimate converges on the 1 m/s ramp (filtered_rate's own closed form)
+    assert s_py[1] == pytest.approx(1.0, rel=1e-3)
+    assert any(r != 0.0 for r in rates)
+
+
+def test_a_function_of_another_module_is_no_helper(tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    """A function imported from elsewhere that is not a block is refused at load, in one
+    line naming it (the compiler and single precision would leave it alone)."""
+    from pneumo.control.interface import step_helper
+
+    source = GOOD.replace("import numpy as np\n",
+                          "import numpy as np\nfrom pneumo.control.sensing import quantise\n"
+                          ).replace("    s[S.last] = e\n",
+                                    "    s[S.last] = e\n    q = quantise(e, 0.1)\n")
+    err = _error(_scenario(tmp_path, "mine.py:step", source), capsys)
+    assert "quantise" in err and "block" in err, err
+    import pneumo.control.blocks as blocks
+    import pneumo.control.servo as servo
+
+    assert step_helper(vars(servo), "filtered_rate") is blocks.filtered_rate
+    assert step_helper(vars(servo), "position_servo_step") is servo.position_servo_step
+    assert step_helper(vars(servo), "math") is None
+    assert step_helper(vars(blocks), "block") is None  # another module's, no block

@@ -15,10 +15,10 @@ import pytest
 
 from pneumo import cli
 from pneumo.control.controllers import CONTROLLERS
+from pneumo.control.flatten import ExportError, flatten
 from pneumo.export.codegen import Controller, c_files, structured_text
 from pneumo.export.commands import compare, controller_of, record_trace
 from pneumo.export.emit import number
-from pneumo.export.flatten import ExportError, flatten
 from pneumo.export.sil import GCC_FLAGS, c_step
 from pneumo.simulation import load
 

@@ -14,13 +14,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pneumo.control.actuation import SpoolDriver
+from pneumo.control.actuation import Driver
 from pneumo.control.interface import I, O
 from pneumo.export.arduino import sketch
 from pneumo.export.codegen import c_files, structured_text
 from pneumo.export.commands import controller_of
 from pneumo.export.sil import c_solenoids, c_step
 from pneumo.export.solenoids import STAGE_I, STAGE_O, STAGE_S, solenoid_step
+from pneumo.results.result import Command
 from pneumo.simulation import load
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "control"
@@ -54,7 +55,7 @@ def test_structured_text_is_ready_for_a_plc_project(path: Path) -> None:
     assert "in_limit_retracted : BOOL;" in st and "in_limit_extended : BOOL;" in st
     coils = [line for line in outputs if ": BOOL;" in line]
     # two per switching valve; a proportional valve has none (its command is an output)
-    switching = [d for d in sim.control.drivers if not isinstance(d, SpoolDriver)]
+    switching = [d for d in sim.control.drivers if not d.analogue]
     assert len(coils) == len(ctl.stage.coils) == 2 * len(switching)
     # the gains are inputs with the scenario's values, copied into the step every scan
     for name, value in zip(ctl.params, ctl.values, strict=True):
@@ -102,12 +103,13 @@ def test_tunables_change_at_run_time_in_the_c_api() -> None:
     assert "static const" not in c_files(ctl)["pn_position_pid.c"]
 
 
-def _coils_simulated(driver: object, times: np.ndarray) -> np.ndarray:
-    """The valve position the simulated driver had commanded at each scan instant (a
-    switch at that very instant counted), as (plus, minus) solenoids energised."""
-    log = driver.log  # type: ignore[attr-defined]
-    codes = driver.codes  # type: ignore[attr-defined]
-    position = driver.initial  # type: ignore[attr-defined]
+def _coils_simulated(driver: Driver, commands: list[Command], times: np.ndarray
+                     ) -> np.ndarray:
+    """The valve position the simulated loop had commanded ``driver`` at each scan instant
+    (a switch at that very instant counted), as (plus, minus) solenoids energised."""
+    log = [(c.t, c.position) for c in commands if c.valve == driver.name]
+    codes = driver.codes
+    position = driver.initial
     out = np.zeros((len(times), 2), dtype=bool)
     k = 0
     for row, t in enumerate(times):
@@ -142,13 +144,13 @@ def test_solenoid_stage_is_the_simulated_actuation(name: str, overrides: list[st
 
     ctl = controller_of(sim)
     control.spec = dataclasses.replace(control.spec, step=recorded)
-    # the reference (Python) loop, whose drivers log every command they give; a compiled
-    # loop, where there is one, times the valves in its own arrays (and its tests prove
-    # its commands the same)
+    # the reference (Python) loop's commands, as the result has them (the compiled loop's
+    # tests prove its commands the same)
     reference = {"loop": "python"} if "loop" in inspect.signature(sim.run).parameters else {}
-    sim.run(**reference)
+    result = sim.run(**reference)
     times = np.array([i[I.t] for i in ins])
-    expected = np.hstack([_coils_simulated(d, times) for d in control.drivers])
+    expected = np.hstack([_coils_simulated(d, result.commands, times)
+                          for d in control.drivers])
     stage, scratch = c_solenoids(ctl)
     p, s = np.array(ctl.stage.values), np.zeros(len(STAGE_S))
     got = np.zeros_like(expected)

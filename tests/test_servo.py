@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 import pneumo
-from pneumo.control.servo import SERVO_P, _chamber_gain
+from pneumo.control.blocks import chamber_gain
+from pneumo.control.servo import SERVO_P
 from pneumo.errors import InputError
 
 CONTROL = Path(__file__).resolve().parents[1] / "examples" / "control"
@@ -54,7 +55,7 @@ def test_the_force_rate_gain_is_the_chambers_a_over_v() -> None:
     assert p[SERVO_P.A_cap] == pytest.approx(a_cap)
     assert p[SERVO_P.V_A0] == pytest.approx(50e-6) and p[SERVO_P.stroke] == 0.4
     def _force_rate_gain(p: np.ndarray, x: float) -> float:
-        return _chamber_gain(x, p[SERVO_P.A_cap], p[SERVO_P.A_ann], p[SERVO_P.stroke],
+        return chamber_gain(x, p[SERVO_P.A_cap], p[SERVO_P.A_ann], p[SERVO_P.stroke],
                              p[SERVO_P.V_A0], p[SERVO_P.V_B0])
 
     assert _force_rate_gain(p, 0.2) == pytest.approx(1.0)

@@ -21,7 +21,7 @@ from pneumo.budget import Budgeted, check_before
 from pneumo.circuit.assembly import assemble
 from pneumo.circuit.network import Network
 from pneumo.components.valves import Valve
-from pneumo.control.actuation import ValveDriver
+from pneumo.control.actuation import valve_commands
 from pneumo.control.closed_loop import choose_loop, run_closed_loop
 from pneumo.control.loop import ControlledRun
 from pneumo.control.signals import add_control_signals
@@ -29,10 +29,11 @@ from pneumo.errors import InputError
 from pneumo.io.scenario import Scenario, load_scenario
 from pneumo.params.quantities import RTOL_RANGE
 from pneumo.plant.recording import record
-from pneumo.plant.reversal import joined, run_with_reversals
+from pneumo.plant.reversal import run_with_reversals
 from pneumo.results.result import Command, Result
 from pneumo.solvers import get_solver
 from pneumo.solvers.base import Solver
+from pneumo.solvers.pieces import joined
 
 if TYPE_CHECKING:
     from pneumo.plant.stepping import Plant
@@ -181,14 +182,13 @@ class Simulation:
         raw, signals, forces, log = run_closed_loop(
             control, solver, rtol, max_step, self.scenario.simulation.max_steps, loop)
         elapsed = time.perf_counter() - started
-        controlled = {d.valve.name for d in control.drivers}
+        controlled = {d.name for d in control.drivers}
         schedules = {n: s for n, s in self.scenario.schedule.items() if n not in controlled}
         result = record(self.scenario, self.network, raw, signals, schedules, solver.name,
                         elapsed, F_load=forces)
         # a proportional valve's commands are its command channel's input (a signal)
-        commands = [Command(t, d.valve.name, position) for d in control.drivers
-                    if isinstance(d, ValveDriver)
-                    for t, position in [(0.0, d.initial), *d.log]]
+        commands = [Command(t, valve, position)
+                    for t, valve, position in valve_commands(control.drivers, log.commands)]
         add_control_signals(result, log, control.spec.name, control.spec.setpoint, commands,
                             control.stroke)
         result.info["loop"] = loop

@@ -22,6 +22,7 @@ from pneumo.circuit.layout import (
     Table,
 )
 from pneumo.circuit.network import Breakpoints, opening_at
+from pneumo.components.base import PathSpec
 from pneumo.physics.flow import LAW_ISO6358, LAW_LINEAR, LAW_NOZZLE, LAW_PIPE, LAW_SEED
 from pneumo.physics.gas import gas_mass
 from pneumo.physics.mechanics import piston_areas
@@ -43,33 +44,6 @@ class _Node:
     hA: float = 0.0
     T_wall: float = 0.0
     merged_into: int = -1
-
-
-@dataclass
-class _Edge:
-    name: str
-    a: int
-    b: int
-    law: int
-    C: float
-    b_crit: float
-    m: float
-    dpc: float
-    area: float
-    b_lam: float
-    opening: Breakpoints
-    one_way: bool = False
-    driver: int = -1
-    length: float = 0.0
-    diameter: float = 0.0
-    gain: float = 0.0
-    full_lift: float = 0.0
-    spear: int = -1
-    roughness: float = 0.0
-    inertia: bool = False
-    adiabatic: bool = False
-    spool: int = -1
-    spool_side: int = 0
 
 
 @dataclass
@@ -142,7 +116,7 @@ class NetworkBuilder:
     rho0: float
     T0: float
     nodes: list[_Node] = field(default_factory=list)
-    edges: list[_Edge] = field(default_factory=list)
+    edges: list[PathSpec] = field(default_factory=list)
     cylinders: list[_Piston] = field(default_factory=list)
     poppets: list[_Poppet] = field(default_factory=list)
     spears: list[_Spear] = field(default_factory=list)
@@ -260,29 +234,12 @@ class NetworkBuilder:
         """
         self.nodes[drop].merged_into = keep
 
-    def add_restriction(
-        self, name: str, a: int, b: int, law: int, C: float, b_crit: float, m: float,
-        dpc: float, area: float, b_lam: float, opening: Breakpoints, one_way: bool = False,
-        driver: int = -1, length: float = 0.0, diameter: float = 0.0, gain: float = 0.0,
-        full_lift: float = 0.0, spear: int = -1, roughness: float = 0.0,
-        inertia: bool = False, adiabatic: bool = False, spool: int = -1, spool_side: int = 0,
-    ) -> int:
-        """A flow path between nodes ``a`` and ``b`` whose opening follows ``opening``.
-
-        ``one_way`` lets gas pass only from a to b (a check valve); ``driver`` is a
-        poppet whose lift over ``full_lift`` [m] scales the opening; ``spear`` a row of
-        :meth:`add_spear` whose piston position closes it; ``length``,
-        ``diameter``, ``roughness`` [m] and ``gain`` [kg/(s Pa)] belong to the pipe and
-        linear laws; ``inertia`` makes a pipe path's mass flow a state (the momentum of
-        the gas in a segment of a distributed line); ``adiabatic`` gives a pipe path the
-        Fanno law instead of the isothermal one; ``spool`` a row of :meth:`add_spool` whose
-        position opens the path on its side ``spool_side`` (+1 or -1).
-        """
-        if inertia and law != LAW_PIPE:
-            raise ValueError(f"path {name}: only a pipe segment has gas inertia")
-        self.edges.append(_Edge(name, a, b, law, C, b_crit, m, dpc, area, b_lam, opening,
-                                one_way, driver, length, diameter, gain, full_lift, spear,
-                                roughness, inertia, adiabatic, spool, spool_side))
+    def add_restriction(self, path: PathSpec) -> int:
+        """A flow path between nodes ``path.a`` and ``path.b`` (see :class:`PathSpec`);
+        returns its index."""
+        if path.inertia and path.law != LAW_PIPE:
+            raise ValueError(f"path {path.name}: only a pipe segment has gas inertia")
+        self.edges.append(path)
         return len(self.edges) - 1
 
     def node_index(self, i: int) -> int:

@@ -3,11 +3,11 @@
 ``serve-plant --sensors control`` serves this in place of the 16-bit card of every
 output.  :class:`SensedPlant` advances the plant one scan at a time as the simulated
 closed loop does (:meth:`pneumo.control.loop.ControlledRun.run`): at each sample
-instant ``t_k = k scan`` it measures with the scenario's sensor models
-(:mod:`pneumo.control.sensing`: resolution, noise from the scenario's seed drawn in
-the loop's order, ADC, delays in scans; limit switches from the true position),
-applies the coils through the scenario's actuation model
-(:class:`pneumo.control.actuation.ValveDriver`: solenoid delay, minimum on-time) at
+instant ``t_k = k scan`` it measures with the loop core's sensing
+(:func:`pneumo.control.loop_core.sense` over the run's sensor table: resolution, noise
+from the scenario's seed drawn in the loop's order, ADC, delays in scans; limit
+switches from the true position), applies the coils through the core's actuation
+(:func:`pneumo.control.loop_core.switch_valve`: solenoid delay, minimum on-time) at
 that instant, and integrates to the next instant with the loop's very solver calls.
 A PLC that computes what the controller computes from the published counts then
 commands what the simulated loop commands, scan by scan.
@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import copy
 import math
-from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -32,7 +31,6 @@ import numpy as np
 
 from pneumo.circuit import network as nw
 from pneumo.circuit.layout import Inputs
-from pneumo.circuit.openings import OpeningTrack
 from pneumo.commissioning.regmap import (
     COIL,
     DISCRETE,
@@ -44,13 +42,15 @@ from pneumo.commissioning.regmap import (
     force_register,
 )
 from pneumo.components.valves import Valve
-from pneumo.control.actuation import ValveDriver
-from pneumo.control.config import command_codes
+from pneumo.control.loop import track_full_reason
+from pneumo.control.loop_core import DriverState, new_driver_state, sense, switch_valve
 from pneumo.control.noise import new_state
-from pneumo.control.sensing import measured_position, measured_pressure, round_half_even
-from pneumo.errors import InputError
+from pneumo.control.sensing import round_half_even
+from pneumo.control.track import track_forget_before, track_segments
+from pneumo.errors import InputError, SolverError
 from pneumo.plant.stepping import Channel
 from pneumo.solvers import get_solver
+from pneumo.solvers.base import failure_state
 
 
 @dataclass
@@ -61,10 +61,11 @@ class _ScanState:
     y: np.ndarray
     mode: np.ndarray
     h: float
-    track: OpeningTrack
-    drivers: list[ValveDriver]
+    track: tuple[np.ndarray, np.ndarray, np.ndarray]
+    drivers: DriverState
     noise: np.ndarray
-    history: deque[np.ndarray]
+    history: np.ndarray
+    readings: np.ndarray
     coils: dict[str, float]
     positions: dict[str, str]
     f_load: float
@@ -97,6 +98,7 @@ class SensedPlant:
                              "(or --sensors card)", sim.scenario.source)
         s = control.settings
         self.settings = s
+        self.control = control
         self.net = sim.network
         self.scan = float(s.scan)
         self.body = control.body
@@ -118,15 +120,12 @@ class SensedPlant:
         self.rtol = sim_settings.rtol
         self.max_step = min(sim.check(), self.scan)
         self.max_steps = sim_settings.max_steps
-        self.delay_x = round(s.sensors.position.delay / self.scan)
-        self.delay_p = round(s.sensors.pressure.delay / self.scan)
         self.disturbance = [(d.t, d.value) for d in s.disturbance]
         self.valves: dict[str, Valve[Any]] = {}
-        for _, name in sorted(s.commanded().items()):
-            valve = sim.scenario.components[name]
+        for driver in control.drivers:
+            valve = sim.scenario.components[driver.name]
             assert isinstance(valve, Valve)
-            self.valves[name] = valve
-        self._schedule = sim.scenario.schedule
+            self.valves[driver.name] = valve
         self.inputs = {f"{name}.{sol}": Channel(f"{name}.{sol}", "-", f"solenoid of {name}: "
                                                 f"1 energised (selects {pos}), 0 off")
                        for name, valve in self.valves.items()
@@ -154,74 +153,54 @@ class SensedPlant:
                 *((name, "Pa", "absolute pressure as its sensor reads it (ADC, noise, "
                    "delay)") for name in self.pressure_names)]
 
-    def _drivers(self) -> list[ValveDriver]:
-        s = self.settings
-        drivers = []
-        for name, valve in self.valves.items():
-            schedule = self._schedule.get(name)
-            codes = command_codes(valve)
-            assert codes is not None  # checked with the scenario
-            initial = valve.schedule_names()[schedule.initial] if schedule else codes[-1]
-            drivers.append(ValveDriver(valve, self.net.path_indices(name, valve.paths),
-                                       codes, initial, s.actuation.switching_delay,
-                                       s.actuation.min_on_time))
-        return drivers
-
     def _initial(self) -> _ScanState:
-        net = self.net
-        track = OpeningTrack(net.openings)
-        drivers = self._drivers()
+        net, control = self.net, self.control
         coils: dict[str, float] = {}
         positions: dict[str, str] = {}
-        for driver in drivers:
-            driver.bind(track)
-            name = driver.valve.name
-            positions[name] = driver.initial
-            for sol, pos in driver.valve.solenoids().items():
-                coils[f"{name}.{sol}"] = float(pos == driver.initial)
-        depth = max(self.delay_x, self.delay_p) + 1
-        st = _ScanState(0, net.y0.copy(), net.initial_mode(), 0.0, track, drivers,
-                        new_state(self.settings.seed), deque(maxlen=depth), coils, positions,
-                        float(net.force[self.body]), [], [])
+        for driver in control.drivers:
+            valve = self.valves[driver.name]
+            positions[driver.name] = str(driver.initial)
+            for sol, pos in valve.solenoids().items():
+                coils[f"{driver.name}.{sol}"] = float(pos == driver.initial)
+        sensors = control.sensors
+        n_sensors = sensors.i.shape[0]
+        st = _ScanState(0, net.y0.copy(), net.initial_mode(), 0.0, control.track(),
+                        new_driver_state(control.table, 0), new_state(self.settings.seed),
+                        np.zeros((sensors.depth, n_sensors)), np.zeros(n_sensors), coils,
+                        positions, float(net.force[self.body]), [], [])
         self._sample(st)
         return st
 
     # ------------------------------------------------------------------ the scan
-    def _truth(self, y: np.ndarray) -> np.ndarray:
-        """True position [m], pressures of chamber A, chamber B and the supply [Pa]."""
-        net, c = self.net, self.body
-        out = [float(y[net.cyl_i[c, nw.CI_STATE]])]
-        for node in (int(net.cyl_i[c, nw.CI_NODE_A]), int(net.cyl_i[c, nw.CI_NODE_B]),
-                     self.supply_node):
-            out.append(net.gas_state(node, y)[0] if node >= 0 else self.p0)
-        return np.array(out)
-
     def _sample(self, st: _ScanState) -> None:
         """Measure at the sample instant: the counts and the limit switches."""
-        truth = self._truth(st.y)
-        st.history.append(truth)
-        hist = st.history
-        x_true = hist[max(0, len(hist) - 1 - self.delay_x)][0]
-        p_true = hist[max(0, len(hist) - 1 - self.delay_p)][1:]
+        sensors = self.control.sensors
+        sense(st.k, st.y, self.net.plant_arrays(), sensors.i, sensors.f, st.history,
+              st.noise, st.readings)
         pos, pre = self.settings.sensors.position, self.settings.sensors.pressure
-        x = measured_position(x_true, pos.resolution, pos.noise, st.noise)
         step = pre.full_scale / (2.0 ** pre.bits - 1.0)
-        counts = [int(round_half_even(x / pos.resolution))]
-        for p in p_true:
-            read = measured_pressure(p, self.p0, pre.full_scale, pre.bits, pre.noise, st.noise)
-            counts.append(int(round_half_even((read - self.p0) / step)))
+        read = st.readings
+        counts = [int(round_half_even(read[sensors.row("x")] / pos.resolution))]
+        for name in ("pA", "pB", "p_supply"):
+            counts.append(int(round_half_even((read[sensors.row(name)] - self.p0) / step)))
         st.counts = counts
-        band = self.settings.sensors.limits.band
-        st.limits = [int(truth[0] <= band), int(truth[0] >= self.stroke - band)]
+        st.limits = [int(read[sensors.row("limit_retracted")]),
+                     int(read[sensors.row("limit_extended")])]
 
     def _actuate(self, st: _ScanState, t: float) -> None:
         """Give every valve the position its coils select, at the sample instant ``t``;
         every scan, as the loop commands every scan (a minimum on-time may defer it)."""
-        for driver in st.drivers:
-            name = driver.valve.name
-            on = {sol for sol in driver.valve.solenoids() if st.coils[f"{name}.{sol}"] >= 0.5}
-            st.positions[name] = driver.valve.position_of(on, st.positions[name])
-            driver.command(t, st.positions[name])
+        control = self.control
+        act = control.actuation()
+        for d, driver in enumerate(control.drivers):
+            name, valve = driver.name, self.valves[driver.name]
+            on = {sol for sol in valve.solenoids() if st.coils[f"{name}.{sol}"] >= 0.5}
+            st.positions[name] = valve.position_of(on, st.positions[name])
+            target = driver.positions.index(st.positions[name])
+            if not switch_valve(d, t, target, False, control.table, st.drivers, act,
+                                *st.track):
+                u = Inputs(*track_segments(*st.track, t, t + self.scan), self.net.force)
+                raise SolverError(track_full_reason(), t, failure_state(self.net, u, st.y))
 
     def step(self, dt: float, inputs: Mapping[str, float] | None = None) -> dict[str, float]:
         """Apply ``inputs`` at this sample instant and advance one scan (``dt`` must be
@@ -245,8 +224,8 @@ class SensedPlant:
         for t_dist, extra in self.disturbance:
             if t0 >= t_dist:
                 force[self.body] = st.f_load + extra
-        st.track.forget_before(t0)
-        u = Inputs(*st.track.segments(t0, t1), force)
+        track_forget_before(*st.track, t0)
+        u = Inputs(*track_segments(*st.track, t0, t1), force)
         raw = self.solver.solve(self.net, u, st.y, st.mode, t0, t1, self.rtol, self.max_step,
                                 self.max_steps, h0=st.h, fresh=st.k == 0)
         st.y, st.mode, st.h = raw.y[-1].copy(), raw.mode[-1].copy(), raw.h_next

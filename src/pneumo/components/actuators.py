@@ -7,7 +7,7 @@ from typing import Any, ClassVar, Literal, TypeVar
 
 from pydantic import model_validator
 
-from pneumo.components.base import Builder, Component, Params, PortKind, ScenarioContext
+from pneumo.components.base import Builder, Component, Params, PathSpec, PortKind, ScenarioContext
 from pneumo.components.thermal import ThermalParams, thermal_of
 from pneumo.components.valves import FlowPathParams, _check_complete, add_flow_path
 from pneumo.params.quantities import (
@@ -192,17 +192,18 @@ class Cylinder(Piston[CylinderParams]):
         spear = b.add_spear(self.index, x_open, x_shut)
         C_bore = conductance_from_area(bore)
         key = f"components.{self.name}.cushion_{side}"
-        b.add_restriction(f"{self.name}.{side}_bore", chamber, port, LAW_ISO6358, C_bore,
-                          B_NOZZLE_DEFAULT, 0.5, 0.0, bore, ctx.b_laminar, [], spear=spear)
+        b.add_restriction(PathSpec(
+            f"{self.name}.{side}_bore", chamber, port, LAW_ISO6358, C_bore, B_NOZZLE_DEFAULT, 0.5,
+            0.0, bore, ctx.b_laminar, [], spear=spear))
         add_flow_path(b, f"{self.name}.{side}_needle", chamber, port, _iso(cushion.needle),
                       ctx, [], key=f"{key}.needle")
         if cushion.check is not None:
             add_flow_path(b, f"{self.name}.{side}_check", port, chamber, _iso(cushion.check),
                           ctx, [], one_way=True, key=f"{key}.check")
         else:
-            b.add_restriction(f"{self.name}.{side}_check", port, chamber, LAW_ISO6358, C_bore,
-                              B_NOZZLE_DEFAULT, 0.5, 0.0, bore, ctx.b_laminar, [],
-                              one_way=True)
+            b.add_restriction(PathSpec(
+                f"{self.name}.{side}_check", port, chamber, LAW_ISO6358, C_bore, B_NOZZLE_DEFAULT,
+                0.5, 0.0, bore, ctx.b_laminar, [], one_way=True))
         return port
 
 

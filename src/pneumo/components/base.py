@@ -28,6 +28,49 @@ def opening_at(bp: Breakpoints, t: float, left: bool) -> float:
     return bp[-1][1]
 
 
+@dataclass(frozen=True)
+class PathSpec:
+    """A flow path between nodes ``a`` and ``b`` whose opening follows ``opening``, as a
+    component adds it (:meth:`Builder.add_restriction`).
+
+    ``law`` is the flow law (``pneumo.physics.flow.LAW_*``) with its coefficients: the
+    ISO 6358 conductance ``C`` [m^3/(s Pa)], critical ratio ``b_crit`` [-], subsonic
+    index ``m`` [-], cracking pressure ``dpc`` [Pa], ``area`` [m^2] and the laminar
+    ratio ``b_lam`` [-].  ``one_way`` lets gas pass only from a to b (a check valve);
+    ``driver`` is a poppet whose lift over ``full_lift`` [m] scales the opening; ``spear``
+    a row of :meth:`Builder.add_spear` whose piston position closes it; ``length``,
+    ``diameter``, ``roughness`` [m] and ``gain`` [kg/(s Pa)] belong to the pipe and
+    linear laws; ``inertia`` makes a pipe path's mass flow a state (the momentum of the
+    gas in a segment of a distributed line); ``adiabatic`` gives a pipe path the Fanno
+    law instead of the isothermal one; ``spool`` a row of :meth:`Builder.add_spool`
+    whose position opens the path on its side ``spool_side`` (+1 or -1).
+    """
+
+    name: str
+    a: int
+    b: int
+    law: int
+    C: float
+    b_crit: float
+    m: float
+    dpc: float
+    area: float
+    b_lam: float
+    opening: Breakpoints
+    one_way: bool = False
+    driver: int = -1
+    length: float = 0.0
+    diameter: float = 0.0
+    gain: float = 0.0
+    full_lift: float = 0.0
+    spear: int = -1
+    roughness: float = 0.0
+    inertia: bool = False
+    adiabatic: bool = False
+    spool: int = -1
+    spool_side: int = 0
+
+
 class Builder(Protocol):
     """What a component may add to the plant while it builds itself.
 
@@ -73,14 +116,8 @@ class Builder(Protocol):
         """A regulator's closing element as a moving body; returns its index."""
         ...
 
-    def add_restriction(self, name: str, a: int, b: int, law: int, C: float, b_crit: float,
-                        m: float, dpc: float, area: float, b_lam: float,
-                        opening: Breakpoints, one_way: bool = False, driver: int = -1,
-                        length: float = 0.0, diameter: float = 0.0, gain: float = 0.0,
-                        full_lift: float = 0.0, spear: int = -1, roughness: float = 0.0,
-                        inertia: bool = False, adiabatic: bool = False, spool: int = -1,
-                        spool_side: int = 0) -> int:
-        """A flow path between nodes ``a`` and ``b``; returns its index."""
+    def add_restriction(self, path: PathSpec) -> int:
+        """A flow path (see :class:`PathSpec`); returns its index."""
         ...
 
     def add_spool(self, name: str, command: int, omega: float, zeta: float, overlap: float,

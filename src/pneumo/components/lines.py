@@ -7,7 +7,15 @@ from typing import ClassVar, Literal
 
 from pydantic import Field, PositiveInt, model_validator
 
-from pneumo.components.base import Builder, Component, Params, PortKind, ScenarioContext, Schedule
+from pneumo.components.base import (
+    Builder,
+    Component,
+    Params,
+    PathSpec,
+    PortKind,
+    ScenarioContext,
+    Schedule,
+)
 from pneumo.components.thermal import ThermalParams, thermal_of
 from pneumo.components.valves import FlowPathParams, _check_complete, add_flow_path
 from pneumo.params.quantities import (
@@ -110,11 +118,11 @@ class Pipe(Component[PipeParams]):
         n = p.n_segments
         nodes = [node_of["a"], *[b.node_index(i) for i in self._nodes[1:-1]], node_of["b"]]
         for k in range(n):
-            b.add_restriction(f"{self.name}.friction{k + 1 if n > 1 else ''}", nodes[k],
-                              nodes[k + 1], LAW_PIPE, 0.0, 0.0, 0.5, 0.0, 0.0, ctx.b_laminar,
-                              [], length=p.length / n, diameter=p.diameter,
-                              roughness=p.roughness, inertia=p.model == "distributed",
-                              adiabatic=p.flow == "adiabatic")
+            b.add_restriction(PathSpec(
+                f"{self.name}.friction{k + 1 if n > 1 else ''}", nodes[k], nodes[k + 1], LAW_PIPE,
+                0.0, 0.0, 0.5, 0.0, 0.0, ctx.b_laminar, [], length=p.length / n,
+                diameter=p.diameter, roughness=p.roughness, inertia=p.model == "distributed",
+                adiabatic=p.flow == "adiabatic"))
 
 
 class TeeParams(ThermalParams):
@@ -153,9 +161,10 @@ class Tee(Component[TeeParams]):
     ) -> None:
         p = self.params
         for branch in ("a", "b"):
-            b.add_restriction(f"{self.name}.{branch}", node_of["in"], node_of[branch],
-                              LAW_LINEAR, 0.0, 0.0, 0.5, p.cracking if p.check else 0.0, 0.0,
-                              ctx.b_laminar, [], one_way=p.check, gain=p.gain)
+            b.add_restriction(PathSpec(
+                f"{self.name}.{branch}", node_of["in"], node_of[branch], LAW_LINEAR, 0.0, 0.0, 0.5,
+                p.cracking if p.check else 0.0, 0.0, ctx.b_laminar, [], one_way=p.check,
+                gain=p.gain))
 
 
 class CheckValveParams(Params):

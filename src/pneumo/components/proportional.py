@@ -22,6 +22,7 @@ from pydantic import Field
 from pneumo.components.base import (
     Breakpoints,
     Builder,
+    PathSpec,
     PortKind,
     ScenarioContext,
     Schedule,
@@ -142,9 +143,9 @@ class ProportionalValve53(Valve[ProportionalValveParams]):
         p = self.params
         # the command channel: a path from P to P that passes no gas; its input opening
         # is the command
-        command = b.add_restriction(f"{self.name}.command", node_of["P"], node_of["P"],
-                                    LAW_LINEAR, 0.0, 0.0, 0.5, 0.0, 0.0, ctx.b_laminar,
-                                    self.command_breakpoints(schedule), gain=0.0)
+        command = b.add_restriction(PathSpec(
+            f"{self.name}.command", node_of["P"], node_of["P"], LAW_LINEAR, 0.0, 0.0, 0.5, 0.0, 0.0,
+            ctx.b_laminar, self.command_breakpoints(schedule), gain=0.0))
         spool = b.add_spool(f"{self.name}.spool", command, 2.0 * math.pi * p.natural_frequency,
                             p.damping_ratio, p.overlap, p.leakage)
         for path, (port_a, port_b) in self.paths.items():

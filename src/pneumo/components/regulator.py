@@ -27,6 +27,7 @@ from pneumo.components.base import (
     Breakpoints,
     Builder,
     Component,
+    PathSpec,
     PortKind,
     ScenarioContext,
     Schedule,
@@ -214,9 +215,9 @@ class Regulator(Component[RegulatorParams]):
             # carries o = U/10 V; the set point s follows u = 2 o - 1, the set force
             # F_set (s + 1)/2
             bp = self.command_breakpoints(schedule, ctx.p_ambient)
-            command = b.add_restriction(f"{self.name}.command", node_of["in"], node_of["in"],
-                                        LAW_LINEAR, 0.0, 0.0, 0.5, 0.0, 0.0, ctx.b_laminar,
-                                        bp, gain=0.0)
+            command = b.add_restriction(PathSpec(
+                f"{self.name}.command", node_of["in"], node_of["in"], LAW_LINEAR, 0.0, 0.0, 0.5,
+                0.0, 0.0, ctx.b_laminar, bp, gain=0.0))
             assert p.bandwidth is not None
             setpoint = b.add_spool(f"{self.name}.setpoint", command,
                                    2.0 * math.pi * p.bandwidth, p.setpoint_damping, 0.0, 0.0,
@@ -230,16 +231,16 @@ class Regulator(Component[RegulatorParams]):
             ctx.p_ambient, setpoint=setpoint,
         )
         seat = 0.25 * math.pi * p.seat_diameter**2
-        b.add_restriction(
+        b.add_restriction(PathSpec(
             f"{self.name}.seat", node_of["in"], node_of["out"], LAW_NOZZLE, 0.0, 0.0, 0.5, 0.0,
             p.discharge_coefficient * seat, ctx.b_laminar, [], driver=self.body,
             full_lift=lift_open,
-        )
+        ))
         if p.relieving:
             # a negative full lift: the relief opens as the poppet is pressed into its seat
             relief = 0.25 * math.pi * p.relief_diameter**2
-            b.add_restriction(
+            b.add_restriction(PathSpec(
                 f"{self.name}.relief", node_of["out"], self.vent, LAW_NOZZLE, 0.0, 0.0, 0.5,
                 0.0, p.discharge_coefficient * relief, ctx.b_laminar, [], one_way=True,
                 driver=self.body, full_lift=-p.relief_travel,
-            )
+            ))

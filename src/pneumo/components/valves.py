@@ -23,6 +23,7 @@ from pneumo.components.base import (
     Builder,
     Component,
     Params,
+    PathSpec,
     ScenarioContext,
     Schedule,
     opening_at,
@@ -159,12 +160,12 @@ def add_flow_path(b: Builder, name: str, node_a: int, node_b: int,
     if law != "iso6358" and flow.cracking:
         raise InputError(key, flow.cracking, f"a cracking pressure belongs to the iso6358 "
                          f"law (ISO 6358-1:2013); the {law} law has none")
-    return b.add_restriction(
+    return b.add_restriction(PathSpec(
         name, node_a, node_b, _LAWS[law], flow.C or 0.0, flow.b or 0.0,
         flow.m if flow.m is not None else 0.5, flow.cracking or 0.0, flow.area or 0.0,
         flow.b_laminar if flow.b_laminar is not None else ctx.b_laminar, opening,
         one_way=one_way, spool=spool, spool_side=spool_side,
-    )
+    ))
 
 
 class ValveParams(Params):

@@ -1,103 +1,173 @@
-"""From controller commands to valve openings: solenoid delay, spool travel, minimum
-on-time and PWM, as ramps on the plant's opening track; a proportional valve's spool
-command as a step of its command channel."""
+"""The commanded valves as data: one small record per driver and the tables the loop core
+moves (:mod:`pneumo.control.loop_core`: solenoid delay, spool travel, minimum on-time,
+PWM, analogue outputs).
+
+A :class:`Driver` says what it drives (its ``kind``), on which rows of the path table
+(its ``edges``, the channels), in which row of the driver table; nothing reads a
+driver's type, and a loop's commands come back as rows of its command log, turned
+into named commands by :func:`valve_commands`.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from pneumo.circuit.openings import OpeningTrack
-from pneumo.components.base import Component
+from pneumo.circuit.network import Breakpoints
+from pneumo.components.base import Component, Schedule
+from pneumo.components.proportional import ProportionalValve53
+from pneumo.components.regulator import Regulator
 from pneumo.components.valves import Valve
+from pneumo.control.loop_core import (
+    LOG_DRIVER,
+    LOG_POSITION,
+    LOG_T,
+    REGULATOR,
+    SPOOL,
+    SWITCHING,
+    Drivers,
+)
+
+#: a driver's kind by name, as the driver table has it
+KINDS = {"switching": SWITCHING, "spool": SPOOL, "regulator": REGULATOR}
 
 
-class ValveDriver:
-    """One solenoid valve under control: it moves its paths' openings on the plant's
-    opening track as commanded."""
+@dataclass(frozen=True)
+class Driver:
+    """One commanded valve or regulator.
 
-    def __init__(self, valve: Valve[Any], edges: list[int], codes: dict[int, str],
-                 initial: str, delay: float, min_on: float):
-        self.valve = valve
-        self.edges = edges
-        self.paths = list(valve.paths)
-        self.delay = delay
-        self.min_on = min_on
-        self.position = initial
-        self.initial = initial
-        self.since = -np.inf
-        self.switches = 0
-        self.log: list[tuple[float, str]] = []
-        #: the position each command code (+1, 0, -1) selects
-        self.codes = codes
-        self.track: OpeningTrack | None = None
-
-    def _open(self, path: str, position: str) -> float:
-        return 1.0 if path in self.valve.positions[position] else 0.0
-
-    def bind(self, track: OpeningTrack) -> None:
-        """Drive ``track`` from now on, starting in the initial position."""
-        self.track = track
-        for e, path in zip(self.edges, self.paths, strict=True):
-            track.set(e, [(0.0, self._open(path, self.initial))])
-
-    def command(self, t: float, position: str | None, force: bool = False) -> None:
-        """Tell the valve at ``t`` to go to ``position``; the spool starts after the delay."""
-        if position is None or position == self.position:
-            return
-        if not force and t - self.since < self.min_on:
-            return
-        assert self.track is not None, "bind the driver to an opening track first"
-        self.position = position
-        self.since = t
-        self.switches += 1
-        self.log.append((t, position))
-        self.track.switch(self.edges, self.valve, position, t + self.delay)
-
-
-class SpoolDriver:
-    """A proportional valve or pressure regulator under control: each command sets the
-    component's command channel (its analogue 0 to 10 V input).
-
-    A valve's command ``u`` [-] (clipped to -1 to 1: the input as ``U/5 V - 1``) steps
-    the channel to the input opening ``(u + 1)/2``; a regulator's (``centred`` False,
-    clipped to 0 to 1: ``U/10 V``) to ``u``; after the ``delay`` [s] of the analogue
-    output.  The spool, or the regulator's set point, follows through its own
-    second-order response (the plant's states).  A switching controller's +1, 0, -1
-    open a valve's spool fully to either side or centre it.
+    ``kind`` is ``"switching"`` (a solenoid valve: its ``paths`` open by position),
+    ``"spool"`` (a proportional valve: its one path is the command channel, the
+    command -1..1 about its centre) or ``"regulator"`` (a proportional pressure
+    regulator's command channel, 0..1).  ``codes`` gives the position each command
+    code (+1, 0, -1) selects and ``initial`` the position at the start (a switching
+    valve's), or the channel's opening at the start (an analogue driver's).
     """
 
-    def __init__(self, valve: Component[Any], edge: int, initial: float, delay: float,
-                 centred: bool = True):
-        self.valve = valve
-        #: whether a command of 0 is the middle of the input (a valve's centre)
-        self.centred = centred
-        self.edges = [edge]
-        #: the command channel, a path from P to P that passes no gas
-        self.paths = ["command"]
-        self.delay = delay
-        self.initial = initial
-        #: the input opening last commanded (None before the first command)
-        self.level: float | None = None
-        self.switches = 0
-        self.log: list[tuple[float, str]] = []
-        self.track: OpeningTrack | None = None
+    kind: str
+    name: str
+    row: int
+    edges: tuple[int, ...]
+    paths: tuple[str, ...]
+    positions: tuple[str, ...] = ()
+    codes: Mapping[int, str] = field(default_factory=dict)
+    initial: str | float = 0.0
 
-    def bind(self, track: OpeningTrack) -> None:
-        """Drive ``track`` from now on, starting at the initial command."""
-        self.track = track
-        self.level = None
-        track.set(self.edges[0], [(0.0, self.initial)])
+    @property
+    def analogue(self) -> bool:
+        """Whether the driver takes a continuous command (no solenoids)."""
+        return self.kind != "switching"
 
-    def command(self, t: float, u: float) -> None:
-        """Set the spool command ``u`` [-] at ``t`` [s]; it reaches the valve after the delay."""
-        if self.centred:
-            level = 0.5 * (min(1.0, max(-1.0, float(u))) + 1.0)
-        else:
-            level = min(1.0, max(0.0, float(u)))
-        if level == self.level:
-            return
-        assert self.track is not None, "bind the driver to an opening track first"
-        self.level = level
-        self.track.ramp(self.edges[0], t + self.delay, 0.0, level)
+
+def drivers_of(components: Mapping[str, Component[Any]], schedule: Mapping[str, Schedule],
+               commanded: Sequence[str], path_indices: Any,
+               openings: Sequence[Breakpoints]) -> list[Driver]:
+    """The drivers of the ``commanded`` valves (chamber A's first), in that order.
+
+    ``path_indices(name, paths)`` gives a valve's rows of the path table and
+    ``openings`` every path's scheduled breakpoints (a command channel's first is its
+    opening at the start).
+    """
+    from pneumo.control.config import command_codes
+
+    out: list[Driver] = []
+    for row, name in enumerate(commanded):
+        valve = components[name]
+        if isinstance(valve, ProportionalValve53 | Regulator):
+            edge = path_indices(name, ["command"])[0]
+            kind = "spool" if isinstance(valve, ProportionalValve53) else "regulator"
+            out.append(Driver(kind, name, row, (edge,), ("command",),
+                              initial=float(openings[edge][0][1])))
+            continue
+        assert isinstance(valve, Valve)
+        codes = command_codes(valve)
+        assert codes is not None  # checked with the scenario
+        plan = schedule.get(name)
+        initial = valve.schedule_names()[plan.initial] if plan else codes[-1]
+        out.append(Driver("switching", name, row, tuple(path_indices(name, valve.paths)),
+                          tuple(valve.paths), tuple(valve.positions), dict(codes), initial))
+    return out
+
+
+def driver_table(drivers: Sequence[Driver], components: Mapping[str, Component[Any]],
+                 slots: Sequence[int]) -> Drivers:
+    """The drivers as the loop core takes them; driver ``d`` is commanded by output slot
+    ``slots[d]``."""
+    n_drv = len(drivers)
+    most_paths = max(len(d.paths) for d in drivers)
+    most_positions = max(max(len(d.positions), 1) for d in drivers)
+    edges = np.full((n_drv, most_paths), -1, dtype=np.int64)
+    n_paths = np.zeros(n_drv, dtype=np.int64)
+    pos_open = np.zeros((n_drv, most_positions, most_paths))
+    pos_tau = np.zeros((n_drv, most_positions))
+    code_pos = np.full((n_drv, 3), -1, dtype=np.int64)
+    initial = np.zeros(n_drv, dtype=np.int64)
+    kind = np.array([KINDS[d.kind] for d in drivers], dtype=np.int64)
+    for d, driver in enumerate(drivers):
+        n_paths[d] = len(driver.paths)
+        edges[d, :len(driver.edges)] = driver.edges
+        if driver.analogue:
+            continue
+        valve = components[driver.name]
+        assert isinstance(valve, Valve)
+        for j, position in enumerate(driver.positions):
+            pos_tau[d, j] = valve.switching_time_to(position)
+            for k, path in enumerate(driver.paths):
+                pos_open[d, j, k] = 1.0 if path in valve.positions[position] else 0.0
+        for code, position in driver.codes.items():
+            code_pos[d, code + 1] = driver.positions.index(position)
+        initial[d] = driver.positions.index(str(driver.initial))
+    return Drivers(edges, n_paths, pos_open, pos_tau, code_pos, initial, kind,
+                   np.array(slots, dtype=np.int64))
+
+
+def initial_openings(openings: Sequence[Breakpoints], drivers: Sequence[Driver],
+                     table: Drivers) -> list[Breakpoints]:
+    """Every path's breakpoints at the start: its schedule's (fully open for none), a
+    driven path's its driver's initial position or command from t = 0."""
+    bp: list[Breakpoints] = [list(b) if b else [(0.0, 1.0)] for b in openings]
+    for d, driver in enumerate(drivers):
+        for k, e in enumerate(driver.edges):
+            value = (float(driver.initial) if driver.analogue
+                     else float(table.pos_open[d, table.initial[d], k]))
+            bp[e] = [(0.0, value)]
+    return bp
+
+
+def track_arrays(bp: Sequence[Breakpoints], room: int
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Breakpoints as the fixed-size rows of :mod:`pneumo.control.track`, with ``room``
+    for the switches to come on every path."""
+    width = max(len(b) for b in bp) + room
+    bp_t = np.zeros((len(bp), width))
+    bp_v = np.zeros((len(bp), width))
+    bp_n = np.array([len(b) for b in bp], dtype=np.int64)
+    for e, points in enumerate(bp):
+        for k, (t, value) in enumerate(points):
+            bp_t[e, k], bp_v[e, k] = t, value
+    return bp_t, bp_v, bp_n
+
+
+def valve_commands(drivers: Sequence[Driver], log: np.ndarray
+                   ) -> list[tuple[float, str, str]]:
+    """The switching valves' commands, as (time [s], valve, position): each one's initial
+    position at 0 s, then its switches in the log's order (analogue commands are their
+    command channel's signal, not commands)."""
+    out = []
+    for d, driver in enumerate(drivers):
+        if driver.analogue:
+            continue
+        out.append((0.0, driver.name, str(driver.initial)))
+        for row in log[log[:, LOG_DRIVER] == d]:
+            position = int(row[LOG_POSITION])
+            if position >= 0:
+                out.append((float(row[LOG_T]), driver.name, driver.positions[position]))
+    return out
+
+
+def switch_count(log: np.ndarray) -> int:
+    """How many valve switches the command log holds."""
+    return int(np.count_nonzero(log[:, LOG_POSITION] >= 0)) if log.size else 0

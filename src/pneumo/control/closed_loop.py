@@ -9,8 +9,8 @@ import numpy as np
 from pneumo.control.compiled import run_compiled
 from pneumo.control.loop import ControlledRun, SampleLog
 from pneumo.errors import InputError
-from pneumo.plant.reversal import joined, joined_forces
 from pneumo.solvers.base import RawSolution, Solver
+from pneumo.solvers.pieces import joined, joined_forces
 
 #: the two ways the closed loop runs
 LOOPS = ("compiled", "python")

@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from pneumo.control.blocks import pressure_force, speed_estimate
 from pneumo.control.interface import (
     PLANT_PARAMS,
     ControllerSpec,
@@ -68,22 +69,6 @@ def sequencer_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray) -
     o[O.duty] = 1.0
 
 
-def _speed_estimate(p_tau: float, s: np.ndarray, k_x: int, k_v: int, k_init: int,
-                    x: float, dt: float) -> float:
-    """Filtered difference of the measured position [m/s]; updates the states at the
-    slots ``k_x`` (last position), ``k_v`` (the estimate) and ``k_init``."""
-    if s[k_init] == 0.0:
-        s[k_init] = 1.0
-        s[k_x] = x
-        s[k_v] = 0.0
-        return 0.0
-    raw = (x - s[k_x]) / dt
-    alpha = dt / (p_tau + dt)
-    s[k_v] = s[k_v] + alpha * (raw - s[k_v])
-    s[k_x] = x
-    return s[k_v]
-
-
 SPEED_P = slots("kv", "ki", "tau", "f_fric", "i_max", "f_band", "t_lag", "f_scale",
                     "b_visc", "v_free", "a_ref", "A_cap", "A_ann", "A_rod", "p0")
 SPEED_S = slots("x_prev", "v", "init", "integral", "f_prev", "f_init", "f_rate",
@@ -124,7 +109,7 @@ def speed_pwm_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray) -
         p[SPEED_P.v_free], p[SPEED_P.a_ref])
     A_cap, A_ann, A_rod, p0 = (p[SPEED_P.A_cap], p[SPEED_P.A_ann], p[SPEED_P.A_rod],
                                p[SPEED_P.p0])
-    v = _speed_estimate(tau, s, SPEED_S.x_prev, SPEED_S.v, SPEED_S.init, i[I.x], i[I.dt])
+    v = speed_estimate(tau, s, SPEED_S.x_prev, SPEED_S.v, SPEED_S.init, i[I.x], i[I.dt])
     # the set speed through a ramp of a_ref (a reference prefilter: no overshoot)
     step = a_ref * i[I.dt]
     s[SPEED_S.v_ref] = s[SPEED_S.v_ref] + min(step, max(-step,
@@ -137,7 +122,7 @@ def speed_pwm_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray) -
                                              s[SPEED_S.integral] + ki * err * i[I.dt]))
     f_ff = f_fric if i[I.setpoint] > 0.0 else -f_fric
     f_target = f_ff + b_visc * v_ref + kv * err + s[SPEED_S.integral]
-    f_p = i[I.pA] * A_cap - i[I.pB] * A_ann - p0 * A_rod
+    f_p = pressure_force(i[I.pA], i[I.pB], A_cap, A_ann, p0, A_rod)
     if s[SPEED_S.f_init] == 0.0:
         s[SPEED_S.f_init] = 1.0
         s[SPEED_S.f_prev] = f_p
@@ -365,12 +350,13 @@ def position_bang_bang_step(p: np.ndarray, s: np.ndarray, i: np.ndarray,
                                        p[BANG_BANG_P.t_lag])
     A_cap, A_ann, A_rod, p0 = (p[BANG_BANG_P.A_cap], p[BANG_BANG_P.A_ann],
                                p[BANG_BANG_P.A_rod], p[BANG_BANG_P.p0])
-    v = _speed_estimate(tau, s, CASCADE_S.x_prev, CASCADE_S.v, CASCADE_S.init, i[I.x],
+    v = speed_estimate(tau, s, CASCADE_S.x_prev, CASCADE_S.v, CASCADE_S.init, i[I.x],
                         i[I.dt])
     e = i[I.setpoint] - i[I.x]
     ae = abs(e)
     f_target = _cascade_force(p, s, e, v, i[I.dt])
-    f_p = _led_force(s, i[I.pA] * A_cap - i[I.pB] * A_ann - p0 * A_rod, tau, t_lag, i[I.dt])
+    f_now = pressure_force(i[I.pA], i[I.pB], A_cap, A_ann, p0, A_rod)
+    f_p = _led_force(s, f_now, tau, t_lag, i[I.dt])
     stroke, V_A0, V_B0 = p[BANG_BANG_P.stroke], p[BANG_BANG_P.V_A0], p[BANG_BANG_P.V_B0]
     command = _force_command(s, ae, v, tol, v_stop, f_target, f_p, f_band)
     scale = 1.0
@@ -424,7 +410,7 @@ def position_pid_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray
         p[PID_P.f_band], p[PID_P.t_lag])
     v_stop, A_cap, A_ann, A_rod, p0 = (p[PID_P.v_stop], p[PID_P.A_cap], p[PID_P.A_ann],
                                        p[PID_P.A_rod], p[PID_P.p0])
-    v = _speed_estimate(tau, s, PID_S.x_prev, PID_S.v, PID_S.init, i[I.x], i[I.dt])
+    v = speed_estimate(tau, s, PID_S.x_prev, PID_S.v, PID_S.init, i[I.x], i[I.dt])
     e = i[I.setpoint] - i[I.x]
     ae = abs(e)
     if ae > e_int:
@@ -435,7 +421,7 @@ def position_pid_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray
     if ae > band:
         f_ff = f_fric if e > 0.0 else -f_fric
     f_target = min(f_max, max(-f_max, kp * e + s[PID_S.integral] - kd * v + f_ff))
-    f_p = i[I.pA] * A_cap - i[I.pB] * A_ann - p0 * A_rod
+    f_p = pressure_force(i[I.pA], i[I.pB], A_cap, A_ann, p0, A_rod)
     if s[PID_S.f_init] == 0.0:
         s[PID_S.f_init] = 1.0
         s[PID_S.f_prev] = f_p
@@ -542,7 +528,7 @@ def dual_pressure_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarra
     band_B, margin, single, f_assist, A_cap, A_ann, A_rod, p0 = (
         p[DUAL_P.band_B], p[DUAL_P.margin], p[DUAL_P.single], p[DUAL_P.f_assist],
         p[DUAL_P.A_cap], p[DUAL_P.A_ann], p[DUAL_P.A_rod], p[DUAL_P.p0])
-    v = _speed_estimate(tau, s, CASCADE_S.x_prev, CASCADE_S.v, CASCADE_S.init, i[I.x],
+    v = speed_estimate(tau, s, CASCADE_S.x_prev, CASCADE_S.v, CASCADE_S.init, i[I.x],
                         i[I.dt])
     e = i[I.setpoint] - i[I.x]
     ae = abs(e)
@@ -551,7 +537,8 @@ def dual_pressure_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarra
         o[O.command_B] = -1.0
     else:
         o[O.command_B] = _pressure_command(i[I.pB], i[I.p_supply] - margin, band_B)
-    f_p = _led_force(s, i[I.pA] * A_cap - i[I.pB] * A_ann - p0 * A_rod, tau, t_lag, i[I.dt])
+    f_now = pressure_force(i[I.pA], i[I.pB], A_cap, A_ann, p0, A_rod)
+    f_p = _led_force(s, f_now, tau, t_lag, i[I.dt])
     command = _force_command(s, ae, v, tol, v_stop, f_target, f_p, f_band)
     o[O.command_A] = command
     if single < 0.5 and s[CASCADE_S.locked] == 0.0 and abs(f_target - f_p) > f_assist:

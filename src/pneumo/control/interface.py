@@ -10,17 +10,21 @@ still compiles to a fixed array index (numba freezes a module-level named tuple 
 ints into literals; the exporters resolve it to a constant).
 
 The step uses only arithmetic, comparisons, ``abs``/``min``/``max``/``math.sqrt``/
-``math.exp``, if/else and calls of helper functions of its own module: no loops, no
-Python objects, no allocation, so that it can be translated to C and IEC 61131-3
-Structured Text line by line.  :func:`controller` declares a step's spec.
+``math.exp``, if/else and calls of helpers: functions of its own module, or blocks
+declared with :func:`block` (:mod:`pneumo.control.blocks`); no loops, no Python
+objects, no allocation, so that it can be translated to C and IEC 61131-3 Structured
+Text line by line.  :func:`controller` declares a step's spec; :func:`step_helper` is
+the one rule of what a step may call, for the compiled loop, single precision and the
+exporters alike.
 """
 
 from __future__ import annotations
 
+import types
 from collections import namedtuple
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -76,6 +80,53 @@ I_T, I_DT, I_X, I_PA, I_PB, I_PS, I_SP, I_LIM_RET, I_LIM_EXT = I
 O_A, O_B, O_DUTY = O
 
 Step = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], None]
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def block(func: F) -> F:
+    """Declare ``func`` a block that any controller's step may call (written in the step's
+    subset; see :mod:`pneumo.control.blocks`); it is returned unchanged."""
+    func.step_block = True  # type: ignore[attr-defined]
+    return func
+
+
+def step_helper(scope: Mapping[str, Any], name: str) -> types.FunctionType | None:
+    """The function ``name`` means in the module namespace ``scope`` (a step's, or a
+    helper's), if a step may call it: a function defined in that module, or a
+    :func:`block`.  None for anything else (a built-in, a class, another module's
+    function), which the compiler, single precision and the exporters leave alone or
+    refuse alike."""
+    obj = scope.get(name)
+    if not isinstance(obj, types.FunctionType):
+        return None
+    if obj.__module__ == scope.get("__name__") or getattr(obj, "step_block", False):
+        return obj
+    return None
+
+
+def with_helpers(step: Callable[..., Any], wrap: Callable[[types.FunctionType], Any],
+                 replace: Mapping[str, Any] | None = None) -> types.FunctionType:
+    """A copy of ``step`` whose calls of helpers (:func:`step_helper`, recursively) go
+    to ``wrap`` of copies of them, each helper copied once; every copy sees the names of
+    ``replace`` in place of its module's (single precision's ``math``)."""
+    from pneumo._jit import rebound
+
+    wrapped: dict[int, Any] = {}
+
+    def copy_of(func: types.FunctionType) -> types.FunctionType:
+        namespace = {**func.__globals__, **(replace or {})}
+        for name in func.__code__.co_names:
+            helper = step_helper(func.__globals__, name)
+            if helper is None or helper is func:
+                continue
+            if id(helper) not in wrapped:
+                wrapped[id(helper)] = wrap(copy_of(helper))
+            namespace[name] = wrapped[id(helper)]
+        clone: types.FunctionType = rebound(func, namespace)
+        return clone
+
+    assert isinstance(step, types.FunctionType), "a step is a plain function"
+    return copy_of(step)
 
 #: what a controller may say about its set-point and its valves
 SETPOINTS = ("length", "velocity", "force", "none")

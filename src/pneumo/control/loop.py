@@ -16,50 +16,75 @@ import numpy as np
 from pneumo.circuit import network as nw
 from pneumo.circuit.layout import Inputs
 from pneumo.circuit.network import Network
-from pneumo.circuit.openings import OpeningTrack
 from pneumo.components.actuators import Piston
 from pneumo.components.base import Component, Schedule
-from pneumo.components.proportional import ProportionalValve53
-from pneumo.components.regulator import Regulator
-from pneumo.components.valves import Valve
-from pneumo.control.actuation import SpoolDriver, ValveDriver
-from pneumo.control.config import ControlSettings, command_codes
-from pneumo.control.interface import (
-    I_DT,
-    I_LIM_EXT,
-    I_LIM_RET,
-    I_PA,
-    I_PB,
-    I_PS,
-    I_SP,
-    I_T,
-    I_X,
-    N_INPUTS,
-    N_OUTPUTS,
-    O_A,
-    O_B,
-    O_DUTY,
-    ControllerSpec,
+from pneumo.control.actuation import (
+    Driver,
+    driver_table,
+    drivers_of,
+    initial_openings,
+    switch_count,
+    track_arrays,
+)
+from pneumo.control.config import ControlSettings
+from pneumo.control.interface import INPUT_NAMES, N_OUTPUTS, O_DUTY, ControllerSpec
+from pneumo.control.loop_core import (
+    AT_OR_ABOVE,
+    AT_OR_BELOW,
+    FROM_SCAN,
+    FROM_SETPOINT,
+    FROM_TIME,
+    POSITION,
+    PRESSURE,
+    SENSOR_F,
+    SENSOR_I,
+    Actuation,
+    actuate,
+    controller_inputs,
+    disturbed_force,
+    log_rows,
+    new_driver_state,
+    sense,
 )
 from pneumo.control.noise import new_state
 from pneumo.control.precision import is_single, single_precision
-from pneumo.control.sensing import (
-    held_value,
-    measured_position,
-    measured_pressure,
-    period_starts,
-)
-from pneumo.solvers.base import RawSolution, Solver
+from pneumo.control.track import track_forget_before, track_segments
+from pneumo.errors import SolverError
+from pneumo.solvers.base import RawSolution, Solver, failure_state
+
+#: room for breakpoints planned ahead on every path, beyond its schedule's own
+TRACK_ROOM = 256
 
 
 @dataclasses.dataclass
 class SampleLog:
-    """What the controller saw and did at every sample instant."""
+    """What the controller saw and did at every sample instant, and the commands given
+    (rows of :data:`pneumo.control.loop_core.LOG_T` ...)."""
 
     t: np.ndarray
     inputs: np.ndarray
     outputs: np.ndarray
     switches: int
+    commands: np.ndarray
+
+
+@dataclasses.dataclass(frozen=True)
+class Sensors:
+    """The sensor table of a loop (:data:`pneumo.control.loop_core.SENSOR_I`, ``_F``), by
+    name, and the depth of the ring of true values its delays need."""
+
+    names: tuple[str, ...]
+    i: np.ndarray
+    f: np.ndarray
+
+    @property
+    def depth(self) -> int:
+        """Rows of the ring of true values: the longest delay [scans] plus one."""
+        return int(self.i[:, SENSOR_I.delay].max()) + 1
+
+    def row(self, name: str) -> int:
+        """The row of the sensor ``name``."""
+        return self.names.index(name)
 
 
 class ControlledRun:
@@ -81,9 +106,16 @@ class ControlledRun:
         self.stroke = float(net.cyl_f[self.body, nw.CF_STROKE])
         self.params = self._params()
         self.setpoints = self._setpoints()
-        self.drivers = self._drivers()
+        #: the commanded valves, chamber A's first: driver d is commanded by output d
+        self.drivers: list[Driver] = drivers_of(
+            components, schedule, [name for _, name in sorted(settings.commanded().items())],
+            net.path_indices, net.openings)
+        self.table = driver_table(self.drivers, components, list(range(len(self.drivers))))
         self.supply_node = self._supply_node()
         self.disturbance = [(d.t, d.value) for d in settings.disturbance]
+        self.sensors = self._sensors()
+        #: each controller input's source: a sensor's row, the time, the scan, the set-point
+        self.sources = self._sources()
 
     # ------------------------------------------------------------------ set-up
     def _params(self) -> np.ndarray:
@@ -108,29 +140,6 @@ class ControlledRun:
             return [(0.0, 0.0)]
         return [(sp.t, sp.value) for sp in self.settings.setpoint]
 
-    def _drivers(self, where: Any = None) -> list[ValveDriver | SpoolDriver]:
-        """Fresh drivers of the commanded valves, chamber A's first (``where`` is unused:
-        the valves were checked with the scenario)."""
-        s, comps = self.settings, self.components
-        drivers: list[ValveDriver | SpoolDriver] = []
-        for _, name in sorted(s.commanded().items()):
-            valve = comps[name]
-            if isinstance(valve, ProportionalValve53 | Regulator):
-                edge = self.net.path_indices(name, ["command"])[0]
-                drivers.append(SpoolDriver(valve, edge, self.net.openings[edge][0][1],
-                                           s.actuation.switching_delay,
-                                           centred=isinstance(valve, ProportionalValve53)))
-                continue
-            assert isinstance(valve, Valve)
-            schedule = self.schedule.get(name)
-            positions = command_codes(valve)
-            assert positions is not None  # checked with the scenario
-            initial = valve.schedule_names()[schedule.initial] if schedule else positions[-1]
-            edges = self.net.path_indices(name, valve.paths)
-            drivers.append(ValveDriver(valve, edges, positions, initial,
-                                       s.actuation.switching_delay, s.actuation.min_on_time))
-        return drivers
-
     def _supply_node(self) -> int:
         """The node at the first commanded valve's P port (a regulator's inlet): where the
         supply is measured."""
@@ -142,22 +151,74 @@ class ControlledRun:
                 return int(self.net.edge_i[driver.edges[k], nw.EI_A])
         return -1
 
+    def _sensors(self) -> Sensors:
+        """The controlled cylinder's sensors: its position, the pressures of chamber A,
+        chamber B and the supply, its two limit switches (in the order noise is drawn)."""
+        s, net, c = self.settings, self.net, self.body
+        position, pressure, band = s.sensors.position, s.sensors.pressure, s.sensors.limits.band
+        scan = s.scan
+        p0 = float(net.cyl_f[c, nw.CF_P0])
+        x_state = int(net.cyl_i[c, nw.CI_STATE])
+        delay_x, delay_p = round(position.delay / scan), round(pressure.delay / scan)
+        rows: list[tuple[str, tuple[int, ...], tuple[float, ...]]] = [
+            ("x", (POSITION, x_state, delay_x, 0),
+             (position.resolution, position.noise, 0.0, p0, 0.0))]
+        for name, node in (("pA", int(net.cyl_i[c, nw.CI_NODE_A])),
+                           ("pB", int(net.cyl_i[c, nw.CI_NODE_B])),
+                           ("p_supply", self.supply_node)):
+            rows.append((name, (PRESSURE, node, delay_p, pressure.bits),
+                         (0.0, pressure.noise, pressure.full_scale, p0, 0.0)))
+        rows.append(("limit_retracted", (AT_OR_BELOW, x_state, 0, 0), (0.0, 0.0, 0.0, p0, band)))
+        rows.append(("limit_extended", (AT_OR_ABOVE, x_state, 0, 0),
+                     (0.0, 0.0, 0.0, p0, self.stroke - band)))
+        sensor_i = np.array([r[1] for r in rows], dtype=np.int64)
+        sensor_f = np.array([r[2] for r in rows], dtype=float)
+        assert sensor_i.shape[1] == len(SENSOR_I) and sensor_f.shape[1] == len(SENSOR_F)
+        return Sensors(tuple(r[0] for r in rows), sensor_i, sensor_f)
+
+    def _sources(self) -> np.ndarray:
+        special = {"t": FROM_TIME, "dt": FROM_SCAN, "setpoint": FROM_SETPOINT}
+        return np.array([special[name] if name in special else self.sensors.row(name)
+                         for name in INPUT_NAMES], dtype=np.int64)
+
+    # ------------------------------------------------------------------ the loop's data
+    def actuation(self) -> Actuation:
+        """The actuation settings as the loop core takes them."""
+        a = self.settings.actuation
+        return Actuation(float(a.switching_delay), float(a.min_on_time), int(self.spec.pwm),
+                         float(a.pwm_period), float(a.pwm_resolution), O_DUTY)
+
+    def track(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The opening track at the start, as rows with room for the switches to come."""
+        return track_arrays(initial_openings(self.net.openings, self.drivers, self.table),
+                            TRACK_ROOM)
+
+    def setpoint_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """The set-point's step times [s] and values."""
+        sp_t, sp_v = (np.array(column, dtype=float) for column in zip(*self.setpoints,
+                                                                     strict=True))
+        return sp_t, sp_v
+
+    def disturbance_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The disturbances' start times [s], added forces [N] and pistons."""
+        dist = np.array(self.disturbance, dtype=float).reshape(-1, 2)
+        return (np.ascontiguousarray(dist[:, 0]), np.ascontiguousarray(dist[:, 1]),
+                np.full(dist.shape[0], self.body, dtype=np.int64))
+
     # ------------------------------------------------------------------ running
     def run(self, solver: Solver, rtol: float, max_step: float, max_steps: int
             ) -> tuple[list[tuple[Inputs, RawSolution]], SampleLog]:
         """Integrate scan by scan; the pieces of the solution and the sample log.
 
-        Between two samples the plant runs under the runtime inputs the commands
-        produced: the opening track's ramps and the load force.
+        The loop core (:mod:`pneumo.control.loop_core`) runs as plain Python, the plant
+        through ``solver`` from one sample instant to the next under the runtime inputs
+        the commands produced: the opening track's ramps and the load force.
         """
         s, net = self.settings, self.net
-        self.drivers = self._drivers()  # fresh valves for every run
-        track = OpeningTrack(net.openings)
-        for driver in self.drivers:
-            driver.bind(track)
         scan = s.scan
         n = scan_count(net.t_end, scan)
         noise = new_state(s.seed)
+        plant = net.plant_arrays()
         y = net.y0.copy()
         mode = net.initial_mode()
         dtype = np.float32 if s.precision == "single" else np.float64
@@ -166,90 +227,48 @@ class ControlledRun:
             step = single_precision(step)
         params = self.params.astype(dtype)
         state = np.zeros(len(self.spec.states), dtype=dtype)
-        inputs = np.zeros(N_INPUTS, dtype=dtype)
+        inputs = np.zeros(self.sources.size, dtype=dtype)
         outputs = np.zeros(N_OUTPUTS, dtype=dtype)
+        sensors = self.sensors
+        history = np.zeros((sensors.depth, sensors.i.shape[0]))
+        readings = np.zeros(sensors.i.shape[0])
         log_t = np.empty(n)
-        log_in = np.empty((n, N_INPUTS))
-        log_out = np.empty((n, N_OUTPUTS))
-        history: list[np.ndarray] = []
-        delay_x = round(s.sensors.position.delay / scan)
-        delay_p = round(s.sensors.pressure.delay / scan)
-        sp_t, sp_v = (np.array(column, dtype=float) for column in zip(*self.setpoints,
-                                                                     strict=True))
+        log_in = np.empty((n, inputs.size))
+        log_out = np.empty((n, outputs.size))
+        sp_t, sp_v = self.setpoint_arrays()
+        dist_t, dist_v, dist_body = self.disturbance_arrays()
+        bp_t, bp_v, bp_n = self.track()
+        drivers = new_driver_state(self.table, log_rows(n, len(self.drivers)))
+        act = self.actuation()
         force = net.force.copy()
         pieces: list[tuple[Inputs, RawSolution]] = []
-        period = s.actuation.pwm_period
         h_next = 0.0
         for k in range(n):
             t0 = k * scan
             t1 = net.t_end if k == n - 1 else (k + 1) * scan
-            truth = self._measure(y)
-            history.append(truth)
-            x_true = history[max(0, k - delay_x)][0]
-            p_true = history[max(0, k - delay_p)][1:]
-            inputs[I_T] = t0
-            inputs[I_DT] = scan
-            position, pressure = s.sensors.position, s.sensors.pressure
-            p0 = float(net.cyl_f[self.body, nw.CF_P0])
-            inputs[I_X] = measured_position(x_true, position.resolution, position.noise, noise)
-            inputs[I_PA], inputs[I_PB], inputs[I_PS] = (
-                measured_pressure(v, p0, pressure.full_scale, pressure.bits, pressure.noise,
-                                  noise) for v in p_true)
-            inputs[I_SP] = held_value(sp_t, sp_v, t0)
-            band = s.sensors.limits.band
-            inputs[I_LIM_RET] = 1.0 if truth[0] <= band else 0.0
-            inputs[I_LIM_EXT] = 1.0 if truth[0] >= self.stroke - band else 0.0
+            sense(k, y, plant, sensors.i, sensors.f, history, noise, readings)
+            controller_inputs(t0, scan, sp_t, sp_v, readings, self.sources, inputs)
             step(params, state, inputs, outputs)
-            if not self.spec.pwm or period_starts(t0, period, scan):
-                self._apply(t0, outputs, period)
+            if not actuate(t0, scan, outputs, self.table, drivers, act, bp_t, bp_v, bp_n):
+                u = Inputs(*track_segments(bp_t, bp_v, bp_n, t0, t1), force)
+                raise SolverError(track_full_reason(), t0, failure_state(net, u, y))
             log_t[k], log_in[k], log_out[k] = t0, inputs, outputs
-            for t_dist, extra in self.disturbance:
-                if t0 >= t_dist:
-                    # a disturbance adds to the load's own force
-                    force[self.body] = net.force[self.body] + extra
-            track.forget_before(t0)
-            u = Inputs(*track.segments(t0, t1), force.copy())
+            disturbed_force(t0, dist_t, dist_v, dist_body, net.force, force)
+            track_forget_before(bp_t, bp_v, bp_n, t0)
+            u = Inputs(*track_segments(bp_t, bp_v, bp_n, t0, t1), force.copy())
             # the step size goes on from scan to scan, as in one long run; a piston at
             # rest is checked for break-away only at the start
             raw = solver.solve(net, u, y, mode, t0, t1, rtol, min(max_step, scan), max_steps,
                                h0=h_next, fresh=k == 0)
             pieces.append((u, raw))
             y, mode, h_next = raw.y[-1].copy(), raw.mode[-1].copy(), raw.h_next
-        switches = sum(d.switches for d in self.drivers)
-        return pieces, SampleLog(log_t, log_in, log_out, switches)
+        commands = drivers.log[:int(drivers.n_log[0])].copy()
+        return pieces, SampleLog(log_t, log_in, log_out, switch_count(commands), commands)
 
-    def _apply(self, t: float, outputs: np.ndarray, period: float) -> None:
-        codes = [outputs[O_A], outputs[O_B]]
-        for driver, code in zip(self.drivers, codes, strict=False):
-            if isinstance(driver, SpoolDriver):
-                driver.command(t, code)  # a continuous command; no PWM (refused at load)
-                continue
-            target = driver.codes.get(round(code))
-            if not self.spec.pwm:
-                driver.command(t, target)
-                continue
-            # PWM: the command for duty * period, then the closed centre for the rest
-            res = self.settings.actuation.pwm_resolution
-            on = round(min(1.0, max(0.0, outputs[O_DUTY])) * period / res) * res
-            centre = driver.codes[0]
-            if target is None or target == centre or on < max(res, driver.min_on):
-                driver.command(t, centre, force=True)
-                continue
-            driver.command(t, target, force=True)
-            if on < period:
-                driver.command(t + on, centre, force=True)
 
-    def _measure(self, y: np.ndarray) -> np.ndarray:
-        """True position [m] and pressures of chamber A, chamber B and the supply [Pa]."""
-        net = self.net
-        c = self.body
-        x = float(y[net.cyl_i[c, nw.CI_STATE]])
-        out = [x]
-        for node in (int(net.cyl_i[c, nw.CI_NODE_A]), int(net.cyl_i[c, nw.CI_NODE_B]),
-                     self.supply_node):
-            out.append(net.gas_state(node, y)[0] if node >= 0 else float(net.cyl_f[c, nw.CF_P0]))
-        return np.array(out)
-
+def track_full_reason() -> str:
+    """Why a loop stopped when a path's breakpoint row was full."""
+    return f"more than {TRACK_ROOM} valve switches planned ahead on one path"
 
 
 def scan_count(t_end: float, scan: float) -> int:

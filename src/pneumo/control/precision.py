@@ -9,13 +9,12 @@ type), and ``math.sqrt``/``math.exp`` are replaced by single-precision versions.
 
 from __future__ import annotations
 
-import types
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from pneumo._jit import rebound
+from pneumo.control.interface import with_helpers
 
 
 class _SingleMath:
@@ -33,14 +32,9 @@ class _SingleMath:
 
 
 def single_precision(step: Callable[..., None]) -> Callable[..., None]:
-    """``step`` and the helpers of its module, seeing the single-precision ``math``."""
-    namespace = dict(step.__globals__)
-    namespace["math"] = _SingleMath
-    for name, obj in step.__globals__.items():
-        if isinstance(obj, types.FunctionType) and obj.__module__ == step.__module__:
-            namespace[name] = rebound(obj, namespace)
-    clone = namespace[step.__name__]
-    assert isinstance(clone, types.FunctionType)
+    """``step`` and the helpers it may call (:func:`pneumo.control.interface.step_helper`),
+    seeing the single-precision ``math``."""
+    clone = with_helpers(step, lambda helper: helper, {"math": _SingleMath})
     clone.single_precision = True  # type: ignore[attr-defined]
     return clone
 

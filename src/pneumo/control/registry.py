@@ -83,7 +83,7 @@ def find_controller(name: str) -> ControllerSpec:
 
 def _load(path: Path, function: str) -> ControllerSpec:
     """Import ``path``, take its ``function``'s spec and check its step against the subset."""
-    from pneumo.export.flatten import ExportError, flatten
+    from pneumo.control.flatten import ExportError, flatten
 
     module_name = "pneumo_user_" + re.sub(r"\W", "_", str(path.with_suffix("")))
     module_spec = importlib.util.spec_from_file_location(module_name, path)

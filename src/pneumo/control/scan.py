@@ -2,13 +2,13 @@
 Python per scan.
 
 Scan after scan, as the reference loop (:meth:`pneumo.control.loop.ControlledRun.run`)
-does it: measure the true state (position, chamber and supply pressures), delay,
-add noise and quantise it; call the controller's step (a numba-compiled function
-passed in as a first-class function, so that one compiled loop runs every
+does it, with the same loop core (:mod:`pneumo.control.loop_core`): measure the true
+state, delay, add noise and quantise it; call the controller's step (a numba-compiled
+function passed in as a first-class function, so that one compiled loop runs every
 controller); turn its commands into valve switches (solenoid delay, spool travel,
-minimum on-time, PWM) on the opening track; integrate the plant to the next
-sample instant with the same integrator; derive the signals of that piece.  The
-two loops give the same commands at every scan and the same figures.
+minimum on-time, PWM) on the opening track; integrate the plant to the next sample
+instant with the same integrator; derive the signals of that piece.  The two loops
+give the same commands at every scan and the same figures.
 """
 
 from __future__ import annotations
@@ -18,55 +18,60 @@ from typing import Any
 
 import numpy as np
 
-from pneumo._jit import allocating, jitable
+from pneumo._jit import allocating
 from pneumo.circuit.layout import Inputs, PlantArrays
-from pneumo.circuit.state import gas_state
-from pneumo.control.interface import (
-    I_DT,
-    I_LIM_EXT,
-    I_LIM_RET,
-    I_PA,
-    I_PB,
-    I_PS,
-    I_SP,
-    I_T,
-    I_X,
-    N_INPUTS,
-    N_OUTPUTS,
-    O_DUTY,
-    Step,
+from pneumo.control.interface import Step
+from pneumo.control.loop_core import (
+    Actuation,
+    Drivers,
+    DriverState,
+    actuate,
+    controller_inputs,
+    disturbed_force,
+    sense,
 )
-from pneumo.control.sensing import (
-    held_value,
-    measured_position,
-    measured_pressure,
-    period_starts,
-    round_half_even,
-)
-from pneumo.control.track import drive, track_forget_before, track_ramp, track_segments
-from pneumo.solvers.kernel import Work, signals_rows
+from pneumo.control.track import track_forget_before, track_segments
+from pneumo.solvers.kernel import new_work, signals_rows
 from pneumo.solvers.rodas import AT_END_STOP, OK, grow_rows, integrate_into, new_step_work
+from pneumo.solvers.signatures import PLANT_TYPES, STEP
 
 #: float settings of a loop, by name (numba freezes the indices into literals)
-LoopF = namedtuple("LoopF", [
-    "t_end", "scan", "rtol", "h_max", "x_resolution", "x_noise", "p_full_scale",
-    "p_noise", "limit_band", "stroke", "p0", "pwm_period", "pwm_resolution", "delay",
-    "min_on"])
-#: integer settings of a loop
-LoopI = namedtuple("LoopI", [
-    "scans", "max_steps", "n_dyn", "x_delay", "p_delay", "x_state", "node_a", "node_b",
-    "node_supply", "body", "pwm", "drivers", "p_bits"])
+LoopF = namedtuple("LoopF", ["t_end", "scan", "rtol", "h_max", "delay", "min_on",
+                             "pwm_period", "pwm_resolution"])
+#: integer settings of a loop: scans, the step budget, the plant's dynamic states, PWM
+#: on (1) or off, the duty's output slot, the number of controller outputs
+LoopI = namedtuple("LoopI", ["scans", "max_steps", "n_dyn", "pwm", "duty_slot", "outputs"])
 LF = LoopF(*range(len(LoopF._fields)))
 LI = LoopI(*range(len(LoopI._fields)))
 
-#: the actuators as arrays: every driver's path rows, path count, the opening of each
-#: path in each position, the switching time into each position, the position each
-#: command code (-1, 0, +1) selects (-1: none), the initial position, and whether the
-#: driver is a proportional valve's (1: its one path is the command channel, which the
-#: command steps to ``(u + 1)/2`` after the delay) or a proportional regulator's (2: the
-#: command, clipped to 0..1, is the channel's opening)
-Drivers = namedtuple("Drivers", ["edges", "n_paths", "pos_open", "pos_tau", "code_pos",
-                                 "initial", "analog"])
+#: the compiled entry's arguments after the controller's step, in order, with their numba
+#: types: the start, the loop's settings, the controller's parameters and state count,
+#: the sensor table with its ring of true values, each controller input's source, the
+#: set-point and the disturbances, the driver table (:class:`~pneumo.control.loop_core.
+#: Drivers`), the opening track and the plant's tables
+ARGUMENTS = (
+    ("y0", "float64[::1]"), ("atol", "float64[::1]"), ("cf", "float64[::1]"),
+    ("ci", "int64[::1]"), ("noise", "uint64[::1]"), ("params", "float64[::1]"),
+    ("n_states", "int64"), ("sensor_i", "int64[:, ::1]"), ("sensor_f", "float64[:, ::1]"),
+    ("history", "float64[:, ::1]"), ("sources", "int64[::1]"), ("sp_t", "float64[::1]"),
+    ("sp_v", "float64[::1]"), ("dist_t", "float64[::1]"), ("dist_v", "float64[::1]"),
+    ("dist_body", "int64[::1]"), ("force0", "float64[::1]"),
+    ("edges", "int64[:, ::1]"), ("n_paths", "int64[::1]"), ("pos_open", "float64[:, :, ::1]"),
+    ("pos_tau", "float64[:, ::1]"), ("code_pos", "int64[:, ::1]"), ("initial", "int64[::1]"),
+    ("kind", "int64[::1]"), ("slot", "int64[::1]"), ("state_pos", "int64[::1]"),
+    ("state_since", "float64[::1]"), ("state_level", "float64[::1]"),
+    ("state_log", "float64[:, ::1]"), ("state_n_log", "int64[::1]"),
+    ("bp_t", "float64[:, ::1]"), ("bp_v", "float64[:, ::1]"), ("bp_n", "int64[::1]"),
+    *PLANT_TYPES,
+)
+_TABLE = "float64[:, ::1]"
+#: the compiled entry's numba signature (the ahead-of-time build's and the JIT's)
+SIGNATURE = (
+    "Tuple((int64, float64, float64[::1], float64[::1], float64[:, ::1], int64[:, ::1], "
+    + ", ".join([_TABLE] * 11) + ", float64[::1], float64[:, ::1], float64[:, ::1], "
+    "float64[:, ::1], int64[::1]))"
+    f"(FunctionType({STEP}), " + ", ".join(t for _, t in ARGUMENTS) + ")"
+)
 
 # statuses beyond the integrator's (``rodas.OK`` ... ``rodas.AT_END_STOP``)
 #: the run used its whole ``simulation.max_steps``
@@ -74,8 +79,15 @@ BUDGET = 10
 #: more valve switches were planned ahead than a breakpoint row holds
 TRACK_FULL = 11
 
-#: columns of the command log: time [s], driver, position
-CMD_T, CMD_DRIVER, CMD_POSITION = 0, 1, 2
+
+def flat_arguments(values: dict[str, Any]) -> tuple[Any, ...]:
+    """The compiled entry's arguments after the step, in :data:`ARGUMENTS` order, from
+    ``values`` by name (every name given, no other)."""
+    names = [name for name, _ in ARGUMENTS]
+    if set(values) != set(names):
+        missing, extra = sorted(set(names) - set(values)), sorted(set(values) - set(names))
+        raise TypeError(f"closed loop arguments: missing {missing}, unknown {extra}")
+    return tuple(values[name] for name in names)
 
 
 #: the derived signals of every record (see :func:`pneumo.solvers.kernel.signals_pass`)
@@ -107,38 +119,35 @@ def _grown_signals(S: Signals, rows: int) -> Signals:
 @allocating
 def closed_loop(step: Step, P: PlantArrays, y0: np.ndarray, atol: np.ndarray,
                 cf: np.ndarray, ci: np.ndarray, noise: np.ndarray, params: np.ndarray,
-                n_states: int, sp_t: np.ndarray, sp_v: np.ndarray, dist_t: np.ndarray,
-                dist_v: np.ndarray, force0: np.ndarray, D: Drivers, bp_t: np.ndarray,
-                bp_v: np.ndarray, bp_n: np.ndarray) -> tuple[Any, ...]:
+                n_states: int, sensor_i: np.ndarray, sensor_f: np.ndarray,
+                history: np.ndarray, sources: np.ndarray, sp_t: np.ndarray,
+                sp_v: np.ndarray, dist_t: np.ndarray, dist_v: np.ndarray,
+                dist_body: np.ndarray, force0: np.ndarray, D: Drivers, st: DriverState,
+                bp_t: np.ndarray, bp_v: np.ndarray, bp_n: np.ndarray) -> tuple[Any, ...]:
     """Run the closed loop of ``ci[LI.scans]`` scans; see the module.
 
     Returns the status, the time and state it stopped at, the joined records (times,
     states, modes, events), the nine derived signals, the load force on every piston
-    at every record, the sample log (times, inputs, outputs), the command log and the
-    integrator's counters.
+    at every record, the sample log (times, inputs, outputs), the command log (in
+    ``st``, returned as its rows) and the integrator's counters.
     """
     n = y0.size
     n_cyl = P.piston_i.shape[0]
     scans = ci[LI.scans]
     scan = cf[LF.scan]
+    A = Actuation(cf[LF.delay], cf[LF.min_on], ci[LI.pwm], cf[LF.pwm_period],
+                  cf[LF.pwm_resolution], ci[LI.duty_slot])
     y = y0.copy()
     mode = np.zeros(n_cyl, dtype=np.int64)
     state = np.zeros(n_states)
-    inputs = np.zeros(N_INPUTS)
-    outputs = np.zeros(N_OUTPUTS)
+    n_in, n_out = sources.size, ci[LI.outputs]
+    inputs = np.zeros(n_in)
+    outputs = np.zeros(n_out)
+    readings = np.zeros(sensor_i.shape[0])
     log_t = np.empty(scans)
-    log_in = np.empty((scans, N_INPUTS))
-    log_out = np.empty((scans, N_OUTPUTS))
-    history = np.empty((scans, 4))
+    log_in = np.empty((scans, n_in))
+    log_out = np.empty((scans, n_out))
     force = force0.copy()
-    n_drv = ci[LI.drivers]
-    pos = np.empty(n_drv, dtype=np.int64)
-    since = np.empty(n_drv)
-    level = np.empty(n_drv)  # a proportional valve's input opening last commanded
-    for d in range(n_drv):
-        pos[d] = D.initial[d]
-        since[d] = -np.inf
-        level[d] = -1.0  # none yet: the first command always sets it
     cap = 2 * scans + 16
     T = np.empty((cap, 1))
     Y = np.empty((cap, n))
@@ -146,15 +155,10 @@ def closed_loop(step: Step, P: PlantArrays, y0: np.ndarray, atol: np.ndarray,
     EV = np.empty((16, 6))
     FL = np.empty((cap, n_cyl))
     S = _new_signals(cap, P)
-    n_nodes, n_paths = P.node_i.shape[0], P.path_i.shape[0]
-    w = Work(np.empty(n_nodes), np.empty(n_nodes), np.empty(n_nodes), np.empty(n_paths),
-             np.empty(n_cyl), np.empty(P.poppet_i.shape[0]))
-    w_sig = Work(np.empty(n_nodes), np.empty(n_nodes), np.empty(n_nodes), np.empty(n_paths),
-                 np.empty(n_cyl), np.empty(P.poppet_i.shape[0]))
+    w = new_work(P)
+    w_sig = new_work(P)
     dy = np.empty(n)
     sw = new_step_work(n, n_cyl)
-    CMD = np.empty((64, 3))
-    n_cmd = 0
     # np.int64, not literals: the integrator's callees are compiled for int64 counts
     n_rec: int = np.int64(0)  # type: ignore[assignment]
     n_ev: int = np.int64(0)  # type: ignore[assignment]
@@ -162,86 +166,22 @@ def closed_loop(step: Step, P: PlantArrays, y0: np.ndarray, atol: np.ndarray,
     h_next = 0.0
     status = OK
     t_stop = 0.0
-    p_last = np.empty(3)
-    pwm = ci[LI.pwm] != 0
     for k in range(scans):
         t0 = k * scan
         t1 = cf[LF.t_end] if k == scans - 1 else (k + 1) * scan
-        # the true state at the sample instant: the pressures as the kernel computes them
-        x_true = y[ci[LI.x_state]]
-        _measure_pressures(y, P, ci, cf[LF.p0], p_last)
-        history[k, 0] = x_true
-        history[k, 1] = p_last[0]
-        history[k, 2] = p_last[1]
-        history[k, 3] = p_last[2]
-        kx = max(0, k - ci[LI.x_delay])
-        kp = max(0, k - ci[LI.p_delay])
-        inputs[I_T] = t0
-        inputs[I_DT] = scan
-        inputs[I_X] = measured_position(history[kx, 0], cf[LF.x_resolution], cf[LF.x_noise],
-                                        noise)
-        inputs[I_PA] = measured_pressure(history[kp, 1], cf[LF.p0], cf[LF.p_full_scale],
-                                         ci[LI.p_bits], cf[LF.p_noise], noise)
-        inputs[I_PB] = measured_pressure(history[kp, 2], cf[LF.p0], cf[LF.p_full_scale],
-                                         ci[LI.p_bits], cf[LF.p_noise], noise)
-        inputs[I_PS] = measured_pressure(history[kp, 3], cf[LF.p0], cf[LF.p_full_scale],
-                                         ci[LI.p_bits], cf[LF.p_noise], noise)
-        inputs[I_SP] = held_value(sp_t, sp_v, t0)
-        band = cf[LF.limit_band]
-        inputs[I_LIM_RET] = 1.0 if x_true <= band else 0.0
-        inputs[I_LIM_EXT] = 1.0 if x_true >= cf[LF.stroke] - band else 0.0
+        sense(k, y, P, sensor_i, sensor_f, history, noise, readings)
+        controller_inputs(t0, scan, sp_t, sp_v, readings, sources, inputs)
         step(params, state, inputs, outputs)
-        if not pwm or period_starts(t0, cf[LF.pwm_period], scan):
-            for d in range(n_drv):
-                if D.analog[d] != 0:
-                    # a continuous command (no PWM for a proportional valve: refused at load):
-                    # a valve's -1..1 about its centre, a regulator's 0..1
-                    if D.analog[d] == 1:
-                        target_level = 0.5 * (min(1.0, max(-1.0, outputs[d])) + 1.0)
-                    else:
-                        target_level = min(1.0, max(0.0, outputs[d]))
-                    if target_level != level[d]:
-                        level[d] = target_level
-                        if not track_ramp(bp_t, bp_v, bp_n, D.edges[d, 0], t0 + cf[LF.delay],
-                                          0.0, target_level):
-                            status = TRACK_FULL
-                    continue
-                code = round_half_even(outputs[d])
-                target = D.code_pos[d, int(code) + 1] if -1.0 <= code <= 1.0 else -1
-                if not pwm:
-                    ok, CMD, n_cmd = _switch(d, t0, target, False, pos, since, cf, D, bp_t,
-                                             bp_v, bp_n, CMD, n_cmd)
-                    if not ok:
-                        status = TRACK_FULL
-                    continue
-                # PWM: the command for duty * period, then the closed centre for the rest
-                res = cf[LF.pwm_resolution]
-                duty = min(1.0, max(0.0, outputs[O_DUTY]))
-                on = round_half_even(duty * cf[LF.pwm_period] / res) * res
-                centre = D.code_pos[d, 1]
-                if target < 0 or target == centre or on < max(res, cf[LF.min_on]):
-                    ok, CMD, n_cmd = _switch(d, t0, centre, True, pos, since, cf, D, bp_t,
-                                             bp_v, bp_n, CMD, n_cmd)
-                else:
-                    ok, CMD, n_cmd = _switch(d, t0, target, True, pos, since, cf, D, bp_t,
-                                             bp_v, bp_n, CMD, n_cmd)
-                    if ok and on < cf[LF.pwm_period]:
-                        ok, CMD, n_cmd = _switch(d, t0 + on, centre, True, pos, since, cf, D,
-                                                 bp_t, bp_v, bp_n, CMD, n_cmd)
-                if not ok:
-                    status = TRACK_FULL
-            if status != OK:
-                t_stop = t0
-                break
+        if not actuate(t0, scan, outputs, D, st, A, bp_t, bp_v, bp_n):
+            status = TRACK_FULL
+            t_stop = t0
+            break
         log_t[k] = t0
-        for j in range(N_INPUTS):
+        for j in range(n_in):
             log_in[k, j] = inputs[j]
-        for j in range(N_OUTPUTS):
+        for j in range(n_out):
             log_out[k, j] = outputs[j]
-        for j in range(dist_t.size):
-            if t0 >= dist_t[j]:
-                # a disturbance adds to the load's own force
-                force[ci[LI.body]] = force0[ci[LI.body]] + dist_v[j]
+        disturbed_force(t0, dist_t, dist_v, dist_body, force0, force)
         track_forget_before(bp_t, bp_v, bp_n, t0)
         seg_t, seg_open = track_segments(bp_t, bp_v, bp_n, t0, t1)
         u = Inputs(seg_t, seg_open, force)  # used within this scan only: no copy
@@ -276,53 +216,32 @@ def closed_loop(step: Step, P: PlantArrays, y0: np.ndarray, atol: np.ndarray,
             grow_rows(M, kept), grow_rows(EV, n_ev), grow_rows(S.p, kept), grow_rows(S.T, kept),
             grow_rows(S.V, kept), grow_rows(S.q, kept), grow_rows(S.F, kept), grow_rows(S.a, kept),
             grow_rows(S.opening, kept), grow_rows(S.F_poppet, kept), grow_rows(S.a_poppet, kept),
-            grow_rows(FL, kept), log_t, log_in, log_out, grow_rows(CMD, n_cmd), sw.stats.copy())
+            grow_rows(FL, kept), log_t, log_in, log_out, grow_rows(st.log, st.n_log[0]),
+            sw.stats.copy())
 
 
 @allocating
-def _switch(d: int, t: float, target: int, force: bool, pos: np.ndarray, since: np.ndarray,
-            cf: np.ndarray, D: Drivers, bp_t: np.ndarray, bp_v: np.ndarray, bp_n: np.ndarray,
-            cmd: np.ndarray, n_cmd: int) -> tuple[bool, np.ndarray, int]:
-    """:func:`pneumo.control.track.drive` with this loop's actuation settings, a switch
-    logged in ``cmd``; False when a breakpoint row is full."""
-    switched = drive(d, t, target, force, pos, since, cf[LF.delay], cf[LF.min_on], D.edges,
-                     D.n_paths, D.pos_open, D.pos_tau, bp_t, bp_v, bp_n)
-    if switched > 0:
-        if n_cmd >= cmd.shape[0]:
-            cmd = grow_rows(cmd, 2 * cmd.shape[0])
-        cmd[n_cmd, CMD_T] = t
-        cmd[n_cmd, CMD_DRIVER] = d
-        cmd[n_cmd, CMD_POSITION] = pos[d]
-        n_cmd += 1
-    return switched >= 0, cmd, n_cmd
-
-
-@jitable
-def _measure_pressures(y: np.ndarray, P: PlantArrays, ci: np.ndarray, p0: float,
-                       out: np.ndarray) -> None:
-    """True pressures of chamber A, chamber B and the supply [Pa] (p0 for a missing node)."""
-    for j in range(3):
-        node = ci[LI.node_a + j]
-        out[j] = gas_state(node, y, P)[0] if node >= 0 else p0
-
-
-@allocating
-def closed_loop_flat(step: Step, y0: np.ndarray, atol: np.ndarray,
-                     cf: np.ndarray, ci: np.ndarray, noise: np.ndarray, params: np.ndarray,
-                     n_states: int, sp_t: np.ndarray, sp_v: np.ndarray, dist_t: np.ndarray,
-                     dist_v: np.ndarray, force0: np.ndarray, edges: np.ndarray,
-                     n_paths: np.ndarray, pos_open: np.ndarray, pos_tau: np.ndarray,
-                     code_pos: np.ndarray, initial: np.ndarray, analog: np.ndarray,
-                     bp_t: np.ndarray,
+def closed_loop_flat(step: Step, y0: np.ndarray, atol: np.ndarray, cf: np.ndarray,
+                     ci: np.ndarray, noise: np.ndarray, params: np.ndarray, n_states: int,
+                     sensor_i: np.ndarray, sensor_f: np.ndarray, history: np.ndarray,
+                     sources: np.ndarray, sp_t: np.ndarray, sp_v: np.ndarray,
+                     dist_t: np.ndarray, dist_v: np.ndarray, dist_body: np.ndarray,
+                     force0: np.ndarray, edges: np.ndarray, n_paths: np.ndarray,
+                     pos_open: np.ndarray, pos_tau: np.ndarray, code_pos: np.ndarray,
+                     initial: np.ndarray, kind: np.ndarray, slot: np.ndarray,
+                     state_pos: np.ndarray, state_since: np.ndarray, state_level: np.ndarray,
+                     state_log: np.ndarray, state_n_log: np.ndarray, bp_t: np.ndarray,
                      bp_v: np.ndarray, bp_n: np.ndarray, gas: np.ndarray, node_i: np.ndarray,
                      node_f: np.ndarray, path_i: np.ndarray, iso_f: np.ndarray,
                      nozzle_f: np.ndarray, pipe_f: np.ndarray, linear_f: np.ndarray,
                      piston_i: np.ndarray, piston_f: np.ndarray, poppet_i: np.ndarray,
                      poppet_f: np.ndarray, spear_i: np.ndarray, spear_f: np.ndarray,
                      spool_i: np.ndarray, spool_f: np.ndarray) -> tuple[Any, ...]:
-    """:func:`closed_loop` with flat arguments: the compiled entry point."""
+    """:func:`closed_loop` with flat arguments (:data:`ARGUMENTS`): the compiled entry."""
     P = PlantArrays(gas, node_i, node_f, path_i, iso_f, nozzle_f, pipe_f, linear_f, piston_i,
                     piston_f, poppet_i, poppet_f, spear_i, spear_f, spool_i, spool_f)
-    D = Drivers(edges, n_paths, pos_open, pos_tau, code_pos, initial, analog)
-    return closed_loop(step, P, y0, atol, cf, ci, noise, params, n_states, sp_t, sp_v, dist_t,
-                       dist_v, force0, D, bp_t, bp_v, bp_n)
+    D = Drivers(edges, n_paths, pos_open, pos_tau, code_pos, initial, kind, slot)
+    st = DriverState(state_pos, state_since, state_level, state_log, state_n_log)
+    return closed_loop(step, P, y0, atol, cf, ci, noise, params, n_states, sensor_i,
+                       sensor_f, history, sources, sp_t, sp_v, dist_t, dist_v, dist_body,
+                       force0, D, st, bp_t, bp_v, bp_n)

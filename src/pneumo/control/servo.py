@@ -53,8 +53,8 @@ sensor noise does not pump air through the ports).  The command is clipped to -1
   hardly moves).
 
 Every step is written in the exportable subset (docs/control.md): the C and Structured
-Text exporters translate them line by line, and they share this module's helpers
-(a step may call only helpers of its own module).
+Text exporters translate them line by line; the filtered rate, the chamber gain and
+the pressure force are the shared blocks of :mod:`pneumo.control.blocks`.
 """
 
 from __future__ import annotations
@@ -63,6 +63,7 @@ import math
 
 import numpy as np
 
+from pneumo.control.blocks import chamber_gain, filtered_rate, pressure_force
 from pneumo.control.interface import PLANT_PARAMS, I, O, controller, slots
 
 #: the plant's figures (areas, ambient pressure, stroke, dead volumes), which the
@@ -74,39 +75,6 @@ SERVO_P = slots("kx", "a_brake", "kv", "ki", "r_break", "e_int", "tol", "i_max",
                 "v_stop", "A_cap",
                 "A_ann", "A_rod", "p0", "stroke", "V_A0", "V_B0")
 SERVO_S = slots("x_prev", "v", "init", "integral", "f_prev", "f_rate", "locked", "f_hold")
-
-
-def _chamber_gain(x: float, a_cap: float, a_ann: float, stroke: float, v_a0: float,
-                  v_b0: float) -> float:
-    """How fast a spool command changes the pressure force at ``x`` [m], relative to
-    mid-stroke [-]: ``g(x)/g(L/2)`` with ``g = A_cap/V_A + A_ann/V_B``.
-
-    A flow ``q`` into a chamber of volume ``V`` raises its pressure at ``R T q / V``,
-    so the force rate of one spool command scales with ``A/V`` of both chambers; the
-    chambers' volumes are the dead volumes plus the swept ones (``V_A = V_A0 + A_cap
-    x``, ``V_B = V_B0 + A_ann (L - x)`` [m^3]).  Near an end stop the small chamber
-    makes the force loop many times faster.
-    """
-    xc = min(stroke, max(0.0, x))
-    # a chamber without dead volume is taken as 1 mm^3 at its end stop, not as empty
-    g = (a_cap / max(1e-9, v_a0 + a_cap * xc)
-         + a_ann / max(1e-9, v_b0 + a_ann * (stroke - xc)))
-    half = 0.5 * stroke
-    g_mid = a_cap / max(1e-9, v_a0 + a_cap * half) + a_ann / max(1e-9, v_b0 + a_ann * half)
-    return g / g_mid
-
-
-def _rate(s: np.ndarray, k_prev: int, k_rate: int, value: float, first: bool, tau: float,
-          dt: float) -> float:
-    """First-order filtered difference of ``value`` over ``tau`` [s], per second; the
-    last value and the rate are the states at the slots ``k_prev`` and ``k_rate``."""
-    if first:
-        s[k_prev] = value
-        s[k_rate] = 0.0
-        return 0.0
-    s[k_rate] = s[k_rate] + dt / (tau + dt) * ((value - s[k_prev]) / dt - s[k_rate])
-    s[k_prev] = value
-    return s[k_rate]
 
 
 def _spool_command(w: float, scale: float, u_ff: float, u_overlap: float,
@@ -148,9 +116,10 @@ def position_servo_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarr
     tau = p[SERVO_P.tau]
     first = s[SERVO_S.init] == 0.0
     s[SERVO_S.init] = 1.0
-    v = _rate(s, SERVO_S.x_prev, SERVO_S.v, i[I.x], first, tau, dt)
-    f_p = i[I.pA] * p[SERVO_P.A_cap] - i[I.pB] * p[SERVO_P.A_ann] - p[SERVO_P.p0] * p[SERVO_P.A_rod]
-    f_rate = _rate(s, SERVO_S.f_prev, SERVO_S.f_rate, f_p, first, tau, dt)
+    v = filtered_rate(s, SERVO_S.x_prev, SERVO_S.v, i[I.x], first, tau, dt)
+    f_p = pressure_force(i[I.pA], i[I.pB], p[SERVO_P.A_cap], p[SERVO_P.A_ann], p[SERVO_P.p0],
+                         p[SERVO_P.A_rod])
+    f_rate = filtered_rate(s, SERVO_S.f_prev, SERVO_S.f_rate, f_p, first, tau, dt)
     e = i[I.setpoint] - i[I.x]
     ae = abs(e)
     tol = p[SERVO_P.tol]
@@ -186,7 +155,7 @@ def position_servo_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarr
         # leakage does not drift the chambers until the seals break away
         f_target = s[SERVO_S.f_hold]
         v_want = 0.0
-    gain = _chamber_gain(i[I.x], p[SERVO_P.A_cap], p[SERVO_P.A_ann], p[SERVO_P.stroke],
+    gain = chamber_gain(i[I.x], p[SERVO_P.A_cap], p[SERVO_P.A_ann], p[SERVO_P.stroke],
                          p[SERVO_P.V_A0], p[SERVO_P.V_B0])
     f_scale = p[SERVO_P.f_scale] * gain
     u = (f_target - f_p - p[SERVO_P.t_lead] * f_rate) / f_scale + v_want / p[SERVO_P.v_free]
@@ -235,10 +204,10 @@ def speed_servo_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray)
     tau = p[SPEED_SERVO_P.tau]
     first = s[SPEED_SERVO_S.init] == 0.0
     s[SPEED_SERVO_S.init] = 1.0
-    v = _rate(s, SPEED_SERVO_S.x_prev, SPEED_SERVO_S.v, i[I.x], first, tau, dt)
-    f_p = (i[I.pA] * p[SPEED_SERVO_P.A_cap] - i[I.pB] * p[SPEED_SERVO_P.A_ann]
-           - p[SPEED_SERVO_P.p0] * p[SPEED_SERVO_P.A_rod])
-    f_rate = _rate(s, SPEED_SERVO_S.f_prev, SPEED_SERVO_S.f_rate, f_p, first, tau, dt)
+    v = filtered_rate(s, SPEED_SERVO_S.x_prev, SPEED_SERVO_S.v, i[I.x], first, tau, dt)
+    f_p = pressure_force(i[I.pA], i[I.pB], p[SPEED_SERVO_P.A_cap], p[SPEED_SERVO_P.A_ann],
+                         p[SPEED_SERVO_P.p0], p[SPEED_SERVO_P.A_rod])
+    f_rate = filtered_rate(s, SPEED_SERVO_S.f_prev, SPEED_SERVO_S.f_rate, f_p, first, tau, dt)
     v_set = i[I.setpoint]
     # the set speed through a ramp of a_ref: a_now is the ramp's acceleration this scan
     step = p[SPEED_SERVO_P.a_ref] * dt
@@ -259,7 +228,7 @@ def speed_servo_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray)
         f_ff = -p[SPEED_SERVO_P.f_fric]
     f_target = (p[SPEED_SERVO_P.m_ff] * a_now + f_ff + p[SPEED_SERVO_P.b_visc] * v_ref
                 + p[SPEED_SERVO_P.kv] * err + s[SPEED_SERVO_S.integral])
-    gain = _chamber_gain(i[I.x], p[SPEED_SERVO_P.A_cap], p[SPEED_SERVO_P.A_ann],
+    gain = chamber_gain(i[I.x], p[SPEED_SERVO_P.A_cap], p[SPEED_SERVO_P.A_ann],
                          p[SPEED_SERVO_P.stroke], p[SPEED_SERVO_P.V_A0], p[SPEED_SERVO_P.V_B0])
     w = f_target - f_p - p[SPEED_SERVO_P.t_lead] * f_rate
     # the flow the set speed needs: A_cap v extending, A_ann v retracting
@@ -307,15 +276,15 @@ def force_servo_step(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray)
     dt = i[I.dt]
     first = s[FORCE_SERVO_S.init] == 0.0
     s[FORCE_SERVO_S.init] = 1.0
-    f_p = (i[I.pA] * p[FORCE_SERVO_P.A_cap] - i[I.pB] * p[FORCE_SERVO_P.A_ann]
-           - p[FORCE_SERVO_P.p0] * p[FORCE_SERVO_P.A_rod])
-    f_rate = _rate(s, FORCE_SERVO_S.f_prev, FORCE_SERVO_S.f_rate, f_p, first,
+    f_p = pressure_force(i[I.pA], i[I.pB], p[FORCE_SERVO_P.A_cap], p[FORCE_SERVO_P.A_ann],
+                         p[FORCE_SERVO_P.p0], p[FORCE_SERVO_P.A_rod])
+    f_rate = filtered_rate(s, FORCE_SERVO_S.f_prev, FORCE_SERVO_S.f_rate, f_p, first,
                    p[FORCE_SERVO_P.tau], dt)
     err = i[I.setpoint] - f_p
     i_max = p[FORCE_SERVO_P.i_max]
     s[FORCE_SERVO_S.integral] = min(i_max, max(-i_max, s[FORCE_SERVO_S.integral]
                                                + p[FORCE_SERVO_P.ki] * err * dt))
-    gain = _chamber_gain(i[I.x], p[FORCE_SERVO_P.A_cap], p[FORCE_SERVO_P.A_ann],
+    gain = chamber_gain(i[I.x], p[FORCE_SERVO_P.A_cap], p[FORCE_SERVO_P.A_ann],
                          p[FORCE_SERVO_P.stroke], p[FORCE_SERVO_P.V_A0], p[FORCE_SERVO_P.V_B0])
     w = err + s[FORCE_SERVO_S.integral] - p[FORCE_SERVO_P.t_lead] * f_rate
     o[O.command_A] = _spool_command(w, p[FORCE_SERVO_P.f_scale] * gain, 0.0,

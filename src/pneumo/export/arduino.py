@@ -5,7 +5,6 @@ from __future__ import annotations
 from typing import Any
 
 from pneumo.circuit import network as nw
-from pneumo.control.actuation import SpoolDriver
 from pneumo.control.interface import N_INPUTS, N_OUTPUTS
 from pneumo.export.codegen import SETPOINT_UNITS, Controller, c_files, identifier
 from pneumo.export.emit import number
@@ -36,16 +35,16 @@ def _analog_outputs(drivers: list[Any]) -> list[tuple[str, str]]:
     PWM duty 0..1 for 0..5 V, amplified x2 to the component's 0 to 10 V input (a valve's
     command -1..1 about 5 V, its centre; a regulator's 0..1)."""
     out = []
-    analog = [(k, d) for k, d in enumerate(drivers) if isinstance(d, SpoolDriver)]
+    analog = [(k, d) for k, d in enumerate(drivers) if d.analogue]
     for (k, driver), pin in zip(analog, ANALOG_PINS, strict=False):
         u = f"o[{k}]"
-        if driver.centred:
-            line = (f" *   D{pin}   {driver.valve.name}: spool command, PWM duty (1 + "
+        if driver.kind == "spool":
+            line = (f" *   D{pin}   {driver.name}: spool command, PWM duty (1 + "
                     f"command_{'AB'[k]})/2, filtered and amplified x2 to 0 to 10 V")
             code = (f"    analogWrite({pin}, (int)(127.5 * (1.0 + ({u} > 1.0 ? 1.0 : ({u} < "
                     f"-1.0 ? -1.0 : {u}))) + 0.5));  /* 5 V = centre */")
         else:
-            line = (f" *   D{pin}   {driver.valve.name}: set-pressure command, PWM duty "
+            line = (f" *   D{pin}   {driver.name}: set-pressure command, PWM duty "
                     f"command_{'AB'[k]}, filtered and amplified x2 to 0 to 10 V")
             code = (f"    analogWrite({pin}, (int)(255.0 * ({u} > 1.0 ? 1.0 : ({u} < 0.0 ? "
                     f"0.0 : {u})) + 0.5));")

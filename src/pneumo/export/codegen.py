@@ -16,9 +16,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pneumo.control.flatten import Flat, flatten
 from pneumo.control.interface import INPUTS, N_INPUTS, N_OUTPUTS, OUTPUTS
 from pneumo.export.emit import CEmitter, STEmitter, number
-from pneumo.export.flatten import Flat, flatten
 from pneumo.export.solenoids import (
     STAGE_I,
     STAGE_O,

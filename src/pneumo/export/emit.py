@@ -1,4 +1,4 @@
-"""Print a flattened step (see :mod:`pneumo.export.flatten`) as C99 or as Structured Text.
+"""Print a flattened step (see :mod:`pneumo.control.flatten`) as C99 or as Structured Text.
 
 C keeps Python's evaluation exactly: the same operations in the same order on
 IEEE doubles (compiled without contraction into fused multiply-adds), ``min``

@@ -22,7 +22,6 @@ from typing import Any
 
 import numpy as np
 
-from pneumo.control.actuation import SpoolDriver
 from pneumo.control.interface import slots
 
 #: the stage's settings: whether the duty is used, the PWM's period and resolution [s], the
@@ -131,7 +130,7 @@ def stage_of(control: Any) -> Stage:
     coils: list[tuple[str, str]] = []
     for k, driver in enumerate(control.drivers):
         chamber = "AB"[k]
-        if isinstance(driver, SpoolDriver):
+        if driver.analogue:
             # a proportional valve: no solenoids, its spool command is out_command_A
             continue
         centre[k] = 1.0 if 0 in driver.codes else 0.0
@@ -139,8 +138,8 @@ def stage_of(control: Any) -> Stage:
         initial[k] = float(by_position.get(driver.initial, 0))
         for code, sign in ((1, "plus"), (-1, "minus")):
             position = driver.codes[code]
-            coils.append((f"{identifier_part(driver.valve.name)}_{identifier_part(position)}",
-                          f"solenoid of '{driver.valve.name}' to {position} "
+            coils.append((f"{identifier_part(driver.name)}_{identifier_part(position)}",
+                          f"solenoid of '{driver.name}' to {position} "
                           f"({chamber}_{sign}: command_{chamber} = {code:+d})"))
     values = (1.0 if control.spec.pwm else 0.0, float(actuation.pwm_period),
               float(actuation.pwm_resolution), float(actuation.min_on_time), *centre, *initial)

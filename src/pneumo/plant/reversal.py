@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import dataclasses
 
-import numpy as np
-
 from pneumo.circuit.layout import Inputs
 from pneumo.circuit.network import CF_REVERSE, CF_STROKE, CI_STATE, Network
 from pneumo.circuit.openings import OpeningTrack
@@ -21,9 +19,9 @@ from pneumo.components.base import Schedule, Switch
 from pneumo.components.valves import Valve
 from pneumo.solvers.base import RawSolution, Solver
 from pneumo.solvers.kernel import EVL_CYL
+from pneumo.solvers.pieces import Piece
 
 #: a stretch of a run: the inputs it was integrated under and its solution
-Piece = tuple[Inputs, RawSolution]
 
 
 def solve_scheduled(solver: Solver, net: Network, rtol: float, max_step: float,
@@ -118,38 +116,3 @@ def run_with_reversals(net: Network, schedules: dict[str, Schedule], valves: dic
         t = float(raw.t[-1])
         u = Inputs(*track.segments(t, net.t_end), net.force)
         y, mode = raw.y[-1], raw.mode[-1]
-
-
-def joined_forces(pieces: list[Piece]) -> np.ndarray:
-    """The external force on every piston at every record of joined pieces [N]."""
-    return np.concatenate([np.tile(u.force, (raw.t.size - (1 if k else 0), 1))
-                           for k, (u, raw) in enumerate(pieces)])
-
-
-def joined(pieces: list[tuple[RawSolution, tuple[np.ndarray, ...]]]
-           ) -> tuple[RawSolution, tuple[np.ndarray, ...]]:
-    """One solution and one set of signals from consecutive pieces.
-
-    Each piece after the first starts with the state its predecessor ended on;
-    that duplicate record is dropped.
-    """
-    if len(pieces) == 1:
-        return pieces[0]
-    raws = [raw for raw, _ in pieces]
-
-    def cat(arrays: list[np.ndarray]) -> np.ndarray:
-        return np.ascontiguousarray(np.concatenate([arrays[0]] + [a[1:] for a in arrays[1:]]))
-
-    stats: dict[str, int] = {}
-    for raw in raws:
-        for key, value in raw.stats.items():
-            stats[key] = stats.get(key, 0) + value
-    raw = RawSolution(
-        t=cat([r.t for r in raws]), y=cat([r.y for r in raws]),
-        mode=cat([r.mode for r in raws]),
-        events=np.concatenate([r.events for r in raws]).reshape(-1, 6), stats=stats,
-        h_next=raws[-1].h_next,
-    )
-    signals = [sig for _, sig in pieces]
-    merged = tuple(cat([sig[i] for sig in signals]) for i in range(len(signals[0])))
-    return raw, merged

@@ -32,10 +32,11 @@ from pneumo.components.valves import Valve
 from pneumo.errors import InputError
 from pneumo.io.scenario import Scenario
 from pneumo.plant.recording import record
-from pneumo.plant.reversal import Piece, Reversals, joined, joined_forces
+from pneumo.plant.reversal import Reversals
 from pneumo.results.result import Command, Result
 from pneumo.solvers import get_solver
 from pneumo.solvers.base import RawSolution, Solver
+from pneumo.solvers.pieces import Piece, joined, joined_forces
 
 #: a step shorter than this is refused: below it the time grid meets round-off [s]
 MIN_STEP = 1e-9

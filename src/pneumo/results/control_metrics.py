@@ -13,10 +13,14 @@ pneumatic force over the last 30 % of the run.  Every run: ``valve_switches``.
 from __future__ import annotations
 
 from itertools import pairwise
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pneumo.results.result import Result
+if TYPE_CHECKING:
+    # annotations only: result.py imports this module to compute a result's metrics
+    from pneumo.results.result import Result
+
 
 CONTROL_KEYS = ("sse_mm", "overshoot_mm", "settling_s", "rise_s", "max_following_error_mm",
                 "speed_error_pct", "force_error_pct", "valve_switches")

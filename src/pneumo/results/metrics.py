@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pneumo.physics.constants import RHO_ANR
 from pneumo.results.control_metrics import CONTROL_KEYS, control_metrics
-from pneumo.results.result import Result
+
+if TYPE_CHECKING:
+    # annotations only: result.py imports this module to compute a result's metrics
+    from pneumo.results.result import Result
 
 #: keys of the metrics dictionary, in output order
 METRIC_KEYS = (

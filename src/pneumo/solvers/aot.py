@@ -1,8 +1,8 @@
 """Ahead-of-time compilation of the kernel, run by ``pip install`` (see ``setup.py``).
 
-numba's ``pycc`` compiles ``rodas.integrate_flat``, ``kernel.signals_flat`` and the
-compiled control loop ``control.scan.closed_loop_flat`` (with
-every jitable function they call) into one extension module,
+numba's ``pycc`` compiles the kernel's entry points (:mod:`pneumo.kernel_entries`:
+the integrator, the signals pass and the compiled control loop, with every jitable
+function they call) into one extension module,
 ``pneumo/solvers/_kernel_aot*.so``, tagged with the hash of the kernel sources.
 A first run then loads machine code instead of compiling for about 20 s.  pycc
 is numba's only ahead-of-time path (pending deprecation upstream); when it is
@@ -14,19 +14,17 @@ from __future__ import annotations
 
 import tempfile
 import warnings
+from collections.abc import Callable, Mapping
 from typing import Any
-
-from pneumo.solvers.signatures import SIGNATURES
 
 MODULE = "_kernel_aot"
 
 
-
-def build(output_dir: str) -> str:
-    """Compile the kernel into ``output_dir``; returns the path of the extension module."""
+def build(output_dir: str, entries: Mapping[str, tuple[Callable[..., Any], str]]) -> str:
+    """Compile the kernel's ``entries`` (name: function and numba signature, as
+    :data:`pneumo.kernel_entries.ENTRIES` lists them) into ``output_dir``; returns the path
+    of the extension module."""
     from pneumo._jit import with_compiled_callees
-    from pneumo.control import scan
-    from pneumo.solvers import kernel, rodas
     from pneumo.solvers.fast import kernel_digest
 
     # the callees' JIT caches are of no use after the build: keep them out of the sources
@@ -37,12 +35,8 @@ def build(output_dir: str) -> str:
         cc = CC(MODULE)
         cc.output_dir = output_dir
         cc.verbose = False
-        cc.export("integrate", SIGNATURES["integrate"])(
-            with_compiled_callees(rodas.integrate_flat, scratch))
-        cc.export("signals", SIGNATURES["signals"])(
-            with_compiled_callees(kernel.signals_flat, scratch))
-        cc.export("closed_loop", SIGNATURES["closed_loop"])(
-            with_compiled_callees(scan.closed_loop_flat, scratch))
+        for name, (function, signature) in entries.items():
+            cc.export(name, signature)(with_compiled_callees(function, scratch))
         identity: dict[str, Any] = {}
         exec(f"def kernel_id():\n    return {int(kernel_digest()[:15], 16)}\n", identity)
         cc.export("kernel_id", "int64()")(identity["kernel_id"])

@@ -22,7 +22,7 @@ import numpy as np
 
 from pneumo.circuit.layout import Inputs
 from pneumo.errors import SolverError
-from pneumo.solvers import rodas
+from pneumo.solvers import kernel, rodas
 from pneumo.solvers.base import RawSolution, failure_state
 
 if TYPE_CHECKING:
@@ -33,6 +33,7 @@ _KERNEL_SOURCES = (
     "circuit/layout.py",
     "circuit/state.py",
     "control/interface.py",
+    "control/loop_core.py",
     "control/noise.py",
     "control/scan.py",
     "control/sensing.py",
@@ -87,30 +88,20 @@ def kernel_kind() -> str:
     return "ahead-of-time" if _ahead_of_time() is not None else "jit"
 
 
-def compiled(name: str) -> Callable[..., Any]:
-    """The numba-compiled entry ``integrate`` (:func:`rodas.integrate_flat`), ``signals``
-    (:func:`kernel.signals_flat`) or ``closed_loop``
-    (:func:`pneumo.control.scan.closed_loop_flat`)."""
+def compiled(name: str, func: Callable[..., Any], signature: str | None = None
+             ) -> Callable[..., Any]:
+    """The compiled entry point ``name``: the ahead-of-time module's where it matches these
+    sources, else ``func`` compiled by numba (for ``signature`` when given: an entry that
+    takes a first-class function, as the closed loop takes the controller's step, needs
+    its signature).  The entry points are listed in :mod:`pneumo.kernel_entries`."""
     if name not in _compiled and kernel_kind() == "ahead-of-time":
         _compiled[name] = getattr(_ahead_of_time(), name)
     if name not in _compiled:
         from pneumo._jit import compile_graph
-        from pneumo.control import scan
-        from pneumo.solvers import kernel
-        from pneumo.solvers.signatures import SIGNATURES
 
-        funcs: dict[str, Callable[..., Any]] = {
-            "integrate": rodas.integrate_flat,
-            "signals": kernel.signals_flat,
-            "closed_loop": scan.closed_loop_flat,
-        }
-        func = funcs[name]
-        # the closed loop takes the controller as a first-class function: compiled for its
-        # signature, one build runs every controller
-        if name == "closed_loop":
+        if signature is not None:
             with _at_opt_level_2():
-                _compiled[name] = compile_graph(func, str(cache_dir()),
-                                                signature=SIGNATURES[name])
+                _compiled[name] = compile_graph(func, str(cache_dir()), signature=signature)
         else:
             _compiled[name] = _AtOptLevel2(compile_graph(func, str(cache_dir())))
         _prune_old_caches()
@@ -182,7 +173,7 @@ class FastSolver:
               h0: float = 0.0, fresh: bool = True, land: bool = True) -> RawSolution:
         """Integrate ``net`` under the inputs ``u`` from ``(t0, y0, mode0)`` towards ``t_end``
         (see :func:`pneumo.solvers.rodas.integrate` for ``h0``, ``fresh`` and ``land``)."""
-        integrate = compiled("integrate")
+        integrate = compiled("integrate", rodas.integrate_flat)
         atol = rtol * net.scale
         status, t_reached, h_next, t, y, mode, events, stats = integrate(
             y0, mode0, t0, t_end, h0, int(fresh), int(land), rtol, atol, max_step, max_steps,
@@ -202,4 +193,5 @@ class FastSolver:
 
     def signals(self, net: Network, u: Inputs, raw: RawSolution) -> tuple[np.ndarray, ...]:
         """Derived signals of every record, by the compiled signals pass."""
-        return compiled("signals")(raw.t, raw.y, raw.mode, *net.plant_arrays(), *u)
+        signals = compiled("signals", kernel.signals_flat)
+        return signals(raw.t, raw.y, raw.mode, *net.plant_arrays(), *u)

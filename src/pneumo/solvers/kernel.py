@@ -81,6 +81,7 @@ EV_STOP = 1  # end stop reached
 EVL_T, EVL_CYL, EVL_KIND, EVL_OLD, EVL_NEW, EVL_LOST = 0, 1, 2, 3, 4, 5
 
 
+@allocating
 def new_work(plant: PlantArrays) -> Work:
     """Work arrays sized for ``plant``."""
     n_nodes = plant.node_i.shape[0]
@@ -476,8 +477,7 @@ def signals_pass(t_out: np.ndarray, y_out: np.ndarray, mode_out: np.ndarray, P: 
     FP = np.empty((rows, n_pop))
     AP = np.empty((rows, n_pop))
     dy = np.empty(y_out.shape[1])
-    w = Work(np.empty(n_nodes), np.empty(n_nodes), np.empty(n_nodes), np.empty(n_edges),
-             np.empty(n_cyl), np.empty(n_pop))
+    w = new_work(P)
     signals_rows(t_out, y_out, mode_out, 0, rows, P, u, PP, TT, VV, Q, F, A, OPEN, FP, AP, dy,
                  w)
     return PP, TT, VV, Q, F, A, OPEN, FP, AP

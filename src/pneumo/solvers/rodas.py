@@ -37,6 +37,7 @@ from pneumo.solvers.kernel import (
     apply_event,
     evaluate,
     event_values,
+    new_work,
     rest_mode,
     segment_of,
 )
@@ -228,9 +229,7 @@ def integrate(y0: Arr, mode0: Arr, t0: float, t_end: float, h0: float, fresh: in
     """
     n = y0.size
     n_cyl = P.piston_i.shape[0]
-    w = Work(np.empty(P.node_i.shape[0]), np.empty(P.node_i.shape[0]),
-             np.empty(P.node_i.shape[0]), np.empty(P.path_i.shape[0]), np.empty(n_cyl),
-             np.empty(P.poppet_i.shape[0]))
+    w = new_work(P)
     s = new_step_work(n, n_cyl)
     cap = 64
     t_out = np.empty((cap, 1))

@@ -2,8 +2,9 @@
 
 The step functions of :mod:`pneumo.control.controllers` are written in a small
 subset of Python (see :mod:`pneumo.control.interface`).  This module reads
-their source, inlines the helper functions they call, resolves the module's
-slot constants (``P.kp``, ``I.x``: fields of module-level named tuples of ints, or
+their source, inlines the helpers they call (the module's functions and the shared
+blocks: :func:`pneumo.control.interface.step_helper`), resolves the module's slot
+constants (``P.kp``, ``I.x``: fields of module-level named tuples of ints, or
 upper-case int constants such as ``I_X``) to integers, and checks that nothing
 outside the subset appears.  The result is a list of statements over four arrays (``p``,
 ``s``, ``i``, ``o``) and float locals that :mod:`pneumo.export.emit` prints as C99
@@ -18,6 +19,8 @@ import textwrap
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
+
+from pneumo.control.interface import step_helper
 
 ARRAYS = ("p", "s", "i", "o")
 #: the arrays a step reads and never writes (the generated code passes them as const)
@@ -152,13 +155,20 @@ def _structured(body: list[ast.stmt]) -> list[ast.stmt]:
 class _Inliner:
     def __init__(self, module_globals: dict[str, Any], where: tuple[str, str | None],
                  functions: frozenset[str] | set[str]):
-        self.globals = module_globals
+        #: the module namespaces names are resolved in: the step's, then each helper's
+        #: being inlined, innermost last
+        self.scopes = [module_globals]
         self.functions = functions
         self.counter = 0
         #: the function (and its file) whose statements are being inlined, innermost last
         self.inside = [where]
         #: the names the function being inlined assigns (a helper's are all in its env)
         self.assigned: list[set[str]] = []
+
+    @property
+    def globals(self) -> dict[str, Any]:
+        """The namespace of the function whose statements are being inlined."""
+        return self.scopes[-1]
 
     # -- statements -------------------------------------------------------------
     def statements(self, body: list[ast.stmt], env: dict[str, ast.expr],
@@ -233,10 +243,10 @@ class _Inliner:
     def inline_call(self, call: ast.Call, target: ast.expr,
                     env: dict[str, ast.expr]) -> list[ast.stmt]:
         assert isinstance(call.func, ast.Name)
-        func = self.globals.get(call.func.id)
-        if func is None or not inspect.isfunction(func):
-            raise ExportError(f"call of '{call.func.id}', which is not a function of the "
-                              "step's module")
+        func = step_helper(self.globals, call.func.id)
+        if func is None:
+            raise ExportError(f"call of '{call.func.id}', which is neither a function of the "
+                              "step's module nor a block (pneumo.control.blocks)")
         tree = _parse(func)
         params = [a.arg for a in tree.args.args]
         if len(params) != len(call.args) or call.keywords:
@@ -256,11 +266,13 @@ class _Inliner:
                 inner[name] = ast.Name(local, ast.Load())
         self.inside.append((func.__name__, _file(func)))
         self.assigned.append(set())
+        self.scopes.append(func.__globals__)
         try:
             return out + self._inline_body(tree, inner, prefix, target)
         finally:
             self.inside.pop()
             self.assigned.pop()
+            self.scopes.pop()
 
     def _inline_body(self, tree: ast.FunctionDef, inner: dict[str, ast.expr], prefix: str,
                      target: ast.expr) -> list[ast.stmt]:
@@ -345,8 +357,9 @@ class _Inliner:
             name = _function_name(node.func)
             if name not in self.functions or node.keywords:
                 raise ExportError(f"call of {ast.unparse(node.func)}: only "
-                                  f"{', '.join(sorted(self.functions))} and the module's helpers "
-                                  "(as a whole assignment) are exportable")
+                                  f"{', '.join(sorted(self.functions))} and helpers (the "
+                                  "module's functions, blocks; as a whole assignment) are "
+                                  "exportable")
             args = [self.expr(a, env) for a in node.args]
             if name in ("min", "max"):
                 if len(args) < 2:
