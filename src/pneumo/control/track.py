@@ -1,10 +1,10 @@
-"""The opening track and the valve drivers as arrays, for the compiled control loop.
+"""The opening track and a valve's switch as arrays, for every sampled loop.
 
-The same semantics as :class:`pneumo.circuit.openings.OpeningTrack` and
-:class:`pneumo.control.actuation.ValveDriver` (the reference loop's objects), in the
-subset numba compiles: every path's opening breakpoints in fixed-size rows
-(``bp_t``, ``bp_v``, with ``bp_n`` points each), every driver's state in small
-arrays.  A ramp keeps the breakpoints before its start and appends its two.
+The same semantics as :class:`pneumo.circuit.openings.OpeningTrack` (the scheduled
+runs' and the stepping API's object), in the subset numba compiles: every path's
+opening breakpoints in fixed-size rows (``bp_t``, ``bp_v``, with ``bp_n`` points
+each), every driver's state in small arrays (:mod:`pneumo.control.loop_core`).  A
+ramp keeps the breakpoints before its start and appends its two.
 """
 
 from __future__ import annotations
