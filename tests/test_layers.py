@@ -38,3 +38,17 @@ def test_the_architecture_page_names_the_contract_as_its_check() -> None:
     ci = (ROOT / ".ci" / "run").read_text()
     assert ci.index("lint-imports") < ci.index("python -m pytest")
     assert "ruff check src tests" in ci and "mypy" in ci
+
+
+def test_every_compiled_entry_is_in_the_registry() -> None:
+    """The ahead-of-time build compiles the registry's entries, and the callers find them
+    there by name: every name a caller compiles is one, with the same function."""
+    from pneumo.kernel_entries import ENTRIES
+
+    called = {}
+    for path in PACKAGE.rglob("*.py"):
+        for name, function in re.findall(r'compiled\("(\w+)", ([\w.]+)', path.read_text()):
+            called[name] = function.rsplit(".", 1)[-1]
+    assert called and set(called) == set(ENTRIES)
+    assert all(ENTRIES[name].function.__name__ == f for name, f in called.items())
+    assert "pneumo.control" not in (PACKAGE / "solvers" / "fast.py").read_text()
