@@ -49,14 +49,14 @@ def check_before(scenario: Any, scan: float | None, max_step: float) -> None:
         if scans > MAX_SCANS:
             raise InputError("simulation.t_end", written.get("t_end", sim.t_end),
                              f"at most {MAX_SCANS} controller scans per run, and "
-                             f"t_end / control.scan is {scans}: shorten simulation.t_end "
+                             f"t_end / control.scan is {scans:g}: shorten simulation.t_end "
                              "or lengthen control.scan", scenario.source_of("simulation.t_end"))
         max_step = min(max_step, scan)
     least = math.ceil(sim.t_end / max_step - 1e-9)
     if least > sim.max_steps:
         raise InputError("simulation.max_step", written.get("max_step", max_step),
                          f"a largest step that lets the run finish within simulation.max_steps "
-                         f"= {sim.max_steps}: t_end / max_step is {least} steps",
+                         f"= {sim.max_steps}: t_end / max_step is {least:g} steps",
                          scenario.source_of("simulation.max_step"))
 
 

@@ -204,6 +204,14 @@ def _serve(args: argparse.Namespace) -> int:
                              "--modbus too")
         for option, (host, port) in endpoints.items():
             check_bind(option, host, port)
+        if "--modbus" in endpoints:  # OPC UA beyond loopback needs a login: no warning
+            from pneumo.io.addresses import exposure_warning
+
+            host, port = endpoints["--modbus"]
+            warning = exposure_warning(host, "read the plant and write its inputs (Modbus "
+                                       "TCP has no login)", f"--modbus 127.0.0.1:{port}")
+            if warning is not None:
+                print(warning, file=sys.stderr, flush=True)
     sim = load(args.scenario, args.overrides)
     plant, regmap = served_map(sim, args.sensors)
     if args.sensors == "control":

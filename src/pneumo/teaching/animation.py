@@ -63,11 +63,11 @@ def frame_times(t_end: float, fps: float, speed: float) -> np.ndarray:
     if not (np.isfinite(speed) and 0 < speed <= 100):
         raise InputError("--speed", speed, "a playback speed > 0 and at most 100 (0.1 is "
                          "ten times slower than real time)")
-    n = max(2, round(t_end * fps / speed))
-    if n > MAX_FRAMES:
-        raise InputError("--speed", speed, f"this clip would have {n} frames, more than "
-                         f"{MAX_FRAMES}: raise --speed, lower --fps or shorten the run")
-    return np.linspace(0.0, t_end, n)
+    frames = t_end * fps / speed  # compared before rounding: it may be huge, or inf
+    if frames > MAX_FRAMES:
+        raise InputError("--speed", speed, f"this clip would have {frames:g} frames, more "
+                         f"than {MAX_FRAMES}: raise --speed, lower --fps or shorten the run")
+    return np.linspace(0.0, t_end, max(2, round(frames)))
 
 
 def _rect(ax: Any, xy: tuple[float, float], width: float, height: float,

@@ -3,7 +3,9 @@
 Each gets an id that the page sends back (``paper``, ``seed/paper_buffer``);
 the server only ever opens files listed here, so a request cannot name an
 arbitrary path.  A file that is not a valid scenario (a study file, say) is
-left out.
+left out, and so is one whose controller file lies outside the folder it was
+found in (see :mod:`pneumo.teaching.admission`): the server runs no code but
+its own and that of the folders it was given.
 """
 
 from __future__ import annotations
@@ -29,25 +31,35 @@ class Entry:
         The scenario file.
     description : str
         Its ``[scenario] description``.
+    controller : str or None
+        The ``control.controller`` its file writes when that names a controller file
+        of its own (inside the folder it was found in): the one controller besides
+        the built-ins that a request for this scenario may choose.
     """
 
     id: str
     group: str
     path: Path
     description: str
+    controller: str | None = None
 
 
-def _describe(path: Path) -> str | None:
-    """The description of a valid scenario file, or None when it is not one."""
-    from pneumo.io.scenario import load_scenario
+def _describe(path: Path, root: Path) -> tuple[str, str | None] | None:
+    """The description of a valid scenario file and the controller file of its own it
+    names; None when it is not one, or when that file lies outside ``root``."""
+    from pneumo.io.scenario import load_scenario, read_with_base
+    from pneumo.teaching.admission import own_controller
 
     try:
+        offered, own = own_controller(read_with_base(path), path, [root])
+        if not offered:  # checked before the scenario is loaded: loading imports the file
+            return None
         scenario = load_scenario(path)
     except InputError:
         return None
     if not any(c.type_name.startswith("cylinder") for c in scenario.components.values()):
         return None
-    return scenario.info.description
+    return scenario.info.description, own
 
 
 def catalogue(folders: Iterable[str | Path] = ()) -> dict[str, Entry]:
@@ -70,9 +82,9 @@ def catalogue(folders: Iterable[str | Path] = ()) -> dict[str, Entry]:
     for name in presets():
         path = preset_path(name)
         builtin.add(path.resolve())
-        text = _describe(path)
-        if text is not None:
-            out[name] = Entry(name, "built-in", path, text)
+        described = _describe(path, path.parent)
+        if described is not None:
+            out[name] = Entry(name, "built-in", path, *described)
     for folder in folders:
         root = Path(folder)
         if not root.is_dir():
@@ -82,8 +94,8 @@ def catalogue(folders: Iterable[str | Path] = ()) -> dict[str, Entry]:
                 continue  # a link to a built-in scenario (examples/reference/S1.toml)
             rel = path.relative_to(root).with_suffix("").as_posix()
             key = f"{root.name}/{rel}"
-            text = _describe(path)
-            if text is not None and key not in out:
+            described = _describe(path, root)
+            if described is not None and key not in out:
                 out[key] = Entry(key, f"{root.name}/{Path(rel).parent.as_posix()}".rstrip("/."),
-                                 path, text)
+                                 path, *described)
     return out

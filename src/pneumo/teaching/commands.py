@@ -132,7 +132,8 @@ def add_teaching_commands(sub: Any) -> None:
                        "needing more is refused")
     serve.add_argument("--client-timeout", type=_number("time", 0.0, 600.0), default=10.0,
                        help="seconds a client has to send a request's head, and again its "
-                       "body (default 10); slower connections are closed")
+                       "body, and to take some of an answer (default 10); slower "
+                       "connections are closed")
     serve.set_defaults(handler=_serve)
 
 
@@ -182,7 +183,7 @@ def _serve(args: argparse.Namespace) -> int:
     sock = bind(args.host, args.port)
     import uvicorn
 
-    from pneumo.io.addresses import is_loopback
+    from pneumo.io.addresses import exposure_warning
     from pneumo.teaching.catalogue import catalogue
     from pneumo.teaching.jobs import Limits
     from pneumo.teaching.limits import TimedH11Protocol
@@ -196,10 +197,9 @@ def _serve(args: argparse.Namespace) -> int:
     app = create_app(catalogue(_examples(args.examples)), limits, hosts=hosts)
     host, port = sock.getsockname()[:2]
     shown = f"[{host}]" if ":" in host else host
-    if not is_loopback(host):
-        print(f"pneumo: warning: listening on {host}, reachable from other computers; "
-              "anyone who can reach it can run simulations (use --host 127.0.0.1 for this "
-              "computer only)", file=sys.stderr, flush=True)
+    warning = exposure_warning(host, "run simulations", "--host 127.0.0.1")
+    if warning is not None:
+        print(warning, file=sys.stderr, flush=True)
     print(f"pneumo: serving on http://{shown}:{port}/ ({workers} workers; Ctrl-C to stop)",
           flush=True)
     # idle keep-alive connections close after 5 s, a request head must arrive within

@@ -4,6 +4,11 @@ The functions here are plain, picklable and return plain data (never raise for
 bad input): a request's error travels back as ``{"ok": False, "status": 400,
 "error": message, "key": key}`` with the very message the command line prints
 after ``pneumo: error:``.
+
+Each takes ``own``, the controller file of its own the scenario's file names
+(:attr:`pneumo.teaching.catalogue.Entry.controller`): besides the built-in
+controllers, the only one a request may choose; any other is refused (403)
+before it is imported (:mod:`pneumo.teaching.admission`).
 """
 
 from __future__ import annotations
@@ -47,6 +52,12 @@ class Limits:
     max_memory : int or None
         Address space of each worker process [bytes]; a run needing more is
         answered 413 (None: no cap).
+    max_queued_client : int
+        Most bytes of answers the server holds for one client address that has not
+        read them yet; an answer beyond it is refused (503, see
+        :mod:`pneumo.teaching.outbox`).
+    max_queued : int
+        Most bytes of answers held for all clients together; beyond it, 503.
     """
 
     max_time: float = 20.0
@@ -60,6 +71,8 @@ class Limits:
     max_answer: int = 32 * 1024 * 1024
     body_seconds: float = 10.0
     max_memory: int | None = 2 * 1024**3
+    max_queued_client: int = 32 * 1024 * 1024
+    max_queued: int = 128 * 1024 * 1024
 
 
 def _clean(value: Any) -> Any:
@@ -68,11 +81,11 @@ def _clean(value: Any) -> Any:
     return value
 
 
-def _load(target: str, overrides: list[str], limits: Limits) -> Any:
-    from pneumo.simulation import load
+def _load(target: str, overrides: list[str], limits: Limits, own: str | None) -> Any:
+    from pneumo.teaching.admission import load_admitted
     from pneumo.teaching.limits import bounded
 
-    sim = bounded(load(target, overrides), limits)
+    sim = bounded(load_admitted(target, overrides, own), limits)
     t_end = sim.scenario.simulation.t_end
     if t_end > limits.max_time:
         written = sim.scenario.document.get("simulation", {}).get("t_end", t_end)
@@ -82,8 +95,9 @@ def _load(target: str, overrides: list[str], limits: Limits) -> Any:
     return sim
 
 
-def _run(target: str, overrides: list[str], limits: Limits) -> tuple[Any, Any]:
-    sim = _load(target, overrides, limits)
+def _run(target: str, overrides: list[str], limits: Limits,
+         own: str | None) -> tuple[Any, Any]:
+    sim = _load(target, overrides, limits, own)
     result = sim.run()
     if len(result.t) > limits.max_points:
         raise _TooBigError(f"the run recorded {len(result.t)} time samples, more than this "
@@ -97,8 +111,12 @@ class _TooBigError(Exception):
 
 
 def _guard(fn: Any, *args: Any) -> dict[str, Any]:
+    from pneumo.teaching.admission import ForeignCodeError
+
     try:
         return {"ok": True, **fn(*args)}
+    except ForeignCodeError as exc:
+        return {"ok": False, "status": exc.status, "error": str(exc), "key": exc.key}
     except InputError as exc:
         return {"ok": False, "status": 400, "error": str(exc), "key": exc.key}
     except SolverError as exc:
@@ -115,10 +133,11 @@ def _sized(text: str | bytes, limits: Limits, what: str) -> None:
                            "simulation.t_end")
 
 
-def _simulate(target: str, overrides: list[str], limits: Limits) -> dict[str, Any]:
+def _simulate(target: str, overrides: list[str], limits: Limits,
+              own: str | None) -> dict[str, Any]:
     from pneumo.teaching.data import teaching_data
 
-    sim, result = _run(target, overrides, limits)
+    sim, result = _run(target, overrides, limits, own)
     metrics = {k: _clean(v) for k, v in result.metrics().items()}
     answer = {"ok": True, "data": teaching_data(sim, result).to_json(), "metrics": metrics,
               "elapsed_s": result.info.get("elapsed_s"), "samples": len(result.t),
@@ -147,15 +166,17 @@ def _control(result: Any) -> dict[str, Any] | None:
                          if measured in result.roles else None)}
 
 
-def simulate(target: str, overrides: list[str], limits: Limits) -> dict[str, Any]:
+def simulate(target: str, overrides: list[str], limits: Limits,
+             own: str | None = None) -> dict[str, Any]:
     """Run a scenario for the page: the cut-away's signals, metrics and valve commands."""
-    return _guard(_simulate, target, overrides, limits)
+    return _guard(_simulate, target, overrides, limits, own)
 
 
-def _csv(target: str, overrides: list[str], limits: Limits) -> dict[str, Any]:
+def _csv(target: str, overrides: list[str], limits: Limits,
+         own: str | None) -> dict[str, Any]:
     from pneumo.io.output import csv_text
 
-    sim, result = _run(target, overrides, limits)
+    sim, result = _run(target, overrides, limits, own)
     # about 20 bytes per value: refuse before rendering a CSV too large to send
     estimate = 20 * len(result.t) * (1 + len(result.signals))
     if estimate > limits.max_answer:
@@ -167,15 +188,17 @@ def _csv(target: str, overrides: list[str], limits: Limits) -> dict[str, Any]:
     return {"text": text, "name": sim.name}
 
 
-def csv(target: str, overrides: list[str], limits: Limits) -> dict[str, Any]:
+def csv(target: str, overrides: list[str], limits: Limits,
+        own: str | None = None) -> dict[str, Any]:
     """Run a scenario and return every signal as the CSV text of ``pneumo run --csv``."""
-    return _guard(_csv, target, overrides, limits)
+    return _guard(_csv, target, overrides, limits, own)
 
 
-def _toml(target: str, overrides: list[str], limits: Limits) -> dict[str, Any]:
+def _toml(target: str, overrides: list[str], limits: Limits,
+          own: str | None) -> dict[str, Any]:
     from pneumo.studies.tomlout import dumps
 
-    sim = _load(target, overrides, limits)
+    sim = _load(target, overrides, limits, own)
     doc = sim.scenario.document
     header = (f"{sim.name}: written by pneumo serve from '{target}'"
               + (" with\n  --set " + "\n  --set ".join(overrides) if overrides else "")
@@ -183,34 +206,39 @@ def _toml(target: str, overrides: list[str], limits: Limits) -> dict[str, Any]:
     return {"text": dumps(doc, header), "name": sim.name}
 
 
-def scenario_file(target: str, overrides: list[str], limits: Limits) -> dict[str, Any]:
+def scenario_file(target: str, overrides: list[str], limits: Limits,
+                  own: str | None = None) -> dict[str, Any]:
     """The scenario with its overrides applied, as a TOML file that ``pneumo run`` accepts."""
-    return _guard(_toml, target, overrides, limits)
+    return _guard(_toml, target, overrides, limits, own)
 
 
-def _schematic(target: str, overrides: list[str], limits: Limits) -> dict[str, Any]:
+def _schematic(target: str, overrides: list[str], limits: Limits,
+               own: str | None) -> dict[str, Any]:
     from pneumo.schematic import diagram_of, to_svg
 
-    sim = _load(target, overrides, limits)
+    sim = _load(target, overrides, limits, own)
     text = to_svg(diagram_of(sim))
     _sized(text, limits, "diagram")
     return {"text": text, "name": sim.name}
 
 
-def schematic(target: str, overrides: list[str], limits: Limits) -> dict[str, Any]:
+def schematic(target: str, overrides: list[str], limits: Limits,
+              own: str | None = None) -> dict[str, Any]:
     """The scenario's circuit diagram as the SVG that ``pneumo schematic`` writes."""
-    return _guard(_schematic, target, overrides, limits)
+    return _guard(_schematic, target, overrides, limits, own)
 
 
-def _check(target: str, overrides: list[str], limits: Limits) -> dict[str, Any]:
+def _check(target: str, overrides: list[str], limits: Limits,
+           own: str | None) -> dict[str, Any]:
     # what a run refuses before it starts, validation refuses too
-    _load(target, overrides, limits).check()
+    _load(target, overrides, limits, own).check()
     return {}
 
 
-def validate(target: str, overrides: list[str], limits: Limits) -> dict[str, Any]:
+def validate(target: str, overrides: list[str], limits: Limits,
+             own: str | None = None) -> dict[str, Any]:
     """Load the scenario with its overrides (no run): ``ok`` or the command line's error."""
-    return _guard(_check, target, overrides, limits)
+    return _guard(_check, target, overrides, limits, own)
 
 
 def schema(target: str) -> dict[str, Any]:

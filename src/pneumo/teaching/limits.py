@@ -12,7 +12,8 @@
   JSON (a cross-site form or ``text/plain`` fetch needs no CORS preflight).
 * :class:`TimedH11Protocol` closes a connection that has not sent a whole
   request head within ``HEAD_TIMEOUT`` seconds of opening (or of its last
-  answer): a slow-loris client holds a socket for seconds, not forever.
+  answer), and one that takes nothing of its answer for as long: a slow-loris
+  client, or one that never reads, holds a socket for seconds, not forever.
 """
 
 from __future__ import annotations
@@ -154,6 +155,28 @@ class TimedH11Protocol(H11Protocol):
     def connection_made(self, transport: Any) -> None:
         super().connection_made(transport)
         self._head_deadline: Any = self.loop.call_later(self.head_timeout, self._too_slow)
+        self._stall: Any = None
+        self._stalled = False
+
+    def pause_writing(self) -> None:
+        # the client has not taken what was written: it has head_timeout to take some
+        super().pause_writing()
+        if self._stall is None:
+            self._stall = self.loop.call_later(self.head_timeout, self._not_reading)
+
+    def resume_writing(self) -> None:
+        super().resume_writing()
+        if self._stall is not None:
+            self._stall.cancel()
+            self._stall = None
+
+    def _not_reading(self) -> None:
+        self._stall = None
+        self._stalled = True
+        client = f"{self.client[0]}:{self.client[1]}" if self.client else "a client"
+        log.warning("pneumo serve: closed %s: it took nothing of its answer for %g s",
+                    client, self.head_timeout)
+        self.transport.abort()  # close() would wait for the client to read what is queued
 
     def _busy(self) -> bool:
         return self.cycle is not None and not self.cycle.response_complete
@@ -176,7 +199,10 @@ class TimedH11Protocol(H11Protocol):
         if getattr(self, "_head_deadline", None) is not None:
             self._head_deadline.cancel()
             self._head_deadline = None
-        if self._busy():
+        if getattr(self, "_stall", None) is not None:
+            self._stall.cancel()
+            self._stall = None
+        if self._busy() and not getattr(self, "_stalled", False):
             client = f"{self.client[0]}:{self.client[1]}" if self.client else "a client"
             log.warning("pneumo serve: %s disconnected before its answer", client)
         super().connection_lost(exc)

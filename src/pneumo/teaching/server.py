@@ -5,9 +5,12 @@ comes from the internet.  Simulations run in a fixed pool of worker processes
 (:mod:`pneumo.teaching.pool`), never on the request loop; at most
 ``Limits.queue`` requests run or wait at once; simulated time, steps, recorded
 values, wall-clock time, answer size and request body are capped
-(:mod:`pneumo.teaching.limits`), each refusal with a message that says which
-limit and how to change it.  Only the server's own page may call it (Host,
-Origin and a JSON body are checked).
+(:mod:`pneumo.teaching.limits`), and so are the answers held for clients slow to
+read them (:mod:`pneumo.teaching.outbox`), each refusal with a message that says
+which limit and how to change it.  Only the server's own page may call it (Host,
+Origin and a JSON body are checked).  A request runs no code of its choosing: its
+``control.controller`` is a built-in or the scenario's own, else a 403
+(:mod:`pneumo.teaching.admission`).
 
 API (JSON unless said otherwise):
 
@@ -18,7 +21,8 @@ API (JSON unless said otherwise):
 ``POST /api/run`` ``{"scenario": ID, "overrides": ["KEY=VALUE", ...]}``
     the run's cut-away signals, metrics and valve commands
 ``POST /api/validate`` (same body)
-    whether the values are accepted (``ok``), else the command line's error and its key
+    whether the values are accepted (``ok``), else the command line's error and its key;
+    checked in a worker under the run's budget
 ``POST /api/csv``, ``POST /api/scenario``, ``POST /api/schematic`` (same body)
     the run as CSV (as ``pneumo run --csv``), the scenario as a TOML file and its
     circuit diagram as SVG (as ``pneumo schematic``)
@@ -41,9 +45,11 @@ from fastapi.staticfiles import StaticFiles
 from starlette.requests import ClientDisconnect
 
 from pneumo.teaching import jobs
+from pneumo.teaching.admission import ForeignCodeError
 from pneumo.teaching.catalogue import Entry, catalogue
 from pneumo.teaching.jobs import Limits
 from pneumo.teaching.limits import OriginGuard
+from pneumo.teaching.outbox import Outbox
 from pneumo.teaching.pool import ClientGoneError, OverBudgetError, WorkerDiedError, WorkerPool
 
 log = logging.getLogger("pneumo.serve")
@@ -77,6 +83,7 @@ class Service:
         self.limits = limits
         self.pending = 0
         self.pool: WorkerPool | None = None
+        self.outbox: Outbox | None = None
 
     def start(self) -> None:
         """Start the worker processes (from within the event loop)."""
@@ -91,13 +98,24 @@ class Service:
             self.pool.stop()
             self.pool = None
 
-    def target(self, scenario: Any) -> str:
-        """What :func:`pneumo.load` takes for a scenario id of the catalogue."""
+    def entry(self, scenario: Any) -> Entry:
+        """The catalogue's entry of a scenario id."""
         entry = self.entries.get(scenario) if isinstance(scenario, str) else None
         if entry is None:
             raise _RefusedError(404, f"scenario = {scenario!r}: not one of this server's "
                            f"scenarios; see /api/scenarios", "scenario")
+        return entry
+
+    def target(self, scenario: Any) -> str:
+        """What :func:`pneumo.load` takes for a scenario id of the catalogue."""
+        entry = self.entry(scenario)
         return entry.id if entry.group == "built-in" else str(entry.path)
+
+    def job(self, body: dict[str, Any]) -> tuple[str, list[str], Limits, str | None]:
+        """The arguments of a job of :mod:`pneumo.teaching.jobs` for a request body: the
+        scenario, the overrides, the limits and the one controller file it may run."""
+        return (self.target(body.get("scenario")), body.get("overrides", []), self.limits,
+                self.entry(body.get("scenario")).controller)
 
     async def submit(self, fn: Callable[..., dict[str, Any]], *args: Any,
                      request: Request | None = None) -> dict[str, Any]:
@@ -134,9 +152,10 @@ class Service:
 async def _body(request: Request, limit: int, seconds: float = 10.0) -> dict[str, Any]:
     """The JSON body ``{"scenario": ID, "overrides": [...]}``, read at most ``limit`` bytes."""
     declared = request.headers.get("content-length")
-    if declared is not None and declared.isdigit() and int(declared) > limit:
-        raise _RefusedError(413, f"the request body has {declared} bytes, more than this "
-                       f"server's {limit}")
+    # float, not int: the header may have thousands of digits (int() refuses over 4300)
+    if declared is not None and declared.isdigit() and float(declared) > limit:
+        raise _RefusedError(413, f"the request body has {float(declared):g} bytes, more "
+                            f"than this server's {limit}")
     chunks: list[bytes] = []
     size = 0
 
@@ -196,8 +215,9 @@ def create_app(entries: dict[str, Entry] | None = None, limits: Limits | None = 
     hosts : iterable of str
         Host names besides loopback and IP addresses that requests may name.
 
-    The FastAPI app itself is the guard's ``app`` attribute (its ``state.service``
-    holds the pool).
+    Between the guard and the FastAPI app, :class:`~pneumo.teaching.outbox.Outbox`
+    bounds the answers held for slow readers.  The guard's ``state.service`` holds
+    the pool.
     """
     service = Service(entries if entries is not None else catalogue(), limits or Limits())
 
@@ -237,6 +257,8 @@ def create_app(entries: dict[str, Entry] | None = None, limits: Limits | None = 
                 "max_seconds": lim.max_seconds, "max_steps": lim.max_steps,
                 "max_values": lim.max_values, "max_answer": lim.max_answer,
                 "max_memory": lim.max_memory,
+                "max_queued_client": lim.max_queued_client, "max_queued": lim.max_queued,
+                "queued": service.outbox.total_held if service.outbox is not None else 0,
                 "pending": service.pending,
                 "worker_pids": pool.pids() if pool is not None else [],
                 "idle_workers": pool.idle.qsize() if pool is not None and pool.idle else 0,
@@ -250,26 +272,26 @@ def create_app(entries: dict[str, Entry] | None = None, limits: Limits | None = 
     @app.post("/api/run")
     async def run(request: Request) -> Response:
         body = await _body(request, service.limits.max_body, service.limits.body_seconds)
-        target = service.target(body.get("scenario"))
-        return _answer(await service.submit(jobs.simulate, target, body.get("overrides", []),
-                                            service.limits, request=request))
+        return _answer(await service.submit(jobs.simulate, *service.job(body),
+                                            request=request))
 
     @app.post("/api/validate")
-    async def validate(request: Request) -> dict[str, Any]:
-        # answered 200 either way: the check itself succeeded; "ok" says if the values do
+    async def validate(request: Request) -> Response:
+        # in a worker, as a run: loading a scenario is work of the request's choosing, so it
+        # has the run's wall-clock and memory budget. Answered 200 when the check itself
+        # succeeded ("ok" says if the values do); a controller not offered is a 403 as for
+        # a run
         body = await _body(request, service.limits.max_body, service.limits.body_seconds)
-        target = service.target(body.get("scenario"))
-        out = await asyncio.to_thread(jobs.validate, target, body.get("overrides", []),
-                                      service.limits)
+        out = await service.submit(jobs.validate, *service.job(body), request=request)
+        if out.get("status") == ForeignCodeError.status:
+            return _answer(out)
         out.pop("status", None)
-        return out
+        return JSONResponse(out)
 
     async def _file(request: Request, fn: Callable[..., dict[str, Any]], suffix: str,
                     media: str) -> Response:
         body = await _body(request, service.limits.max_body, service.limits.body_seconds)
-        target = service.target(body.get("scenario"))
-        out = await service.submit(fn, target, body.get("overrides", []), service.limits,
-                                   request=request)
+        out = await service.submit(fn, *service.job(body), request=request)
         if not out.get("ok"):
             return _answer(out)
         name = "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in out["name"])
@@ -289,6 +311,8 @@ def create_app(entries: dict[str, Entry] | None = None, limits: Limits | None = 
         return await _file(request, jobs.schematic, ".svg", "image/svg+xml")
 
     app.mount("/static", StaticFiles(directory=static), name="static")
-    guard = OriginGuard(app, hosts)
+    outbox = Outbox(app, service.limits.max_queued_client, service.limits.max_queued)
+    service.outbox = outbox
+    guard = OriginGuard(outbox, hosts)
     guard.state = app.state  # type: ignore[attr-defined]
     return guard
