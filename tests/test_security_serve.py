@@ -35,6 +35,7 @@ with warnings.catch_warnings():  # starlette's note on httpx versions
 from pneumo.teaching.admission import refusal_message
 from pneumo.teaching.catalogue import catalogue
 from pneumo.teaching.jobs import Limits
+from pneumo.teaching.outbox import CHUNK
 from pneumo.teaching.server import create_app
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -161,6 +162,9 @@ def _uvicorn(app: object, protocol: type) -> Iterator[str]:
     import uvicorn
 
     sock = socket.socket()
+    # small kernel buffers for the connections: what a slow reader does not take stays in
+    # the server process (loopback's defaults would take about a megabyte)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 16 * 1024)
     sock.bind(("127.0.0.1", 0))
     sock.listen(128)
     server = uvicorn.Server(uvicorn.Config(app, http=protocol, lifespan="on",
@@ -229,7 +233,7 @@ def _reset(sock: socket.socket) -> None:
 def test_answers_held_for_slow_readers_are_bounded_per_client_and_in_all() -> None:
     from pneumo.teaching.limits import TimedH11Protocol
 
-    big = ["simulation.t_end=20"]  # an answer of about 3 MiB
+    big = ["simulation.t_end=5"]  # an answer of about 0.7 MiB
     app = create_app(limits=Limits(workers=1, max_seconds=600))
     service = app.state.service
     protocol = type("Protocol", (TimedH11Protocol,), {"head_timeout": 120.0})
@@ -245,7 +249,7 @@ def test_answers_held_for_slow_readers_are_bounded_per_client_and_in_all() -> No
                           timeout=600)
         assert read.status_code == 200
         size = len(read.content)
-        assert size > 1 << 20 and limits()["queued"] == 0  # a reader holds nothing
+        assert size > 8 * CHUNK and limits()["queued"] == 0  # a reader holds nothing
         # room for one answer per client and two in all
         outbox = service.outbox
         outbox.per_client, outbox.total = int(1.5 * size), int(2.5 * size)
@@ -276,3 +280,93 @@ def test_answers_held_for_slow_readers_are_bounded_per_client_and_in_all() -> No
         for sock in (same_client, second, third):
             _reset(sock)
         assert _until(lambda: limits()["queued"] == 0, 30)
+
+
+# ------------------------------------------------------------ item 6a-c: serve-plant, messages
+PLANT = str(ROOT / "examples" / "control" / "position_bang_bang.toml")
+
+
+@pytest.mark.parametrize(("host", "warned"), [("0.0.0.0", True), ("127.0.0.1", False)])
+def test_serve_plant_beyond_loopback_warns_in_one_line(host: str, warned: bool,
+                                                       capsys: pytest.CaptureFixture[str]
+                                                       ) -> None:
+    pytest.importorskip("pymodbus")
+    from pneumo.cli import main
+
+    assert main(["serve-plant", PLANT, "--modbus", f"{host}:0", "--duration", "0.2"]) == 0
+    err = capsys.readouterr().err
+    warnings_ = [line for line in err.splitlines() if "warning" in line]
+    assert len(warnings_) == (1 if warned else 0), err
+    if warned:
+        assert "0.0.0.0" in warnings_[0] and "127.0.0.1" in warnings_[0]
+
+
+def test_a_modbus_client_that_leaves_before_its_answers_is_one_debug_line(
+        caplog: pytest.LogCaptureFixture) -> None:
+    pytest.importorskip("pymodbus")
+    import asyncio
+    import logging
+
+    import pneumo
+    from pneumo.commissioning.modbus import make_server
+    from pneumo.commissioning.regmap import build
+    from pneumo.commissioning.runtime import PlantRuntime
+
+    requests = 1000  # lockstep: a plant step per answer, so answering takes a while
+
+    def burst_and_leave(port: int) -> None:
+        sock = socket.create_connection(("127.0.0.1", port))
+        # read input register 0, function 4, transaction i
+        sock.sendall(b"".join(struct.pack(">HHHBBHH", i, 0, 6, 1, 4, 0, 1)
+                              for i in range(requests)))
+        sock.recv(12)  # the first answer: the server is answering
+        _reset(sock)
+
+    async def serve() -> PlantRuntime:
+        plant = pneumo.load(PLANT).plant(follow_schedule=False)
+        runtime = PlantRuntime(plant, build(plant, "test"), step=1e-3, lockstep=True)
+        server = make_server(runtime, "127.0.0.1", 0)
+        assert await server.listen()
+        port = server.transport.sockets[0].getsockname()[1]
+        await asyncio.to_thread(burst_and_leave, port)
+        await asyncio.sleep(1.0)
+        await server.shutdown()
+        return runtime
+
+    with caplog.at_level(logging.DEBUG):
+        for name in ("pymodbus", "asyncua"):
+            logging.getLogger(name).setLevel(logging.CRITICAL)
+        runtime = asyncio.run(serve())
+    sends = [r for r in caplog.records if "socket.send() raised" in r.getMessage()]
+    left = [r for r in caplog.records if "left before its answers" in r.getMessage()]
+    assert not sends, f"{len(sends)} warnings"
+    assert len(left) == 1 and left[0].levelno == logging.DEBUG
+    assert runtime.requests < requests  # answers after the client left were dropped
+
+
+@pytest.mark.parametrize(("args", "option"), [
+    (["run", str(ROOT / "examples" / "control" / "position_pid.toml"), "--set",
+      "simulation.t_end=1e300"], "simulation.t_end"),
+    (["run", "S1", "--set", "simulation.max_step=1e-300"], "simulation.max_step"),
+    (["animate", "S1", "-o", "{tmp}/clip.gif", "--speed", "1e-300"], "--speed"),
+    (["animate", "S1", "-o", "{tmp}/clip.gif", "--speed", "1e-320"], "--speed"),
+])
+def test_numbers_in_refusals_are_written_short(args: list[str], option: str, tmp_path: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    import re
+
+    from pneumo.cli import main
+
+    code = main([a.replace("{tmp}", str(tmp_path)) for a in args])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert option in err and not re.search(r"\d{16}", err), err
+    assert not (tmp_path / "clip.gif").exists()
+
+
+def test_a_huge_declared_body_size_is_refused_in_a_short_line() -> None:
+    app = create_app(limits=Limits(workers=1))
+    client = TestClient(app, base_url="http://127.0.0.1")  # no lifespan: no workers
+    r = client.post("/api/run", content=b"{}", headers={"content-type": "application/json",
+                                                         "content-length": "9" * 400})
+    assert r.status_code == 413 and len(r.text) < 200, r.text
