@@ -135,15 +135,16 @@ def test_st_and_c_carry_the_same_tunables_and_states(path: Path) -> None:
     st = structured_text(ctl)
     c_values = {int(k): float(v) for k, v in
                 re.findall(r"state->p\[(\d+)\] = ([-+0-9.e]+);", c)}
-    st_values = dict(re.findall(r"par_(\w+) : LREAL := ([-+0-9.e]+);", st))
+    st_values = dict(re.findall(r"\bpar_(\w+) : LREAL := ([-+0-9.e]+);", st))
     assert [c_values[k] for k in range(len(ctl.params))] == [float(v) for v in ctl.values]
     assert list(st_values) == list(ctl.params)
     assert [float(v) for v in st_values.values()] == [float(v) for v in ctl.values]
     n_state = max(1, len(ctl.states))
-    assert f"pn_real s[{n_state}]" in c and f"s : ARRAY[0..{n_state - 1}] OF LREAL" in st
+    assert f"pn_real s[{n_state}]" in c
+    assert all(f"    state_{n} : LREAL;" in st for n in ctl.states)
     # every state the step writes, both sides write
-    assert sorted(set(re.findall(r"\bs\[(\d+)\] =", c))) == sorted(
-        set(re.findall(r"\bs\[(\d+)\] :=", st)))
+    assert sorted({ctl.states[int(k)] for k in re.findall(r"\bs\[(\d+)\] =", c)}) == sorted(
+        set(re.findall(r"\bstate_(\w+) :=", st)))
 
 
 def test_export_writes_every_target(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -56,11 +56,11 @@ def test_structured_text_is_ready_for_a_plc_project(path: Path) -> None:
     # two per switching valve; a proportional valve has none (its command is an output)
     switching = [d for d in sim.control.drivers if not isinstance(d, SpoolDriver)]
     assert len(coils) == len(ctl.stage.coils) == 2 * len(switching)
-    # the gains are inputs with the scenario's values, copied into the step every scan
+    # the gains are inputs with the scenario's values, read by the step by their names
     for name, value in zip(ctl.params, ctl.values, strict=True):
         assert any(line.startswith(f"par_{name} : LREAL := ") for line in inputs), name
         assert float(re.search(rf"par_{name} : LREAL := ([^;]+);", st).group(1)) == value
-        assert re.search(rf"^p\[\d+\] := par_{name};$", st, re.M), name
+    assert not re.findall(r"\b(?:stage_)?[psio]\[", st)  # slots by name, no arrays
     assert re.search(r"in_setpoint : LREAL; \(\* set-point \[", st)
 
 

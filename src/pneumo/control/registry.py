@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 from pneumo.control.controllers import CONTROLLERS
-from pneumo.control.interface import ControllerSpec, spec_of
+from pneumo.control.interface import N_INPUTS, N_OUTPUTS, ControllerSpec, spec_of
 
 #: loaded controllers of one's own, by absolute reference, with the file's mtime
 _LOADED: dict[str, tuple[int, ControllerSpec]] = {}
@@ -83,7 +83,7 @@ def find_controller(name: str) -> ControllerSpec:
 
 def _load(path: Path, function: str) -> ControllerSpec:
     """Import ``path``, take its ``function``'s spec and check its step against the subset."""
-    from pneumo.export.flatten import ExportError, flatten
+    from pneumo.export.flatten import ExportError, check_slots, flatten
 
     module_name = "pneumo_user_" + re.sub(r"\W", "_", str(path.with_suffix("")))
     module_spec = importlib.util.spec_from_file_location(module_name, path)
@@ -115,7 +115,9 @@ def _load(path: Path, function: str) -> ControllerSpec:
                                  "defaults=..., dimensions=...) from pneumo.control "
                                  "(docs/control.md)")
     try:
-        flatten(spec.step)
+        check_slots(flatten(spec.step), {"p": len(spec.params), "s": len(spec.states),
+                                         "i": N_INPUTS, "o": N_OUTPUTS},
+                    function, str(path))
     except ExportError as exc:
         raise ControllerNotFoundError(f"{exc} (docs/control.md: the step's subset)") from None
     return ControllerSpec(**{**spec.__dict__, "source": str(path)})

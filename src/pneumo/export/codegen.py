@@ -16,9 +16,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pneumo.control.interface import INPUTS, N_INPUTS, N_OUTPUTS, OUTPUTS
+from pneumo.control.interface import INPUTS, N_INPUTS, N_OUTPUTS, OUTPUTS, I, O
 from pneumo.export.emit import CEmitter, STEmitter, number
-from pneumo.export.flatten import Flat, flatten
+from pneumo.export.flatten import ExportError, Flat, flatten
 from pneumo.export.solenoids import (
     STAGE_I,
     STAGE_O,
@@ -87,9 +87,10 @@ def _stage_flat() -> Flat:
     return Flat(body, sorted(renamed.values()), frozenset(renamed[n] for n in flat.bools))
 
 
-#: the stage's inputs, from the controller's inputs and outputs (C and ST spelling alike)
-_STAGE_FEED = ((STAGE_I.t, "i[0]"), (STAGE_I.dt, "i[1]"), (STAGE_I.command_A, "o[0]"),
-               (STAGE_I.command_B, "o[1]"), (STAGE_I.duty, "o[2]"))
+#: the stage's inputs: (its slot, the controller's array and slot it is fed from)
+_STAGE_FEED = ((STAGE_I.t, "i", I.t), (STAGE_I.dt, "i", I.dt),
+               (STAGE_I.command_A, "o", O.command_A), (STAGE_I.command_B, "o", O.command_B),
+               (STAGE_I.duty, "o", O.duty))
 
 
 def c_files(ctl: Controller) -> dict[str, str]:
@@ -190,7 +191,9 @@ def _c_source(ctl: Controller) -> str:
         "    const pn_real *p = state->p;",
         *[f"    pn_real {name} = 0.0;" for name in flat.locals],
         *body,
-        "    (void)p;",
+        # a step need not read or write every array (a controller without state): no
+        # unused-variable or unused-parameter warning for those it leaves alone
+        "    (void)s;", "    (void)p;", "    (void)i;", "    (void)o;",
         *[f"    (void){name};" for name in flat.locals],
         "}", "",
         f"pn_real {base}_solenoids({base}_state *state, const pn_real i[{N_INPUTS}], "
@@ -200,7 +203,7 @@ def _c_source(ctl: Controller) -> str:
         f"    pn_real stage_i[{len(STAGE_I)}];",
         f"    pn_real stage_o[{len(STAGE_O)}];",
         *[f"    pn_real {name} = 0.0;" for name in stage.locals],
-        *[f"    stage_i[{k}] = {source};" for k, source in _STAGE_FEED],
+        *[f"    stage_i[{k}] = {array}[{index}];" for k, array, index in _STAGE_FEED],
         *stage_body,
         *[f"    (void){name};" for name in stage.locals],
         *[f"    coil[{k}] = stage_o[{k}] > 0.5;" for k in range(len(coils))],
@@ -211,21 +214,60 @@ def _c_source(ctl: Controller) -> str:
     ])
 
 
+def _st_slots(ctl: Controller) -> tuple[dict[str, list[str]], dict[str, list[str]]]:
+    """The Structured Text variable of every slot, of the step and of the solenoid stage:
+    the block's inputs, tunables and outputs by their names, the states ``state_NAME``."""
+    tunable = {STAGE_P._fields.index(k): v for k, v in STAGE_TUNABLES.items()}
+    step = {"p": [f"par_{n}" for n in ctl.params],
+            "s": [f"state_{n}" for n in ctl.states],
+            # a switch is a BOOL input; the step computes with it as 0.0 or 1.0
+            "i": [f"SEL(in_{n}, 0.0, 1.0)" if n in BOOL_INPUTS else f"in_{n}" for n in INPUTS],
+            "o": [f"out_{n}" for n in OUTPUTS]}
+    fed = {k: step[array][index] for k, array, index in _STAGE_FEED}
+    stage = {"stage_p": [tunable.get(k, f"stage_par_{n}") for k, n in enumerate(STAGE_P._fields)],
+             "stage_s": [f"stage_state_{n}" for n in STAGE_S._fields],
+             "stage_i": [fed[k] for k in range(len(STAGE_I))],
+             "stage_o": [f"stage_out_{n}" for n in STAGE_O._fields]}
+    return step, stage
+
+
+def _distinct(names: list[str], ctl: Controller) -> None:
+    """Structured Text's identifiers ignore case: two names that differ only in case (or a
+    local named like a slot's variable) would be one variable."""
+    seen: dict[str, str] = {}
+    for name in names:
+        other = seen.setdefault(name.lower(), name)
+        if other != name or names.count(name) > 1:
+            raise ExportError(f"'{name}' and '{other}' are one identifier in Structured Text "
+                              "(which ignores case): rename one", None, ctl.name)
+
+
+def _var_block(comment: str, declarations: list[str]) -> list[str]:
+    """A ``VAR`` block of ``declarations``; none when there is nothing to declare."""
+    if not declarations:
+        return []
+    return [f"VAR (* {comment} *)", *[f"    {d}" for d in declarations], "END_VAR"]
+
+
 def structured_text(ctl: Controller) -> str:
     """An IEC 61131-3 FUNCTION_BLOCK: the sensors and set-point as inputs, the gains as
-    inputs with the scenario's values, the commands and BOOL solenoids as outputs."""
+    inputs with the scenario's values, the commands and BOOL solenoids as outputs.
+
+    Every slot is a variable named after it (``par_kp``, ``in_x``, ``state_integral``,
+    ``out_command_A``), not an array element."""
     flat, stage = flatten(ctl.step), _stage_flat()
     fb = f"FB_{identifier(ctl.name)}"
-    n_s, n_p = max(1, len(ctl.states)), max(1, len(ctl.params))
     coils = ctl.stage.coils
-    emitter = STEmitter()
+    step_slots, stage_slots = _st_slots(ctl)
     tunable_stage = {STAGE_P._fields.index(k): v for k, v in STAGE_TUNABLES.items()}
-
-    def st_input(k: int, name: str) -> str:
-        if name in BOOL_INPUTS:
-            return f"i[{k}] := SEL(in_{name}, 0.0, 1.0);"
-        return f"i[{k}] := in_{name};"
-
+    fixed_stage = [(stage_slots["stage_p"][k], v) for k, v in enumerate(ctl.stage.values)
+                   if k not in tunable_stage]
+    _distinct([*[f"in_{n}" for n in INPUTS], *step_slots["p"], *step_slots["s"],
+               *step_slots["o"], *[f"out_{n}" for n, _ in coils], "out_on_time",
+               *[name for name, _ in fixed_stage], *stage_slots["stage_s"], *stage_slots["stage_o"],
+               *tunable_stage.values(), *flat.locals, *stage.locals], ctl)
+    step_lines = STEmitter(step_slots).statements(flat.body, "")
+    stage_lines = STEmitter(stage_slots).statements(stage.body, "")
     lines = [
         f"(* {fb}: the {ctl.name} controller, generated by pneumo.  Call it every "
         f"{ctl.scan * 1e3:g} ms.",
@@ -248,30 +290,22 @@ def structured_text(ctl: Controller) -> str:
         *[f"    out_{n} : BOOL; (* {d}: TRUE energised *)" for n, d in coils],
         "    out_on_time : LREAL; (* the PWM pulse's on-time in this period [s] *)",
         "END_VAR",
-        "VAR",
-        f"    s : ARRAY[0..{n_s - 1}] OF LREAL;",
-        f"    p : ARRAY[0..{n_p - 1}] OF LREAL;",
-        f"    i : ARRAY[0..{N_INPUTS - 1}] OF LREAL;",
-        f"    o : ARRAY[0..{N_OUTPUTS - 1}] OF LREAL;",
-        f"    stage_p : ARRAY[0..{len(STAGE_P) - 1}] OF LREAL;",
-        f"    stage_s : ARRAY[0..{len(STAGE_S) - 1}] OF LREAL;",
-        f"    stage_i : ARRAY[0..{len(STAGE_I) - 1}] OF LREAL;",
-        f"    stage_o : ARRAY[0..{len(STAGE_O) - 1}] OF LREAL;",
-        *[f"    {name} : {'BOOL' if name in flat.bools else 'LREAL'};" for name in flat.locals],
-        *[f"    {name} : {'BOOL' if name in stage.bools else 'LREAL'};"
-          for name in stage.locals],
-        "END_VAR",
-        *[f"p[{k}] := par_{n};" for k, n in enumerate(ctl.params)],
-        *[st_input(k, n) for k, n in enumerate(INPUTS)],
-        *emitter.statements(flat.body, ""),
-        *[f"out_{n} := o[{k}];" for k, n in enumerate(OUTPUTS)],
+        *_var_block("the controller's state, zero at the start",
+                    [f"{name} : LREAL;" for name in step_slots["s"]]),
+        *_var_block("the solenoid stage: its settings, its state and its outputs",
+                    [f"{name} : LREAL := {number(v)};" for name, v in fixed_stage]
+                    + [f"{name} : LREAL;"
+                       for name in stage_slots["stage_s"] + stage_slots["stage_o"]]),
+        *_var_block("the step's working values",
+                    [f"{name} : {'BOOL' if name in flat.bools else 'LREAL'};"
+                     for name in flat.locals]
+                    + [f"{name} : {'BOOL' if name in stage.bools else 'LREAL'};"
+                       for name in stage.locals]),
+        *step_lines,
         "(* the solenoid stage: commands (and PWM duty) to coils *)",
-        *[f"stage_p[{k}] := {tunable_stage[k] if k in tunable_stage else number(v)};"
-          for k, v in enumerate(ctl.stage.values)],
-        *[f"stage_i[{k}] := {source};" for k, source in _STAGE_FEED],
-        *emitter.statements(stage.body, ""),
-        *[f"out_{n} := stage_o[{k}] > 0.5;" for k, (n, _) in enumerate(coils)],
-        f"out_on_time := stage_o[{STAGE_O.on_time}];",
+        *stage_lines,
+        *[f"out_{n} := stage_out_{STAGE_O._fields[k]} > 0.5;" for k, (n, _) in enumerate(coils)],
+        "out_on_time := stage_out_on_time;",
         "END_FUNCTION_BLOCK",
         "",
     ]

@@ -8,7 +8,10 @@ and ``max`` as Python defines them, so a C step is bit for bit the Python step.
 from __future__ import annotations
 
 import ast
+from collections.abc import Mapping, Sequence
 from typing import ClassVar
+
+from pneumo.export.flatten import ExportError
 
 _C_OPS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/"}
 _CMP = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">=", ast.Eq: "==", ast.NotEq: "!="}
@@ -41,6 +44,10 @@ class _Emitter:
     AND, OR = " && ", " || "
     FUNCTIONS: ClassVar[dict[str, str]] = {}
 
+    def subscript(self, array: str, index: object) -> str:
+        """An array element: ``array[index]``."""
+        return f"{array}[{_literal(index)}]"
+
     def assign(self, target: str, value: str) -> str:
         return f"{target}{self.ASSIGN}{value};"
 
@@ -67,12 +74,17 @@ class _Emitter:
 
     def expr(self, node: ast.expr) -> str:
         if isinstance(node, ast.Constant):
-            return _literal(node.value)
+            # a number in a formula is a double in both languages: Python's 1 / 2 is 0.5,
+            # C's and Structured Text's integer 1 / 2 would be 0
+            value = node.value
+            if isinstance(value, int) and not isinstance(value, bool):
+                value = float(value)
+            return _literal(value)
         if isinstance(node, ast.Name):
             return node.id
         if isinstance(node, ast.Subscript):
             assert isinstance(node.value, ast.Name) and isinstance(node.slice, ast.Constant)
-            return f"{node.value.id}[{_literal(node.slice.value)}]"
+            return self.subscript(node.value.id, node.slice.value)
         if isinstance(node, ast.BinOp):
             return f"({self.expr(node.left)} {_C_OPS[type(node.op)]} {self.expr(node.right)})"
         if isinstance(node, ast.UnaryOp):
@@ -113,7 +125,9 @@ class CEmitter(_Emitter):
 
 
 class STEmitter(_Emitter):
-    """IEC 61131-3 Structured Text statements over ``LREAL`` arrays ``p``, ``s``, ``i``, ``o``."""
+    """IEC 61131-3 Structured Text statements; each slot of the arrays ``p``, ``s``, ``i``,
+    ``o`` is a variable of its own, named in ``slots`` (``slots["p"][k]`` is what
+    ``p[k]`` is called, such as ``par_kp``)."""
 
     ASSIGN = " := "
     CMP: ClassVar[dict[type[ast.cmpop], str]] = _ST_CMP
@@ -121,6 +135,16 @@ class STEmitter(_Emitter):
     AND, OR = " AND ", " OR "
     FUNCTIONS: ClassVar[dict[str, str]] = {"abs": "ABS", "min": "MIN", "max": "MAX",
                                            "sqrt": "SQRT", "exp": "EXP"}
+
+    def __init__(self, slots: Mapping[str, Sequence[str]]):
+        self.slots = slots
+
+    def subscript(self, array: str, index: object) -> str:
+        names = self.slots[array]
+        if not isinstance(index, int) or not 0 <= index < len(names):
+            raise ExportError(f"{array}[{index}] is not a slot: {array} has {len(names)} "
+                              f"({', '.join(names) or 'none'})")
+        return names[index]
 
     def expr(self, node: ast.expr) -> str:
         if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) \

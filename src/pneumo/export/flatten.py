@@ -78,6 +78,22 @@ def flatten(step: Callable[..., None], functions: frozenset[str] = frozenset()) 
     return Flat(body, local_names, _truth_values(body, local_names, step))
 
 
+def check_slots(flat: Flat, sizes: dict[str, int], function: str,
+                file: str | None = None) -> None:
+    """Refuse an index past the end of its array (``s[S.x]`` with ``S`` of another
+    controller, ``p[4]`` of three parameters): the generated C would read past its
+    arrays.  ``sizes`` is each array's length, by name."""
+    for stmt in flat.body:
+        for node in ast.walk(stmt):
+            if isinstance(node, ast.Subscript) and isinstance(node.value, ast.Name) \
+                    and node.value.id in sizes and isinstance(node.slice, ast.Constant):
+                index, size = node.slice.value, sizes[node.value.id]
+                if not isinstance(index, int) or not 0 <= index < size:
+                    raise ExportError(f"{node.value.id}[{index!s}] is past the end: the "
+                                      f"controller declares {size} slot(s) of "
+                                      f"{node.value.id}", None, function, file)
+
+
 def _is_truth(node: ast.expr, bools: set[str]) -> bool:
     if isinstance(node, ast.Compare | ast.BoolOp) or (
             isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.Not)):
