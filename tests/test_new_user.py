@@ -122,7 +122,7 @@ def test_summary_warns_of_an_impact_above_the_allowable_energy(tmp_path: Path) -
     energy = 0.5 * 5.0 * v**2  # S1's 5 kg load
     assert f"warning: impact at the extended end of 'cylinder': {energy:.3g} J" in out.stdout
     quiet = _cli("run", "S1", "--set", "components.cylinder.allowable_kinetic_energy=5 J")
-    assert "warning" not in quiet.stdout
+    assert "warning: impact" not in quiet.stdout
 
 
 def test_a_misspelled_key_is_reported_as_unknown(tmp_path: Path) -> None:

@@ -152,3 +152,186 @@ def test_structured_text_names_every_slot(tmp_path: Path) -> None:
     blark = pytest.importorskip("blark.parse", reason="blark (a test dependency) parses ST")
     result = blark.parse_source_code(st)
     assert result.exception is None, result.exception
+
+
+# -- item 2: a piston that rebounds in its cushion -------------------------------------
+
+CUSHIONED = ROOT / "examples" / "components" / "cushioned.toml"
+
+
+def _axis(needle: str) -> list[str]:
+    """The user's axis: 32/12 x 100 mm, 2 kg, 6 bar gauge, the example's cushions (18 mm)
+    with both needles at ``needle``."""
+    return ["components.cylinder.bore=32 mm", "components.cylinder.rod=12 mm",
+            "components.cylinder.stroke=100 mm", "components.load.mass=2 kg",
+            "components.supply.p=6 bar gauge", "components.cylinder.pB0=7.013 bar abs",
+            f"components.cylinder.cushion_A.needle.C={needle}",
+            f"components.cylinder.cushion_B.needle.C={needle}"]
+
+
+HARD = _axis("0.1 dm^3/(s bar)")  # the needle nearly shut: the piston bounces
+WELL_SET = _axis("0.5 dm^3/(s bar)")
+
+
+@pytest.fixture(scope="module")
+def hard_run() -> tuple[object, object, dict[str, float | None]]:
+    sim = load(CUSHIONED, HARD)
+    result = sim.run()
+    return sim, result, result.metrics()
+
+
+def _turns_from_speed(result: object, end: str) -> list[float]:
+    """The turns back in the first pass into the cushion, found another way: the
+    positions where the speed changes sign, from the entry to the first bumper contact."""
+    sign = 1.0 if end == "extended" else -1.0
+    x, v = result.role("x"), result.role("v")  # type: ignore[attr-defined]
+    entry = float(result.role(f"cushion_{end}_entry")[0])  # type: ignore[attr-defined]
+    bumper = result.signals["cylinder.F_bumper"].values  # type: ignore[attr-defined]
+    depth = sign * (x - entry)
+    start = int(np.nonzero((depth[:-1] < 0) & (depth[1:] >= 0) & (sign * v[1:] > 0))[0][0])
+    stop = start + int(np.nonzero(bumper[start:] != 0.0)[0][0])
+    # runs of records moving one way: the deepest of each forward run, the shallowest
+    # of each backward run
+    turns, peak, trough, forward = [], -np.inf, np.inf, True
+    for k in range(start, stop):
+        # a record where the speed has just changed sign is the extreme of both runs
+        if sign * v[k] < -1e-6 and forward:
+            peak = max(peak, float(depth[k]))
+            forward, trough = False, float(depth[k])
+        elif sign * v[k] > 1e-6 and not forward:
+            trough = min(trough, float(depth[k]))
+            turns.append(peak - trough)
+            forward, peak = True, float(depth[k])
+        if forward:
+            peak = max(peak, float(depth[k]))
+        else:
+            trough = min(trough, float(depth[k]))
+    if not forward:
+        turns.append(peak - trough)
+    return [t for t in turns if t > 1e-5]
+
+
+def test_a_rebound_in_the_cushion_is_measured(hard_run: tuple) -> None:
+    """The needle at 0.1 dm^3/(s bar): the piston stops at 91.9 mm, is pushed back to
+    88.8, creeps to 96.1, back to 95.7, then reaches the bumper (the user's report: 94.8,
+    88.7, 98.5, 95.5).  On main the metrics have no rebound and the run says nothing."""
+    _, result, m = hard_run
+    for end in ("extended", "retracted"):
+        independent = _turns_from_speed(result, end)
+        assert m[f"rebound_turns_{end}"] == len(independent) == 2
+        assert m[f"rebound_{end}"] == pytest.approx(max(independent), abs=2e-6)
+    assert m["rebound_extended"] == pytest.approx(3.05e-3, abs=0.05e-3)
+    assert m["rebound_retracted"] == pytest.approx(2.76e-3, abs=0.05e-3)
+
+
+def test_the_rebound_is_a_warning_in_the_summary_and_the_report(
+        hard_run: tuple, capsys: pytest.CaptureFixture[str]) -> None:
+    from pneumo.cli import summary
+    from pneumo.sizing.checks import sizing_checks
+    from pneumo.sizing.notes import run_notes
+
+    sim, result, m = hard_run
+    text = summary(sim.name, "", m, result.info)
+    assert re.search(r"cushion rebound, extending +rebound_extended +turned back 2 times, "
+                     r"the farthest 3\.0\d mm", text), text
+    warnings = [n for n in run_notes(sim.scenario, m) if "rebounds" in n]
+    assert len(warnings) == 2 and warnings[0].startswith("warning: ")
+    assert "3.05 mm" in warnings[0] and "open the needle" in warnings[0]
+    assert "lower the supply pressure" in warnings[0] and "longer cushion" in warnings[0]
+    checks = {c.id: c for c in sizing_checks(sim.scenario, m, 10.0)}
+    assert checks["rebound_extended"].status == checks["rebound_retracted"].status == "warn"
+    assert "2.76 mm" in checks["rebound_retracted"].value
+
+
+def test_a_well_set_cushion_shows_no_rebound() -> None:
+    """The needle opened to 0.5 dm^3/(s bar): the piston runs through the cushion onto
+    the bumper without turning (impact 0.14 m/s extended, 0.22 m/s retracted)."""
+    from pneumo.sizing.checks import sizing_checks
+    from pneumo.sizing.notes import run_notes
+
+    sim = load(CUSHIONED, WELL_SET)
+    m = sim.run().metrics()
+    assert m["rebound_extended"] == m["rebound_retracted"] == 0.0
+    assert m["rebound_turns_extended"] == m["rebound_turns_retracted"] == 0.0
+    assert not [n for n in run_notes(sim.scenario, m) if "rebound" in n]
+    checks = {c.id: c for c in sizing_checks(sim.scenario, m, 10.0)}
+    assert checks["rebound_extended"].status == checks["rebound_retracted"].status == "pass"
+    assert checks["rebound_extended"].value == "none"
+
+
+# -- item 6: the thermal assumption ----------------------------------------------------
+
+@pytest.fixture(scope="module")
+def both_models() -> tuple[object, dict[str, float | None], object, dict[str, float | None]]:
+    """The cushioned example run adiabatic (its default) and isothermal."""
+    adiabatic = load(CUSHIONED)
+    result = adiabatic.run()
+    isothermal = load(CUSHIONED, ["gas.thermal=isothermal"])
+    return adiabatic, result.metrics(), result, isothermal.run().metrics()
+
+
+def test_the_summary_says_which_thermal_model_ran() -> None:
+    from pneumo.cli import summary
+    from pneumo.sizing.thermal import thermal_model
+
+    default = load(CUSHIONED)
+    assert thermal_model(default.scenario) == (
+        "adiabatic", "adiabatic chambers (gas.thermal, the default: no heat from the walls)")
+    chosen = load(CUSHIONED, ["components.cylinder.thermal=isothermal"])
+    name, text = thermal_model(chosen.scenario)
+    assert name == "isothermal" and "components.cylinder.thermal" in text
+    lines = summary("x", "", {}, {"solver": "fast"}, text).splitlines()
+    assert lines[2] == f"  thermal model: {text}"
+
+
+def test_a_cold_chamber_is_the_isentropic_expansion_and_a_warning(both_models: tuple) -> None:
+    """Chamber A exhausts from its charge at the 0.6 s switch without heat from the walls:
+    the gas left in it expands isentropically, T = T0 (p/p0)^((k-1)/k), down to 181 K."""
+    from pneumo.sizing.notes import run_notes
+
+    sim, m, result, m_iso = both_models
+    t, p, T = result.t, result["cylinder.A.p"], result["cylinder.A.T"]
+    k0 = int(np.searchsorted(t, 0.6, side="right"))
+    k = int(np.argmin(T))
+    expected = T[k0] * (p[k] / p[k0]) ** (0.4 / 1.4)
+    assert m["TA_min"] == pytest.approx(expected, rel=1e-4)
+    assert m["TA_min"] == pytest.approx(181.15, abs=0.1) and m["TB_min"] < 240.0
+    warning = [n for n in run_notes(sim.scenario, m) if "thermal assumption" in n]
+    assert len(warning) == 1 and warning[0].startswith("warning: in the adiabatic model")
+    assert "chambers A and B of 'cylinder' fell to 181.2 K (-92 °C) and 168.7 K" in warning[0]
+    assert "--set gas.thermal=isothermal" in warning[0]
+    assert m_iso["TA_min"] == pytest.approx(293.15, abs=1e-6)
+    assert not [n for n in run_notes(sim.scenario, m_iso) if "thermal assumption" in n]
+
+
+def test_the_report_compares_the_impacts_of_both_models(both_models: tuple) -> None:
+    """Extended impact 0.0295 m/s adiabatic, 0.110 m/s isothermal: 3.7 times, a warning;
+    within 30 % it passes."""
+    from pneumo.sizing.checks import sizing_checks
+    from pneumo.sizing.thermal import depends_on_model, impact_spread
+
+    sim, m, _, m_iso = both_models
+    ratio = m_iso["v_impact_extended"] / m["v_impact_extended"]
+    assert ratio == pytest.approx(3.71, abs=0.02)
+    checks = {c.id: c for c in sizing_checks(sim.scenario, m, 10.0, other=m_iso)}
+    row = checks["thermal_sensitivity"]
+    assert row.status == "warn" and f"({ratio - 1:+.0%})" in row.value, row.value
+    assert checks["thermal_model"].status == "warn" and "181.2 K" in checks["thermal_model"].value
+    alone = {c.id: c for c in sizing_checks(sim.scenario, m, 10.0)}
+    assert alone["thermal_sensitivity"].status == "info"
+    # the pick-and-place axis: 2.44 against 2.66 m/s (+9 %) and 2.02 against 2.13 m/s
+    close = impact_spread({"v_impact_extended": 2.44, "v_impact_retracted": 2.02},
+                          {"v_impact_extended": 2.66, "v_impact_retracted": 2.13})
+    assert not depends_on_model(close)
+    assert depends_on_model(impact_spread({"v_impact_extended": 2.0}, {}))  # one model only
+
+
+def test_the_report_command_runs_both_models(tmp_path: Path,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "r.html"
+    assert cli.main(["report", str(CUSHIONED), "-o", str(out)]) == 0
+    assert "impact speed, adiabatic against isothermal" in capsys.readouterr().out
+    text = out.read_text()
+    assert "thermal model: adiabatic chambers" in text
+    assert "compared with a run in the isothermal model" in text
+    assert re.search(r'<tr class="warn" data-check="thermal_sensitivity">', text)

@@ -140,8 +140,9 @@ def written(tmp_path_factory: pytest.TempPathFactory) -> Path:
         args.append("--pdf")
     out = _cli(*args, cwd=folder)
     assert out.returncode == 0, out.stderr
-    assert "12 checks, 2 warn (impact at the extended end, impact at the retracted end)" \
-        in out.stdout
+    # the adiabatic chamber A falls to 183 K: the thermal model's check warns too
+    assert "16 checks, 3 warn (impact at the extended end, impact at the retracted end, " \
+        "thermal model)" in out.stdout
     return folder
 
 

@@ -133,8 +133,8 @@ def _fmt(value: float | None, scale: float, unit: str, digits: int = 4) -> str:
 
 
 def summary(sim_name: str, description: str, metrics: dict[str, float | None],
-            info: dict[str, object]) -> str:
-    """Short readable summary of one run."""
+            info: dict[str, object], thermal: str | None = None) -> str:
+    """Short readable summary of one run; ``thermal`` says which thermal model ran."""
     m = metrics
     lines = [f"{sim_name}: {description}" if description else sim_name]
     steps = info.get("accepted")
@@ -145,6 +145,8 @@ def summary(sim_name: str, description: str, metrics: dict[str, float | None],
     if isinstance(elapsed, float):
         solver += f", {elapsed * 1e3:.1f} ms"
     lines.append(f"  {solver}")
+    if thermal is not None:
+        lines.append(f"  thermal model: {thermal}")
     rows = []
     if m.get("x_final") is not None:
         rows += [
@@ -181,6 +183,12 @@ def summary(sim_name: str, description: str, metrics: dict[str, float | None],
                              + _fmt(m[f"E_cushion_{end}"], 1.0, "J") + "; peak "
                              + _fmt(m[f"p_cushion_{end}"], 1e-5, "bar abs") + ", absorbed "
                              + _fmt(m[f"E_absorbed_{end}"], 1.0, "J")))
+            if m.get(f"rebound_{end}") is not None:
+                turns = m[f"rebound_turns_{end}"] or 0.0
+                rows.append((f"cushion rebound, {word}", f"rebound_{end}",
+                             "none" if not turns else
+                             f"turned back {turns:g} time{'s' if turns != 1 else ''}, "
+                             "the farthest " + _fmt(m[f"rebound_{end}"], 1e3, "mm", 3)))
         if m.get("cycles"):
             rows.append(("cycles, air per cycle", "air_nl_per_cycle",
                          f"{m['cycles']:g}, " + _fmt(m.get("air_nl_per_cycle"), 1.0, "NL")))
@@ -240,8 +248,10 @@ def _run(args: argparse.Namespace) -> int:
     talk = not args.quiet and STDOUT not in (args.csv, args.metrics_json)
     if talk:
         from pneumo.sizing.notes import run_notes
+        from pneumo.sizing.thermal import thermal_model
 
-        print(summary(sim.name, sim.scenario.info.description, metrics, result.info))
+        print(summary(sim.name, sim.scenario.info.description, metrics, result.info,
+                      thermal_model(sim.scenario)[1]))
         for line in run_notes(sim.scenario, metrics):
             print(f"  {line}")
     if args.csv:

@@ -8,6 +8,7 @@ import numpy as np
 
 from pneumo.physics.constants import RHO_ANR
 from pneumo.results.control_metrics import CONTROL_KEYS, control_metrics
+from pneumo.results.rebound import rebound_figures
 from pneumo.results.result import Result
 
 #: keys of the metrics dictionary, in output order
@@ -20,6 +21,8 @@ METRIC_KEYS = (
     "pB_final",
     "TA_final",
     "TB_final",
+    "TA_min",
+    "TB_min",
     "p_tank_final",
     "T_tank_final",
     "air_kg",
@@ -39,6 +42,10 @@ METRIC_KEYS = (
     "p_cushion_retracted",
     "E_absorbed_extended",
     "E_absorbed_retracted",
+    "rebound_extended",
+    "rebound_retracted",
+    "rebound_turns_extended",
+    "rebound_turns_retracted",
     "pA_max",
     "pB_max",
     "p_regulator_min",
@@ -132,6 +139,10 @@ def compute_metrics(result: Result) -> dict[str, float | None]:
         values = result.role(role)
         if values is not None:
             out[key] = float(np.max(values))
+    for key, role in (("TA_min", "TA"), ("TB_min", "TB")):
+        values = result.role(role)
+        if values is not None:
+            out[key] = float(np.min(values))
     p_reg = result.role("p_regulator")
     if p_reg is not None:
         out["p_regulator_min"] = float(np.min(p_reg))
@@ -139,6 +150,7 @@ def compute_metrics(result: Result) -> dict[str, float | None]:
         out.update(stroke_figures(result, actuator, v))
         if x is not None:
             out.update(cushion_figures(result, x, v))
+            out.update(rebound_figures(result, x, v))
         if out["cycles"] and out["air_nl"] is not None:
             out["air_nl_per_cycle"] = out["air_nl"] / out["cycles"]
     out.update(control_metrics(result))

@@ -22,13 +22,24 @@ from pneumo.physics.sizing import (
     lowest_supply_pressure,
     theoretical_force,
 )
-from pneumo.sizing.notes import impact_energies
+from pneumo.results.rebound import REBOUND_DISTANCE
+from pneumo.sizing.notes import REBOUND_ADVICE, impact_energies, rebound_text
+from pneumo.sizing.thermal import (
+    COLD_CHAMBER,
+    IMPACT_SPREAD,
+    cold_chambers,
+    depends_on_model,
+    impact_spread,
+    other_model,
+    thermal_model,
+)
 from pneumo.units import format_quantity
 
 #: the ids of the checks, in the report's order (the browser test looks for each)
 CHECK_IDS = (
     "load_ratio_extend", "load_ratio_retract", "force_margin_extend", "force_margin_retract",
-    "t_extend", "t_retract", "impact_extended", "impact_retracted", "air_per_cycle",
+    "t_extend", "t_retract", "impact_extended", "impact_retracted", "rebound_extended",
+    "rebound_retracted", "thermal_model", "thermal_sensitivity", "air_per_cycle",
     "air_per_minute", "free_air", "lowest_supply_pressure",
 )
 
@@ -121,11 +132,15 @@ def _flow(q: float) -> str:
 
 
 def sizing_checks(scenario: Scenario, metrics: Mapping[str, Any], cycles_per_minute: float,
-                  targets: Mapping[str, float] | None = None) -> list[Check]:
+                  targets: Mapping[str, float] | None = None,
+                  other: Mapping[str, Any] | None = None) -> list[Check]:
     """Every check of the report, in the order of :data:`CHECK_IDS`.
 
     ``targets`` may hold ``t_extend`` and ``t_retract`` [s], the stroke times the
-    design must meet; without one the check is that the stroke completes.
+    design must meet; without one the check is that the stroke completes.  ``other``
+    is the metrics of the same scenario run in the other thermal model
+    (:func:`pneumo.sizing.thermal.other_model`); without it the impacts are not
+    compared.
     """
     d = design_of(scenario)
     targets = targets or {}
@@ -191,6 +206,22 @@ def sizing_checks(scenario: Scenario, metrics: Mapping[str, Any], cycles_per_min
         out.append(Check(f"impact_{end}", f"impact at the {end} end",
                          f"{_n(v, 'm/s', 3)}, {_n(energy, 'J', 3)} with {_n(d.mass, 'kg')}"
                          + cushion, criterion, status))
+    for end in ("extended", "retracted"):
+        criterion = (f"the piston does not turn back in the cushion by more than "
+                     f"{REBOUND_DISTANCE * 1e3:g} mm, nor more than once")
+        if metrics.get(f"rebound_{end}") is None:
+            out.append(Check(f"rebound_{end}", f"cushion rebound at the {end} end",
+                             "no cushion entered at this end in the run", criterion, "info"))
+            continue
+        text = rebound_text(metrics, end)
+        turns = metrics[f"rebound_turns_{end}"]
+        quiet = ("none" if not turns else
+                 f"turned back {turns:g} time(s), the farthest "
+                 f"{metrics[f'rebound_{end}'] * 1e3:.3g} mm")
+        out.append(Check(f"rebound_{end}", f"cushion rebound at the {end} end",
+                         quiet if text is None else f"{text}: {REBOUND_ADVICE}", criterion,
+                         "pass" if text is None else "warn"))
+    out += _thermal_checks(scenario, metrics, other)
     # air: SMC's catalogue formula for both strokes, and the run's own bookkeeping
     strokes = [d.A_D] if d.single_acting else [d.A_D, d.A_d]
     catalogue = sum(air_per_stroke(a, d.stroke, d.p_supply) for a in strokes)  # m^3 ANR
@@ -229,4 +260,36 @@ def sizing_checks(scenario: Scenario, metrics: Mapping[str, Any], cycles_per_min
                      f"friction, {word}){seen}",
                      f"≤ the supply: {_bar(d.p_supply)}, the {d.supply}",
                      "pass" if ok else "warn"))
+    return out
+
+
+def _thermal_checks(scenario: Scenario, metrics: Mapping[str, Any],
+                    other: Mapping[str, Any] | None) -> list[Check]:
+    """Which thermal model ran and how cold its chambers got; the impacts in the other
+    model."""
+    model, text = thermal_model(scenario)
+    cold = cold_chambers(metrics)
+    coldest = [(c, metrics.get(f"T{c}_min")) for c in ("A", "B")]
+    seen = ", ".join(f"chamber {c} down to {T:.4g} K" for c, T in coldest if T is not None)
+    out = [Check("thermal_model", "thermal model", text + (f"; {seen}" if seen else ""),
+                 f"no chamber below {COLD_CHAMBER:g} K ({COLD_CHAMBER - 273.15:.3g} °C): "
+                 "colder, the walls' heat matters and the result depends on the model",
+                 "warn" if cold else "pass")]
+    name = f"impact speed, {model} against {other_model(model)}"
+    criterion = (f"differs by at most {IMPACT_SPREAD:.0%} in the {other_model(model)} model")
+    if other is None:
+        out.append(Check("thermal_sensitivity", name, "not compared", criterion, "info"))
+        return out
+    spread = impact_spread(metrics, other)
+    if not spread:
+        out.append(Check("thermal_sensitivity", name, "no impact in either model",
+                         criterion, "info"))
+        return out
+    parts = []
+    for end, v, w, _ in spread:
+        shown = [f"{x:.3g} m/s" if x is not None else "no impact" for x in (v, w)]
+        relative = f" ({(w - v) / v:+.0%})" if v and w is not None else ""
+        parts.append(f"{end}: {shown[0]} {model}, {shown[1]} {other_model(model)}{relative}")
+    out.append(Check("thermal_sensitivity", name, "; ".join(parts), criterion,
+                     "warn" if depends_on_model(spread) else "pass"))
     return out

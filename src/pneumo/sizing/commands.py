@@ -22,7 +22,9 @@ def add_sizing_commands(sub: Any) -> None:
         "warn (load ratio against the 0.5 rule of thumb for moving loads, force margin, "
         "stroke time in each direction, impact speed and energy against the cylinder's "
         "allowable_kinetic_energy, air per cycle and per minute at the cycle rate, the free "
-        "air a compressor must deliver, the lowest supply pressure).",
+        "air a compressor must deliver, the lowest supply pressure, cushion rebound, the thermal "
+        "model and how much the impacts change in the other one: the scenario is run twice, "
+        "adiabatic and isothermal).",
         epilog="Example: pneumo report examples/studies/sizing.toml -o report.html "
         "--cycles-per-minute 20 --t-extend '300 ms'. Exit codes: 0 success; 2 bad input; "
         "3 the solver could not finish.")
@@ -85,15 +87,21 @@ def _report(args: argparse.Namespace) -> int:
         raise InputError("scenario", args.scenario, str(exc)) from None
     result = sim.run()
     metrics = result.metrics()
+    # the same scenario in the other thermal model: does the result depend on it?
+    from pneumo.sizing.thermal import model_overrides, other_model, thermal_model
+
+    compared = other_model(thermal_model(sim.scenario)[0])
+    other = load(args.scenario, [*args.overrides, *model_overrides(sim.scenario, compared)]
+                 ).run().metrics()
     figures = {k: v for k, v in figure_set(result).items() if k != "flows"}
-    text = report.render(sim.scenario, result, metrics, rate, targets, figures)
+    text = report.render(sim.scenario, result, metrics, rate, targets, figures, other)
     report.write_report(args.output, text)
     if args.pdf:
         report.write_pdf(args.output, Path(args.output).with_suffix(".pdf"))
     if not args.quiet:
         from pneumo.sizing.checks import sizing_checks
 
-        checks = sizing_checks(sim.scenario, metrics, rate, targets)
+        checks = sizing_checks(sim.scenario, metrics, rate, targets, other)
         warned = [c.name for c in checks if c.status == "warn"]
         print(f"report: {len(checks)} checks, {len(warned)} warn"
               + (f" ({', '.join(warned)})" if warned else "") + f"; written to {args.output}"

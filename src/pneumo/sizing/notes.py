@@ -8,6 +8,12 @@ from collections.abc import Mapping
 from typing import Any
 
 from pneumo.io.scenario import Scenario
+from pneumo.results.rebound import REBOUND_DISTANCE, rebounds
+from pneumo.sizing.thermal import COLD_CHAMBER, cold_chambers, other_model, thermal_model
+
+#: what a vendor tells the fitter when the piston bounces in its cushion
+REBOUND_ADVICE = ("open the needle valve a little, lower the supply pressure, or take a "
+                  "cylinder with a longer cushion")
 
 
 def kinetic_energy(mass: float, v: float) -> float:
@@ -66,6 +72,17 @@ def impact_energies(scenario: Scenario, metrics: Mapping[str, Any]
     return out
 
 
+def rebound_text(metrics: Mapping[str, Any], end: str) -> str | None:
+    """``turned back N times in its cushion, the farthest D mm`` when the run's piston
+    rebounds at ``end`` (see :func:`pneumo.results.rebound.rebounds`), else None."""
+    distance, turns = metrics.get(f"rebound_{end}"), metrics.get(f"rebound_turns_{end}")
+    if distance is None or turns is None or not rebounds(distance, turns):
+        return None
+    return (f"turned back {turns:g} time{'s' if turns != 1 else ''} in its cushion before "
+            f"the stop, the farthest {distance * 1e3:.3g} mm (more than "
+            f"{REBOUND_DISTANCE * 1e3:g} mm, or more than once, is a rebound)")
+
+
 def run_notes(scenario: Scenario, metrics: Mapping[str, Any]) -> list[str]:
     """The notes and warnings of one run, one line each."""
     notes = []
@@ -89,6 +106,24 @@ def run_notes(scenario: Scenario, metrics: Mapping[str, Any]) -> list[str]:
                  if metrics.get(key) is None]
         if len(never) == 2:
             notes.append("note: the piston moved but no stroke reached the opposite end stop")
+    cylinder = next((c.name for c in scenario.components.values()
+                     if c.type_name in ("cylinder", "cylinder_single")), None)
+    for end in ("extended", "retracted"):
+        text = rebound_text(metrics, end)
+        if text is not None:
+            notes.append(f"warning: the piston of '{cylinder}' rebounds at the {end} end: "
+                         f"{text}: the cushion is set too hard ({REBOUND_ADVICE})")
+    cold = cold_chambers(metrics)
+    if cold:
+        model, _ = thermal_model(scenario)
+        which = " and ".join(chamber for chamber, _ in cold)
+        fell = " and ".join(f"{T:.4g} K ({T - 273.15:.3g} °C)" for _, T in cold)
+        notes.append(f"warning: in the {model} model chamber{'s' if len(cold) > 1 else ''} "
+                     f"{which} of '{cylinder}' fell to {fell}, below {COLD_CHAMBER:g} K: the "
+                     "result "
+                     "depends on the thermal assumption (real walls warm the air; compare "
+                     f"with --set gas.thermal={other_model(model)}, or give the cylinder "
+                     "thermal = 'wall' and a heat_conductance)")
     for cyl, end, v, energy, allowable in impact_energies(scenario, metrics):
         entry = metrics.get(f"E_cushion_{end}")
         if allowable is not None and energy > allowable:

@@ -31,6 +31,7 @@ from pneumo.params.quantities import QuantityValidator
 from pneumo.results.metric_info import METRICS
 from pneumo.sizing.checks import Check, sizing_checks
 from pneumo.sizing.notes import run_notes
+from pneumo.sizing.thermal import other_model, thermal_model
 from pneumo.units import format_quantity
 
 #: display unit of each dimension in the parameter tables
@@ -136,9 +137,11 @@ def _metrics_rows(metrics: Mapping[str, Any]) -> list[tuple[str, str, str]]:
 
 def render(scenario: Scenario, result: Any, metrics: Mapping[str, Any],
            cycles_per_minute: float, targets: Mapping[str, float] | None = None,
-           figures: Mapping[str, Any] | None = None) -> str:
-    """The report as one HTML document (figures embedded as PNG)."""
-    checks = sizing_checks(scenario, metrics, cycles_per_minute, targets)
+           figures: Mapping[str, Any] | None = None,
+           other: Mapping[str, Any] | None = None) -> str:
+    """The report as one HTML document (figures embedded as PNG); ``other`` is the
+    metrics of the run in the other thermal model (see :func:`sizing_checks`)."""
+    checks = sizing_checks(scenario, metrics, cycles_per_minute, targets, other)
     name = html.escape(scenario.info.name or Path(scenario.source).stem)
     warned = [c for c in checks if c.status == "warn"]
     verdict = (f"{len(warned)} check(s) warn: " + ", ".join(c.name for c in warned)
@@ -151,7 +154,10 @@ def render(scenario: Scenario, result: Any, metrics: Mapping[str, Any],
         f'<p class="muted">Scenario <code>{html.escape(scenario.source)}</code>; pneumo '
         f"{html.escape(__version__)}; {datetime.date.today().isoformat()}; solver "
         f"{html.escape(str(result.info.get('solver', '')))}, "
-        f"{scenario.simulation.t_end:g} s simulated.</p>",
+        f"{scenario.simulation.t_end:g} s simulated; thermal model: "
+        f"{html.escape(thermal_model(scenario)[1])}"
+        + (f", compared with a run in the {other_model(thermal_model(scenario)[0])} model"
+           if other is not None else "") + ".</p>",
         f'<p id="verdict"><strong>{html.escape(verdict)}.</strong></p>',
         '<h2 id="checks">Checks</h2>', _checks_table(checks),
         f'<p class="muted">Cycle rate for the air figures: {cycles_per_minute:g} cycles per '
