@@ -335,3 +335,51 @@ def test_the_report_command_runs_both_models(tmp_path: Path,
     assert "thermal model: adiabatic chambers" in text
     assert "compared with a run in the isothermal model" in text
     assert re.search(r'<tr class="warn" data-check="thermal_sensitivity">', text)
+
+
+# -- item 8: tables, summaries, units, the FMU, the docs --------------------------------
+
+def test_export_fmu_takes_a_built_in_scenario_s_name(tmp_path: Path) -> None:
+    """On main: "FILE = 'S1': a scenario file (a built-in scenario: copy it ...)"."""
+    pytest.importorskip("pythonfmu")
+    import zipfile
+
+    from pneumo.simulation import preset_path
+
+    out = tmp_path / "s1.fmu"
+    assert cli.main(["export-fmu", "S1", "-o", str(out)]) == 0
+    with zipfile.ZipFile(out) as fmu:
+        packed = [n for n in fmu.namelist() if n.endswith("scenario.toml")]
+        assert len(packed) == 1
+        assert fmu.read(packed[0]).decode() == preset_path("S1").read_text()
+        assert b'name="cylinder.x"' in fmu.read("modelDescription.xml")
+
+
+#: a proportional duty on the position error: its gain is per metre
+PER_METRE = DEADBAND.replace(
+    'defaults={"band": "0.5 mm", "gain": 1.0},\n            dimensions={"band": "length", '
+    '"gain": "ratio"})',
+    'defaults={"band": "0.5 mm", "gain": "0.1 1/mm"},\n            dimensions={"band": '
+    '"length", "gain": "1/m"})')
+
+
+def test_a_gain_per_metre_is_accepted(tmp_path: Path, capsys: pytest.CaptureFixture[str]
+                                      ) -> None:
+    """On main: "unknown dimension '1/m'" when the module is loaded."""
+    from pneumo.units import dimension_named, parse_quantity
+
+    assert PER_METRE != DEADBAND
+    assert parse_quantity("2 1/mm", "per_length") == 2000.0
+    assert parse_quantity("0.5 s/m", "time_per_length") == 0.5
+    assert parse_quantity("50 1/(mm s)", "per_length_time") == 50_000.0
+    assert dimension_named("1/m") == "per_length" and dimension_named("N/m") == "stiffness"
+    path = _scenario(tmp_path, PER_METRE)
+    sim = load(path, ["control.gains.gain=2 1/mm"])
+    spec = sim.control.spec
+    assert spec.dimensions["gain"] == "per_length" and spec.defaults["gain"] == 100.0
+    assert sim.control.params[spec.params.index("gain")] == 2000.0
+    st = structured_text(controller_of(sim))
+    assert "par_gain : LREAL := 2000.0; (* [1/m] *)" in st
+    assert cli.main(["run", str(path), "--set", "control.gains.gain=2 N"]) == 2
+    err = capsys.readouterr().err
+    assert "control.gains.gain" in err and "per length" in err and err.count("\n") == 1, err

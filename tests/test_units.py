@@ -157,6 +157,21 @@ CONVERSIONS = [
     ("8000 mm/s^2", "acceleration", 8.0),
     ("8000 mm/s2", "acceleration", 8.0),
     ("8 m/s²", "acceleration", 8.0),
+    # a controller's gains per length, per length and time, per speed, per force, per pressure
+    ("2 1/m", "per_length", 2.0),
+    ("2 1/mm", "per_length", 2000.0),
+    ("2 1/cm", "per_length", 200.0),
+    ("2.54 1/in", "per_length", 100.0),
+    ("3 1/(m s)", "per_length_time", 3.0),
+    ("3 1/(mm s)", "per_length_time", 3000.0),
+    ("0.5 s/m", "time_per_length", 0.5),
+    ("0.5 s/mm", "time_per_length", 500.0),
+    ("0.5 ms/mm", "time_per_length", 0.5),
+    ("0.01 1/N", "per_force", 0.01),
+    ("10 1/kN", "per_force", 0.01),
+    ("4 1/Pa", "per_pressure", 4.0),
+    ("0.2 1/bar", "per_pressure", 2e-6),
+    ("0.2 1/kPa", "per_pressure", 2e-4),
     # a count: a bare number only
     ("3", "count", 3.0),
     # heat conductance

@@ -115,6 +115,13 @@ _TABLES: dict[str, dict[str, float]] = {
     # how fast a force is ramped: a controller's break-away ramp
     "force_rate": {"N/s": 1.0, "kN/s": 1e3, "N/ms": 1e3},
     "acceleration": {"m/s^2": 1.0, "m/s2": 1.0, "mm/s^2": 1e-3, "mm/s2": 1e-3},
+    # a controller's gains onto a command or a duty (no unit) from a position error, its
+    # integral and its rate; from a force and a pressure
+    "per_length": {"1/m": 1.0, "1/mm": 1e3, "1/cm": 1e2, "1/in": 1.0 / _INCH},
+    "per_length_time": {"1/(m s)": 1.0, "1/(mm s)": 1e3},
+    "time_per_length": {"s/m": 1.0, "s/mm": 1e3, "ms/mm": 1.0},
+    "per_force": {"1/N": 1.0, "1/kN": 1e-3},
+    "per_pressure": {"1/Pa": 1.0, "1/bar": 1e-5, "1/kPa": 1e-3},
     # a count or a flag: a bare number, no unit
     "count": {},
     "heat_conductance": {"W/K": 1.0},
@@ -186,6 +193,11 @@ _NAMES: dict[str, str] = {
     "stiffness_rate": "a stiffness per time (force per length per time)",
     "force_rate": "a force per time",
     "acceleration": "an acceleration",
+    "per_length": "a gain per length",
+    "per_length_time": "a gain per length per time",
+    "time_per_length": "a gain per speed (time per length)",
+    "per_force": "a gain per force",
+    "per_pressure": "a gain per pressure",
     "count": "a plain number",
     "heat_conductance": "a heat conductance",
     "density": "a density",
@@ -215,6 +227,11 @@ _EXAMPLES: dict[str, str] = {
     "stiffness_rate": "'500 N/(mm s)'",
     "force_rate": "'500 N/s'",
     "acceleration": "'8 m/s^2'",
+    "per_length": "'2 1/mm'",
+    "per_length_time": "'50 1/(m s)'",
+    "time_per_length": "'0.5 s/m'",
+    "per_force": "'0.001 1/N'",
+    "per_pressure": "'0.2 1/bar'",
     "count": "'3'",
     "heat_conductance": "'0.5 W/K'",
     "density": "'1.2 kg/m^3'",
@@ -254,6 +271,21 @@ _QUANTITY = re.compile(
     re.DOTALL,
 )
 _QUALIFIED = re.compile(r"(?P<base>.+?)(?:\((?P<paren>[A-Za-z]+)\)| (?P<word>[A-Za-z]+))")
+
+
+def dimension_named(text: str) -> str | None:
+    """The dimension ``text`` names: a key of :data:`DIMENSIONS`, or its SI unit (``"1/m"``
+    is ``per_length``, ``"N/m"`` ``stiffness``); None if it names none.
+
+    >>> dimension_named("length"), dimension_named("1/m"), dimension_named("N s/m")
+    ('length', 'per_length', 'viscous')
+    """
+    if text in DIMENSIONS:
+        return text
+    key = _canonical(text)
+    found = [dim for dim in _OWNERS.get(key, []) if _LOOKUP[dim][key] == (1.0, 0.0)
+             and dim != "pressure_difference"]
+    return found[0] if len(found) == 1 else None
 
 
 def si_unit(dimension: str) -> str:

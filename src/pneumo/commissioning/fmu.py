@@ -121,10 +121,13 @@ def build(path: str, output: Path, overrides: list[str] | None = None,
     if overrides:
         raise InputError("--set", overrides[0], "no --set for an FMU yet: write the values "
                          "into the scenario file")
-    source = Path(sim.scenario.source) if sim.scenario.source else None
-    if source is None or not source.is_file():
-        raise InputError("FILE", path, "a scenario file (a built-in scenario: copy it from "
-                         "'pneumo presets' first)")
+    from pneumo.simulation import resolve
+
+    # a built-in scenario's name, like every other command, or a file
+    source = resolve(path)
+    if not source.is_file():
+        raise InputError("FILE", path, "a scenario file or the name of a built-in scenario "
+                         "('pneumo presets' lists them)")
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         # a module name of its own: FMUs of other scenarios (or parameters) imported into
@@ -162,7 +165,8 @@ def add_fmu_command(sub: Any) -> None:
         "states, the parameter follow_schedule and the scenario values chosen with "
         "--parameter.  The FMU runs Python: it needs Python and pneumo where it is "
         "imported.")
-    fmu.add_argument("scenario", metavar="FILE", help="a scenario file")
+    fmu.add_argument("scenario", metavar="FILE",
+                     help="scenario file, or the name of a built-in scenario (e.g. S1)")
     fmu.add_argument("-o", "--output", metavar="PATH", required=True, help="the .fmu to write")
     fmu.add_argument("--fmi", type=int, choices=(2, 3), default=2,
                      help="FMI version: 2 (pythonfmu, default) or 3 (pythonfmu3)")

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from pneumo.units import DIMENSIONS
+from pneumo.units import DIMENSIONS, dimension_named
 
 #: the inputs of one scan, each with its meaning and SI unit
 INPUTS = {
@@ -160,7 +160,8 @@ def controller(params: Any, states: Any, *, setpoint: str,
         Every parameter's default: an SI number, a string with a unit (``"7 ms"``),
         or None for a plant parameter (:data:`PLANT_PARAMS`).
     dimensions : mapping
-        Every parameter's dimension (a key of :data:`pneumo.units.DIMENSIONS`).
+        Every parameter's dimension: a key of :data:`pneumo.units.DIMENSIONS`
+        (``"length"``, ``"per_length"``), or its SI unit (``"1/m"``, ``"s/m"``).
     arrangement : str
         ``"single"`` (one valve, ``command_A``), ``"pair"`` (one per chamber) or
         ``"proportional"`` (one proportional valve: ``command_A`` is its spool command,
@@ -191,7 +192,8 @@ def controller(params: Any, states: Any, *, setpoint: str,
                     and list(tup) == list(range(len(tup)))):
                 raise ValueError(f"controller {label}: {kind} must be slots(...) of the "
                                  "names in array order")
-        dims = dict(dimensions)
+        # a dimension by its name ("length") or by its SI unit ("1/m", "N/m")
+        dims = {key: dimension_named(dim) or dim for key, dim in dimensions.items()}
         si: dict[str, float | None] = {}
         for key, value in defaults.items():
             if value is None or key not in dims:  # the spec says what is wrong with it
