@@ -383,3 +383,97 @@ def test_a_gain_per_metre_is_accepted(tmp_path: Path, capsys: pytest.CaptureFixt
     assert cli.main(["run", str(path), "--set", "control.gains.gain=2 N"]) == 2
     err = capsys.readouterr().err
     assert "control.gains.gain" in err and "per length" in err and err.count("\n") == 1, err
+
+
+def _position_run(t: np.ndarray, x: np.ndarray, sp: np.ndarray) -> object:
+    from pneumo.results.result import Result, Signal
+
+    signals = {"c.x": Signal("c.x", "m", x), "sp": Signal("sp", "m", sp)}
+    return Result(t, signals, roles={"x": "c.x", "setpoint": "sp"},
+                  info={"setpoint_dimension": "length", "valve_switches": 10})
+
+
+def test_a_profile_has_no_rise_time_and_a_step_has_its_own() -> None:
+    """A set-point moved every 1 ms scan (a profile): on main its last scan's increment
+    was taken for a step, 'rise time 0.001 s'.  A first-order answer to a real step rises
+    10-90 % in tau ln 9."""
+    from pneumo.results.control_metrics import control_metrics
+
+    t = np.arange(0.0, 1.0, 1e-3)
+    moving = control_metrics(_position_run(t, np.roll(t * 0.2, 1), t * 0.2))
+    assert moving["rise_s"] is None and moving["overshoot_mm"] is None
+    assert moving["sse_mm"] == pytest.approx(0.2e-3 * 1e3)  # one scan behind
+    tau = 0.05
+    # from rest at 0 to a set-point of 100 mm held from the start, and a step at 0.2 s
+    first = control_metrics(_position_run(t, 0.1 * (1 - np.exp(-t / tau)),
+                                          np.full_like(t, 0.1)))
+    sp_step = np.where(t < 0.2, 0.0, 0.1)
+    x = np.where(t < 0.2, 0.0, 0.1 * (1 - np.exp(-(t - 0.2) / tau)))
+    later = control_metrics(_position_run(t, x, sp_step))
+    for figures in (first, later):
+        assert figures["rise_s"] == pytest.approx(tau * np.log(9.0), abs=1.5e-3)
+        assert figures["overshoot_mm"] == 0.0
+    # a step inside the +-0.5 mm settling band has no rise time either
+    small = control_metrics(_position_run(t, x * 3e-3, sp_step * 3e-3))
+    assert small["rise_s"] is None and small["overshoot_mm"] is None
+
+
+def test_closed_loop_summaries_leave_out_the_stroke_figures(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    import pandas as pd
+
+    from pneumo.cli import summary
+    from pneumo.sizing.notes import run_notes
+    from pneumo.studies.plotting import stroke_notes
+
+    sim = load(ROOT / "examples" / "control" / "position_pid.toml")
+    from pneumo.results.metrics import METRIC_KEYS
+
+    m = {**dict.fromkeys(METRIC_KEYS), "t_move": 0.005, "x_final": 0.3, "v_max": 0.9,
+         "valve_switches": 128.0, "sse_mm": 0.06}
+    text = summary(sim.name, "", m, {"solver": "fast"})
+    assert "reaches an end stop" not in text and "steady-state error" in text
+    assert not [n for n in run_notes(sim.scenario, m) if "no stroke" in n]
+    open_loop = load(CUSHIONED)
+    assert [n for n in run_notes(open_loop.scenario, {"t_move": 0.01, "x_final": 0.1})
+            if "no stroke reached" in n]
+    designs = pd.DataFrame({"error": [""] * 200, "t_extend": [None] * 200,
+                            "t_retract": [None] * 200, "valve_switches": [40.0] * 200})
+    assert stroke_notes(designs) == []
+    strokes = stroke_notes(designs.assign(valve_switches=None))
+    assert strokes[0] == "200 of 200 designs never extend to the end stop"
+
+
+def _python_block(doc: Path, containing: str) -> str:
+    blocks = re.findall(r"```python\n(.*?)```", doc.read_text(), re.S)
+    return next(b for b in blocks if containing in b)
+
+
+def test_the_linearize_snippet_runs_as_written(monkeypatch: pytest.MonkeyPatch) -> None:
+    """On main it used pneumo without importing it: NameError."""
+    pytest.importorskip("control")
+    code = _python_block(ROOT / "docs" / "virtual-commissioning.md", "linearize(plant)")
+    monkeypatch.chdir(ROOT)
+    namespace: dict[str, object] = {}
+    exec(compile(code, "virtual-commissioning.md", "exec"), namespace)
+    assert len(namespace["model"].natural_frequencies()) > 0  # type: ignore[attr-defined]
+
+
+def test_the_modbus_client_example_scales_as_the_map_says(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    code = _python_block(ROOT / "docs" / "virtual-commissioning.md", "ModbusTcpClient")
+    compile(code, "virtual-commissioning.md", "exec")
+    assert cli.main(["serve-plant", str(ROOT / "examples" / "control" /
+                                         "position_bang_bang.toml"), "--map"]) == 0
+    table = capsys.readouterr().out
+    for name in ("cylinder.x", "cylinder.A.p"):
+        scale = re.search(rf"\b{re.escape(name)}\s+\w+\s+\S+\s+(\S+)", table).group(1)
+        assert f"{scale} * raw[" in code, (name, scale)
+    assert "read_input_registers(0, count=8)" in code and "write_coil(0, True)" in code
+
+
+def test_the_docs_say_a_pipe_s_diameter_is_the_inner_one() -> None:
+    text = (ROOT / "docs" / "scenario-format.md").read_text()
+    row = next(line for line in text.splitlines() if line.startswith("| `diameter` | length")
+               and "required" in line and "inner" in line)
+    assert "6x4" in row and 'diameter = "4 mm"' in row

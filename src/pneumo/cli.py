@@ -148,10 +148,13 @@ def summary(sim_name: str, description: str, metrics: dict[str, float | None],
     if thermal is not None:
         lines.append(f"  thermal model: {thermal}")
     rows = []
+    # a closed loop holds a position, a speed or a force: reaching no end stop is no news
+    closed = m.get("valve_switches") is not None
     if m.get("x_final") is not None:
         rows += [
             ("piston starts to move", "t_move", _fmt(m["t_move"], 1e3, "ms")),
-            ("reaches an end stop", "t_stroke_end", _fmt(m["t_stroke_end"], 1e3, "ms")),
+            *([] if closed and m.get("t_stroke_end") is None else [
+                ("reaches an end stop", "t_stroke_end", _fmt(m["t_stroke_end"], 1e3, "ms"))]),
             ("peak speed", "v_max", _fmt(m["v_max"], 1.0, "m/s")),
             ("final position", "x_final", _fmt(m["x_final"], 1e3, "mm")),
             ("chamber A at the end", "pA_final", _fmt(m["pA_final"], 1e-5, "bar abs")

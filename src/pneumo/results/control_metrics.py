@@ -21,6 +21,8 @@ from pneumo.results.result import Result
 CONTROL_KEYS = ("sse_mm", "overshoot_mm", "settling_s", "rise_s", "max_following_error_mm",
                 "speed_error_pct", "force_error_pct", "valve_switches")
 
+#: a set-point that changes more often than this is a profile, not a sequence of steps
+MAX_STEPS = 20
 #: the settling band of ``settling_s`` [m]
 SETTLING_BAND = 0.5e-3
 
@@ -53,7 +55,10 @@ def _position(t: np.ndarray, x: np.ndarray, sp: np.ndarray) -> dict[str, float |
     before = float(x[start - 1]) if start > 0 else float(x[0])
     step = target - before
     seg_t, seg_x = t[start:], x[start:]
-    if step != 0.0:
+    # a rise time and an overshoot are a step's figures: not of a set-point that moves
+    # at every scan (a profile, whose last "step" is one scan's increment), nor of a step
+    # inside the settling band
+    if changes.size <= MAX_STEPS and abs(step) > SETTLING_BAND:
         direction = 1.0 if step > 0 else -1.0
         out["overshoot_mm"] = max(0.0, float(np.max((seg_x - target) * direction))) * 1e3
         progress = (seg_x - before) / step

@@ -101,7 +101,8 @@ def run_notes(scenario: Scenario, metrics: Mapping[str, Any]) -> list[str]:
     if metrics.get("x_final") is not None and metrics.get("t_move") is None:
         notes.append("note: the piston never moved: the pneumatic force never overcame the "
                      "load and the static friction (or no valve opened to it)")
-    elif metrics.get("t_move") is not None:
+    elif metrics.get("t_move") is not None and scenario.control is None:
+        # a controller holds a position, a speed or a force: no stroke is expected
         never = [name for name, key in (("extension", "t_extend"), ("retraction", "t_retract"))
                  if metrics.get(key) is None]
         if len(never) == 2:

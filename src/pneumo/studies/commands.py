@@ -267,11 +267,9 @@ def _run_sweep(args: argparse.Namespace) -> int:
         elapsed = df.attrs.get("elapsed_s", 0.0)
         print(f"sweep: {len(df)} designs, {failed} failed, {elapsed:.1f} s; table written to "
               f"{args.output}" + (f", plot to {args.plot}" if args.plot else ""))
-        from pneumo.studies.plotting import missing_note
+        from pneumo.studies.plotting import stroke_notes
 
-        ran = df[df["error"] == ""]
-        strokes = [missing_note(ran, key) for key in ("t_extend", "t_retract")
-                   if len(ran) and ran[key].isna().any()]
+        strokes = stroke_notes(df)
         if strokes:
             print("  " + "; ".join(strokes))
     return 0

@@ -96,6 +96,17 @@ STROKE_METRICS = {
 }
 
 
+def stroke_notes(df: pd.DataFrame) -> list[str]:
+    """The sweep's notes on strokes that never happened, for the designs that ran; none for
+    a closed loop (a controller holds a position, a speed or a force: reaching no end
+    stop is what it is for)."""
+    ran = df[df["error"] == ""] if "error" in df.columns else df
+    if "valve_switches" in ran and bool(ran["valve_switches"].notna().any()):
+        return []
+    return [missing_note(ran, key) for key in ("t_extend", "t_retract")
+            if key in ran and len(ran) and bool(ran[key].isna().any())]
+
+
 def missing_note(df: pd.DataFrame, metric: str) -> str:
     """What the designs without a value of ``metric`` are: failed runs, and strokes that
     never happened (``""`` when every design has a value)."""
