@@ -477,3 +477,27 @@ def test_the_docs_say_a_pipe_s_diameter_is_the_inner_one() -> None:
     row = next(line for line in text.splitlines() if line.startswith("| `diameter` | length")
                and "required" in line and "inner" in line)
     assert "6x4" in row and 'diameter = "4 mm"' in row
+
+
+def test_a_sweep_table_carries_its_units(tmp_path: Path) -> None:
+    """CSV headers say their unit as a run's CSV does (``t_extend [s]``); reading the table
+    back gives the names, the units in ``attrs``; Parquet keeps them in its metadata."""
+    from pneumo.studies import store
+
+    vary = ["--vary", "cylinder.bore=50,63 mm", "--vary", "supply.p=5,6 bar gauge"]
+    csv, pq = tmp_path / "s.csv", tmp_path / "s.parquet"
+    for out in (csv, pq):
+        assert cli.main(["sweep", "S1", *vary, "--workers", "1", "-o", str(out), "-q"]) == 0
+    header = csv.read_text().splitlines()[0].split(",")
+    assert header[:3] == ["design", "components.cylinder.bore [m]", "components.supply.p [Pa abs]"]
+    for column in ("t_extend [s]", "x_final [m]", "pA_final [Pa abs]", "TA_min [K]",
+                   "air_nl [l]", "strokes [-]", "error"):
+        assert column in header, column
+    back, parquet = store.read_table(csv), store.read_table(pq)
+    assert back.columns.tolist() == parquet.columns.tolist()
+    assert back.columns[1] == "components.cylinder.bore" and "t_extend" in back.columns
+    for table in (back, parquet):
+        assert table.attrs["units"]["t_extend"] == "s"
+        assert table.attrs["units"]["components.supply.p"] == "Pa abs"
+    # S1's ambient is 1 bar abs: 5 and 6 bar gauge are 6 and 7 bar abs
+    assert back["components.supply.p"].tolist() == pytest.approx([6e5, 7e5, 6e5, 7e5])

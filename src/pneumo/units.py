@@ -288,6 +288,26 @@ def dimension_named(text: str) -> str | None:
     return found[0] if len(found) == 1 else None
 
 
+def si_unit_of(unit: str) -> str | None:
+    """The SI unit a value written in ``unit`` is stored in: ``"m"`` for ``"mm"``, ``"Pa
+    abs"`` for ``"bar gauge"`` (a gauge pressure is made absolute), ``"-"`` for ``"%"``;
+    None for no unit or an unknown one.
+
+    >>> si_unit_of("mm"), si_unit_of("bar gauge"), si_unit_of("dm^3/(s bar)"), si_unit_of("")
+    ('m', 'Pa abs', 'm^3/(s Pa)', None)
+    """
+    key = _canonical(unit) if unit else ""
+    if not key:
+        return None
+    _, qualifier = _split_qualifier(key)
+    if qualifier is not None:
+        return "Pa abs"
+    dims = [d for d in _OWNERS.get(key, []) if d != "pressure_difference"]
+    if not dims:
+        return None
+    return "Pa" if dims[0] == "pressure" else si_unit(dims[0])
+
+
 def si_unit(dimension: str) -> str:
     """The SI unit of a dimension as :mod:`pneumo.units` spells it (``-`` for a ratio).
 

@@ -17,6 +17,7 @@ import hashlib
 import io
 import json
 import os
+import re
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import IO, Any
@@ -147,6 +148,10 @@ class Journal:
             self.path.unlink()
 
 
+#: a CSV header with its unit: ``t_extend [s]``
+_HEADER = re.compile(r"(?P<name>.+) \[(?P<unit>[^\]]+)\]")
+
+
 def write_table(df: Any, path: str | Path, attrs: Mapping[str, Any] | None = None) -> None:
     """Write the DataFrame ``df`` as Parquet or CSV (from the suffix), atomically.
 
@@ -155,7 +160,10 @@ def write_table(df: Any, path: str | Path, attrs: Mapping[str, Any] | None = Non
     """
     kind = table_format(path)
     if kind == "csv":
-        data = df.to_csv(index=False).encode()
+        # units in the headers, as in a run's CSV: "t_extend [s]"
+        units = (attrs or {}).get("units", {})
+        named = df.rename(columns={c: f"{c} [{units[c]}]" for c in df.columns if c in units})
+        data = named.to_csv(index=False).encode()
         write_atomic(path, lambda fh: fh.write(data))
         return
     import pyarrow as pa
@@ -174,7 +182,17 @@ def read_table(path: str | Path) -> Any:
     import pandas as pd
 
     if Path(path).suffix.lower() == ".csv":
-        return pd.read_csv(path, keep_default_na=False, na_values=[""])
+        df = pd.read_csv(path, keep_default_na=False, na_values=[""])
+        units = {}
+        for header in df.columns:
+            match = _HEADER.fullmatch(str(header))
+            if match is not None:
+                units[match["name"]] = match["unit"]
+        df = df.rename(columns={h: m["name"] for h in df.columns
+                                if (m := _HEADER.fullmatch(str(h))) is not None})
+        if units:
+            df.attrs["units"] = units
+        return df
     import pyarrow.parquet as pq
 
     table = pq.read_table(path)

@@ -127,6 +127,27 @@ def _num(value: Any) -> float:
     return float(value)
 
 
+def column_units(names: Sequence[str], variables: Sequence[Variable]) -> dict[str, str]:
+    """The SI unit of every column of a sweep's table that has one: a varied key's (from
+    the unit its values were written in), a metric's (:mod:`pneumo.results.metric_info`,
+    ``-`` for a count or a ratio); none for ``design``, ``error`` and words."""
+    from pneumo.results.metric_info import METRICS
+    from pneumo.units import si_unit_of
+
+    out: dict[str, str] = {}
+    written = {v.key: v.display.unit or v.unit for v in variables}
+    for name in names:
+        unit: str | None = None
+        if name in written:
+            unit = si_unit_of(written[name])
+        elif name in METRICS:
+            info = METRICS[name]
+            unit = ("Pa abs" if info.dimension == "pressure" else info.stored) or "-"
+        if unit:
+            out[name] = unit
+    return out
+
+
 def _attrs(study: Study, variables: Sequence[Variable], design: str, n: int | None,
            seed: int | None) -> dict[str, Any]:
     return {
@@ -237,8 +258,9 @@ def sweep(scenario: str | Path, vary: Sequence[str] | Mapping[str, Any], *,
     bar.close()
     df = _frame(rows, columns, variables)
     df.attrs.update(attrs)
+    df.attrs["units"] = column_units(list(df.columns), variables)
     df.attrs["elapsed_s"] = time.perf_counter() - started
     if out is not None and journal is not None:
-        store.write_table(df, out, attrs)
+        store.write_table(df, out, {**attrs, "units": df.attrs["units"]})
         journal.remove()
     return df
