@@ -40,7 +40,8 @@ from pneumo.teaching.server import create_app
 
 ROOT = Path(__file__).resolve().parents[1]
 CUSTOM = ROOT / "examples" / "control" / "custom"
-ENDPOINTS = ("/api/validate", "/api/run", "/api/schematic", "/api/csv", "/api/scenario")
+ENDPOINTS = ("/api/validate", "/api/run", "/api/schematic", "/api/csv", "/api/scenario",
+             "/api/preview")
 
 
 def _evil(folder: Path, marker: Path) -> Path:

@@ -153,10 +153,11 @@ def _simulate(target: str, overrides: list[str], limits: Limits,
     return {"body": body}
 
 
-def _preview(target: str, overrides: list[str], limits: Limits) -> dict[str, Any]:
+def _preview(target: str, overrides: list[str], limits: Limits,
+             own: str | None) -> dict[str, Any]:
     from pneumo.teaching.data import teaching_data
 
-    sim = _load(target, overrides, limits)
+    sim = _load(target, overrides, limits, own)
     # the plant at rest at t = 0, nothing run: what the page shows before Run
     result = sim.plant().result()
     answer = {"ok": True, "preview": True, "data": teaching_data(sim, result).to_json(),
@@ -170,9 +171,10 @@ def _preview(target: str, overrides: list[str], limits: Limits) -> dict[str, Any
     return {"body": body}
 
 
-def preview(target: str, overrides: list[str], limits: Limits) -> dict[str, Any]:
+def preview(target: str, overrides: list[str], limits: Limits,
+            own: str | None = None) -> dict[str, Any]:
     """The circuit and the cylinder at rest, as :func:`simulate` answers, without a run."""
-    return _guard(_preview, target, overrides, limits)
+    return _guard(_preview, target, overrides, limits, own)
 
 
 def _control(result: Any) -> dict[str, Any] | None:

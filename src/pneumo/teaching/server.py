@@ -314,9 +314,8 @@ def create_app(entries: dict[str, Entry] | None = None, limits: Limits | None = 
     async def preview(request: Request) -> Response:
         # the circuit and the cylinder at rest, in a worker under the runs' budget
         body = await _body(request, service.limits.max_body, service.limits.body_seconds)
-        target = service.target(body.get("scenario"))
-        return _answer(await service.submit(jobs.preview, target, body.get("overrides", []),
-                                            service.limits, request=request))
+        return _answer(await service.submit(jobs.preview, *service.job(body),
+                                            request=request))
 
     app.mount("/static", StaticFiles(directory=static), name="static")
     outbox = Outbox(app, service.limits.max_queued_client, service.limits.max_queued)
