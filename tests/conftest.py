@@ -1,11 +1,12 @@
 """Fixtures shared by the tests, and the test-run rules.
 
-The tests import pneumo from this checkout's ``src`` (pytest's ``pythonpath``
-setting); a command run in a subprocess gets the same sources through
-:func:`src_env`, and :func:`pneumo_cli` runs ``python -m pneumo`` with it, as a
-user's shell would.  Plain helpers (scenario texts, balances) stay in
-``helpers.py``, which the tests import (this file imports nothing from it, so
-that a broken helper fails only the tests that use it).
+The tests import pneumo as installed (``pip install ".[test]"``, or ``pip install -e
+".[test]"`` while developing, see the README): its kernel compiled ahead of time at the
+install, as a user gets it.  A command run in a subprocess gets the same pneumo through
+:func:`pneumo_env`, and :func:`pneumo_cli` runs ``python -m pneumo`` with it, as a
+user's shell would.  Plain helpers (scenario texts, balances) stay in ``helpers.py``,
+which the tests import (this file imports nothing from it, so that a broken helper
+fails only the tests that use it).
 
 Test-run rules: under CI, a skip for a tool that .ci/run installs is a failure; every run
 ends with the list of its skips and their reasons.
@@ -26,7 +27,7 @@ import subprocess
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import pytest
 
@@ -38,32 +39,88 @@ import pytest
 if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
     signal.signal(signal.SIGINT, signal.default_int_handler)
 
-#: the checkout's sources (also ``helpers.SRC``)
-SRC = Path(__file__).resolve().parents[1] / "src"
+try:
+    import pneumo
+except ImportError:  # pragma: no cover - a checkout not installed yet
+    raise pytest.UsageError(
+        "pneumo is not installed in this environment: the tests run the installed package "
+        "(README: pip install -e \".[test]\" in the checkout, or pip install \".[test]\")"
+    ) from None
+
+#: the folder of the pneumo the tests import (the installed package, also
+#: ``helpers.PACKAGE``)
+PACKAGE = Path(pneumo.__file__).resolve().parent
 PneumoCli = Callable[[list[str], Path], "subprocess.CompletedProcess[str]"]
 
 
 @pytest.fixture(scope="session")
-def src_env() -> dict[str, str]:
-    """The environment of a subprocess that runs this checkout's pneumo.
+def pneumo_env() -> dict[str, str]:
+    """The environment of a subprocess that runs the pneumo the tests import.
 
-    ``src`` first on ``PYTHONPATH`` (before an installed pneumo) and matplotlib
-    without a display.  A copy: a test may change it.
+    The installed package (this environment's, found by ``sys.executable``) and
+    matplotlib without a display.  A copy: a test may change it.
     """
     env = dict(os.environ)
-    old = env.get("PYTHONPATH")
-    env["PYTHONPATH"] = str(SRC) + (os.pathsep + old if old else "")
     env["MPLBACKEND"] = "Agg"
     return env
 
 
+@pytest.fixture(scope="session")
+def src_env(pneumo_env: dict[str, str]) -> dict[str, str]:
+    """:func:`pneumo_env` under its name from when the tests ran the source tree."""
+    return dict(pneumo_env)
+
+
 @pytest.fixture
-def pneumo_cli(src_env: dict[str, str]) -> PneumoCli:
+def pneumo_cli(pneumo_env: dict[str, str]) -> PneumoCli:
     """``pneumo_cli(ARGS, cwd)``: ``python -m pneumo ARGS`` in ``cwd``, its output captured."""
 
     def run(args: list[str], cwd: Path) -> subprocess.CompletedProcess[str]:
         return subprocess.run([sys.executable, "-m", "pneumo", *args], cwd=cwd,
-                              env=dict(src_env), capture_output=True, text=True, timeout=300)
+                              env=dict(pneumo_env), capture_output=True, text=True,
+                              timeout=300)
+
+    return run
+
+
+class CliRun(NamedTuple):
+    """What a ``pneumo`` command gave: its exit code and its output (as a subprocess's)."""
+
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+RunCli = Callable[..., CliRun]
+
+
+@pytest.fixture
+def run_cli(capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> RunCli:
+    """``run_cli(ARGS, cwd=None)``: ``pneumo ARGS`` in this process (``cli.main``), in
+    ``cwd``; its exit code and output as :func:`pneumo_cli` gives them.
+
+    A third of a second where a subprocess takes three: the refusals and the command
+    line's behaviour are tested this way, and a handful of them end to end with
+    :func:`pneumo_cli`.  An exception out of the command fails the test with its
+    traceback (a subprocess would have printed it).
+    """
+    from pneumo import cli
+
+    def run(args: list[str], cwd: Path | None = None) -> CliRun:
+        if cwd is not None:
+            monkeypatch.chdir(cwd)
+        # 'pneumo run' takes SIGTERM for itself: the test run gets its own back
+        previous = signal.getsignal(signal.SIGTERM)
+        capsys.readouterr()
+        try:
+            code: object = cli.main(list(args))
+        except SystemExit as exc:  # argparse: --help (0) and bad usage (2)
+            code = exc.code
+        finally:
+            signal.signal(signal.SIGTERM, previous)
+        out = capsys.readouterr()
+        returncode = 0 if code is None else code if isinstance(code, int) else 1
+        return CliRun(returncode, out.out, out.err)
 
     return run
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import subprocess
 from collections.abc import Callable, Iterable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -18,11 +19,15 @@ from pneumo.circuit.network import CF_MASS, CHAMBER, RESERVOIR, Network
 from pneumo.results.result import Result
 from pneumo.simulation import Simulation
 
-#: the checkout's sources, which the tests and their subprocesses import
+#: the checkout's sources (the tests import the installed package, :data:`PACKAGE`)
 SRC = Path(__file__).resolve().parents[1] / "src"
+#: the folder of the pneumo the tests and their subprocesses import: the installed one
+PACKAGE = Path(pneumo.__file__).resolve().parent
 
 #: the ``pneumo_cli`` fixture: ``python -m pneumo ARGS`` in a folder (see conftest.py)
 PneumoCli = Callable[[list[str], Path], "subprocess.CompletedProcess[str]"]
+#: the ``run_cli`` fixture: ``pneumo ARGS`` in this process, in a folder (see conftest.py)
+RunCli = Callable[..., Any]
 
 #: the reference scenarios of shared/benchmarks/README.md, built in
 REFERENCE_SCENARIOS = ("S1", "S2", "S3", "S4", "S5", "S6", "S7", "S8", "S9")

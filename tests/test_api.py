@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -90,21 +89,20 @@ def test_repeated_runs_reuse_the_compiled_kernel() -> None:
     first = sim.run().metrics()
     compiled = dict(fast._compiled)
     assert {"integrate", "signals"} <= set(compiled)
-    started = time.perf_counter()
+    # how long a run takes is benchmarks/bench_first_run.py's: here, that nothing is
+    # built again
     second = sim.run()
-    elapsed = time.perf_counter() - started
     assert second.metrics() == first
     assert fast._compiled.keys() == compiled.keys()
     assert all(fast._compiled[k] is v for k, v in compiled.items())
     assert sim.network is network
-    assert elapsed < 1.0
 
 
-def test_import_is_light(src_env: dict[str, str]) -> None:
+def test_import_is_light(pneumo_env: dict[str, str]) -> None:
     code = ("import json, sys, pneumo; "
             "print(json.dumps(sorted(m for m in sys.modules "
             "if m.split('.')[0] in ('numba', 'scipy', 'matplotlib'))))")
-    proc = subprocess.run([sys.executable, "-c", code], env=src_env, capture_output=True,
+    proc = subprocess.run([sys.executable, "-c", code], env=pneumo_env, capture_output=True,
                           text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout) == []

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from helpers import SRC, PneumoCli
+from helpers import PACKAGE, PneumoCli
 from pneumo import cli
 from pneumo.io import output
 
@@ -54,7 +54,7 @@ def test_presets_lists_every_builtin_with_its_description(
     lines = capsys.readouterr().out.splitlines()
     assert [line.split()[0] for line in lines] == PRESETS
     for name, line in zip(PRESETS, lines, strict=True):
-        doc = tomllib.loads((SRC / "pneumo" / "presets" / f"{name}.toml").read_text())
+        doc = tomllib.loads((PACKAGE / "presets" / f"{name}.toml").read_text())
         description = doc["scenario"]["description"]
         assert description
         assert line.split(maxsplit=1)[1] == description

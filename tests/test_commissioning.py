@@ -304,16 +304,16 @@ def _start_cli(args: list[str], env: dict[str, str]) -> subprocess.Popen[str]:
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
-def test_cli_serves_in_real_time_and_reports_jitter(src_env: dict[str, str]) -> None:
+def test_cli_serves_in_real_time_and_reports_jitter(pneumo_env: dict[str, str]) -> None:
     port = free_port()
-    proc = _start_cli(["--modbus", str(port)], src_env)
+    proc = _start_cli(["--modbus", str(port)], pneumo_env)
     try:
         assert proc.stdout is not None
         banner = proc.stdout.readline()
         assert f"modbus tcp://127.0.0.1:{port}" in banner, banner
         # a second server on the same port: one line, exit 2
         clash = subprocess.run([sys.executable, "-m", "pneumo", "serve-plant", SCENARIO,
-                                "--modbus", str(port)], env=src_env, capture_output=True,
+                                "--modbus", str(port)], env=pneumo_env, capture_output=True,
                                text=True, timeout=60)
         assert clash.returncode == 2 and "in use" in clash.stderr
         assert len(clash.stderr.strip().splitlines()) == 1

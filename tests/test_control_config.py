@@ -130,11 +130,11 @@ def test_a_unit_of_the_wrong_dimension_is_refused_in_one_line(
     assert err.startswith("pneumo: error: --set: ") and key in err and text in err, err
 
 
-def test_the_user_sees_one_line_and_exit_2(tmp_path: Path, src_env: dict[str, str]) -> None:
+def test_the_user_sees_one_line_and_exit_2(tmp_path: Path, pneumo_env: dict[str, str]) -> None:
     """From a shell: no traceback, the key, the value and the units allowed."""
     for override in ("control.gains.t_lag=3 N", "control.seed=-1"):
         proc = subprocess.run([sys.executable, "-m", "pneumo", "run", str(PID), "--set",
-                               override], cwd=tmp_path, env=src_env, capture_output=True,
+                               override], cwd=tmp_path, env=pneumo_env, capture_output=True,
                               text=True, timeout=300)
         assert proc.returncode == 2, proc.stderr
         assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr, proc.stderr

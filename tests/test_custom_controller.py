@@ -197,21 +197,19 @@ def test_input_error_names_the_file(tmp_path: Path) -> None:
 
 
 def test_every_step_compiles_with_numba_and_computes_the_same() -> None:
-    """What the compiled loop needs of a controller: with its module's helpers compiled,
-    the step compiles (the slots frozen into literals) and gives Python's outputs."""
-    numba = pytest.importorskip("numba")
-    import types
+    """What the compiled loop needs of a controller: the loop's own compiled_step (its
+    module's helpers compiled with it, the slots frozen into literals) gives Python's
+    outputs and states, scan for scan."""
+    from pneumo.control.compiled import compiled_step
 
     specs = [*CONTROLLERS.values(), load(SCENARIO).control.spec]  # type: ignore[union-attr]
     rng = np.random.default_rng(5)
     for spec in specs:
-        namespace = dict(spec.step.__globals__)
-        for name, obj in list(namespace.items()):
-            if isinstance(obj, types.FunctionType) and obj.__module__ == spec.step.__module__:
-                namespace[name] = numba.njit(types.FunctionType(obj.__code__, namespace, name))
-        fast = namespace[spec.step.__name__]
+        fast = compiled_step(spec.step)
+        assert fast is not spec.step and fast is compiled_step(spec.step)  # compiled once
         p = np.array([1.0 if v is None else v for v in spec.defaults.values()])
         s_py, s_nb = np.zeros(len(spec.states)), np.zeros(len(spec.states))
+        varied = False
         for k in range(200):
             i = rng.normal(size=9) * [1, 0, 0.1, 3e5, 3e5, 3e5, 0.1, 1, 1]
             i += [0, 0, 0.2, 4e5, 4e5, 6e5, 0.2, 0, 0]
@@ -221,3 +219,5 @@ def test_every_step_compiles_with_numba_and_computes_the_same() -> None:
             spec.step(p, s_py, i, o_py)
             fast(p, s_nb, i, o_nb)
             assert np.array_equal(o_py, o_nb) and np.array_equal(s_py, s_nb), (spec.name, k)
+            varied = varied or bool(np.any(o_py != 0.0))
+        assert varied, spec.name  # the outputs compared are not all zero: the check can fail

@@ -61,12 +61,12 @@ PY_EXAMPLES = sorted(EXAMPLES_DIR.rglob("*.py"))
 
 @pytest.mark.parametrize("path", PY_EXAMPLES, ids=[str(p.relative_to(EXAMPLES_DIR))
                                                    for p in PY_EXAMPLES])
-def test_python_example_runs(path: Path, src_env: dict[str, str]) -> None:
+def test_python_example_runs(path: Path, pneumo_env: dict[str, str]) -> None:
     """Every Python example runs as it is and ends with status 0."""
     import subprocess
     import sys
 
-    proc = subprocess.run([sys.executable, str(path)], env=src_env, capture_output=True,
+    proc = subprocess.run([sys.executable, str(path)], env=pneumo_env, capture_output=True,
                           text=True, timeout=300, cwd=path.parent)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert proc.stdout.strip()

@@ -1,22 +1,24 @@
 """Bad input on the command line: exit code 2, one line on stderr, no traceback, no output.
 
 Every bad scenario is the built-in S1 with one edit of its text, written to a
-temporary folder; the command runs in a subprocess so that the exit code and
-the exact standard error are what a user sees.
+temporary folder; the command runs in this process (``cli.main``: its exit code and
+its standard error as the shell sees them), and a few of each kind run end to end as
+``python -m pneumo`` in a subprocess, the exit code and the exact standard error what
+a user sees.
 """
 
 from __future__ import annotations
 
 import os
-import subprocess
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import pytest
 
-from helpers import SRC, PneumoCli
+from helpers import PACKAGE, PneumoCli, RunCli
 
-S1_TEXT = (SRC / "pneumo" / "presets" / "S1.toml").read_text()
+S1_TEXT = (PACKAGE / "presets" / "S1.toml").read_text()
 SCENARIO = "bad.toml"
 
 
@@ -35,7 +37,7 @@ def output_args(folder: Path) -> list[str]:
             "--metrics-json", str(folder / "out.json")]
 
 
-def assert_rejected(proc: subprocess.CompletedProcess[str], fragments: list[str]) -> str:
+def assert_rejected(proc: Any, fragments: list[str]) -> str:
     """Exit code 2, exactly one line on stderr holding every fragment, no traceback."""
     assert proc.returncode == 2, (proc.returncode, proc.stdout, proc.stderr)
     assert "Traceback" not in proc.stderr, proc.stderr
@@ -164,10 +166,10 @@ FILE_CASES = [
 
 
 @pytest.mark.parametrize("case", FILE_CASES)
-def test_bad_scenario_file(case: Case, tmp_path: Path, pneumo_cli: PneumoCli) -> None:
+def test_bad_scenario_file(case: Case, tmp_path: Path, run_cli: RunCli) -> None:
     path = tmp_path / SCENARIO
     path.write_text(edited_s1(case.edits))
-    proc = pneumo_cli(["run", str(path), *output_args(tmp_path)], tmp_path)
+    proc = run_cli(["run", str(path), *output_args(tmp_path)], tmp_path)
     assert_rejected(proc, [str(path), *case.fragments])
     assert sorted(os.listdir(tmp_path)) == [SCENARIO]
 
@@ -201,11 +203,11 @@ SET_CASES = [
 
 
 @pytest.mark.parametrize("case", SET_CASES)
-def test_bad_set_option(case: Case, tmp_path: Path, pneumo_cli: PneumoCli) -> None:
+def test_bad_set_option(case: Case, tmp_path: Path, run_cli: RunCli) -> None:
     path = tmp_path / SCENARIO
     path.write_text(S1_TEXT)
     sets = [arg for item in case.overrides for arg in ("--set", item)]
-    proc = pneumo_cli(["run", str(path), *sets, *output_args(tmp_path)], tmp_path)
+    proc = run_cli(["run", str(path), *sets, *output_args(tmp_path)], tmp_path)
     line = assert_rejected(proc, case.fragments)
     if case.id == "set-rod-above-bore":
         # the file's bore and the --set rod clash: both are named
@@ -216,37 +218,37 @@ def test_bad_set_option(case: Case, tmp_path: Path, pneumo_cli: PneumoCli) -> No
     assert sorted(os.listdir(tmp_path)) == [SCENARIO]
 
 
-def test_missing_file(tmp_path: Path, pneumo_cli: PneumoCli) -> None:
+def test_missing_file(tmp_path: Path, run_cli: RunCli) -> None:
     missing = tmp_path / "nowhere.toml"
-    proc = pneumo_cli(["run", str(missing), *output_args(tmp_path)], tmp_path)
+    proc = run_cli(["run", str(missing), *output_args(tmp_path)], tmp_path)
     assert_rejected(proc, [str(missing)])
     assert os.listdir(tmp_path) == []
 
 
-def test_unknown_preset_name(tmp_path: Path, pneumo_cli: PneumoCli) -> None:
-    proc = pneumo_cli(["run", "S99", *output_args(tmp_path)], tmp_path)
+def test_unknown_preset_name(tmp_path: Path, run_cli: RunCli) -> None:
+    proc = run_cli(["run", "S99", *output_args(tmp_path)], tmp_path)
     assert_rejected(proc, ["S99", "S1"])
     assert os.listdir(tmp_path) == []
 
 
-def test_folder_as_scenario_file(tmp_path: Path, pneumo_cli: PneumoCli) -> None:
+def test_folder_as_scenario_file(tmp_path: Path, run_cli: RunCli) -> None:
     folder = tmp_path / "scenarios"
     folder.mkdir()
-    proc = pneumo_cli(["run", str(folder)], tmp_path)
+    proc = run_cli(["run", str(folder)], tmp_path)
     assert_rejected(proc, [str(folder)])
 
 
-def test_scenario_file_not_utf8(tmp_path: Path, pneumo_cli: PneumoCli) -> None:
+def test_scenario_file_not_utf8(tmp_path: Path, run_cli: RunCli) -> None:
     path = tmp_path / SCENARIO
     path.write_bytes(S1_TEXT.encode().replace(b"80 mm", b"80 \xff\xfe"))
-    proc = pneumo_cli(["run", str(path)], tmp_path)
+    proc = run_cli(["run", str(path)], tmp_path)
     assert_rejected(proc, [str(path)])
 
 
-def test_file_error_not_blamed_on_unrelated_set(tmp_path: Path, pneumo_cli: PneumoCli) -> None:
+def test_file_error_not_blamed_on_unrelated_set(tmp_path: Path, run_cli: RunCli) -> None:
     path = tmp_path / SCENARIO
     path.write_text(edited_s1([('static = "40 N"', 'static = "30 N"')]))
-    proc = pneumo_cli(["run", str(path), "--set", "components.load.mass=6"], tmp_path)
+    proc = run_cli(["run", str(path), "--set", "components.load.mass=6"], tmp_path)
     line = assert_rejected(proc, ["components.load", "static", "30 N"])
     # the file is named; the --set inside the same component is mentioned, not blamed
     assert f"{path} with --set components.load.mass:" in line
@@ -257,13 +259,13 @@ OUTPUT_NAMES = {"--csv": "out.csv", "--plot": "out.png", "--metrics-json": "out.
 
 
 @pytest.mark.parametrize("option", list(OUTPUT_NAMES))
-def test_output_folder_missing(option: str, tmp_path: Path, pneumo_cli: PneumoCli) -> None:
+def test_output_folder_missing(option: str, tmp_path: Path, run_cli: RunCli) -> None:
     path = tmp_path / SCENARIO
     path.write_text(S1_TEXT)
     target = tmp_path / "no-such-folder" / OUTPUT_NAMES[option]
     others = [arg for opt, name in OUTPUT_NAMES.items() if opt != option
               for arg in (opt, str(tmp_path / name))]
-    proc = pneumo_cli(["run", str(path), *others, option, str(target)], tmp_path)
+    proc = run_cli(["run", str(path), *others, option, str(target)], tmp_path)
     assert_rejected(proc, [option, str(target)])
     assert sorted(os.listdir(tmp_path)) == [SCENARIO]
 
@@ -281,4 +283,31 @@ def test_output_folder_checked_before_simulation(tmp_path: Path, monkeypatch: py
     assert code == 2
     err = capsys.readouterr().err
     assert len(err.splitlines()) == 1 and "--csv" in err and str(target) in err
+    assert os.listdir(tmp_path) == []
+
+
+#: the refusals run end to end as well: ``python -m pneumo`` in a subprocess, as a user's
+#: shell runs it (the exit code and the one line a user sees, no traceback)
+END_TO_END = [
+    ("file", "bore-negative"), ("file", "toml-syntax-error"), ("set", "set-negative-mass"),
+]
+
+
+@pytest.mark.parametrize(("kind", "case_id"), END_TO_END, ids=[c for _, c in END_TO_END])
+def test_refused_end_to_end(kind: str, case_id: str, tmp_path: Path,
+                            pneumo_cli: PneumoCli) -> None:
+    cases = FILE_CASES if kind == "file" else SET_CASES
+    case = next(c.values[0] for c in cases if c.id == case_id)  # type: ignore[attr-defined]
+    path = tmp_path / SCENARIO
+    path.write_text(edited_s1(case.edits))
+    sets = [arg for item in case.overrides for arg in ("--set", item)]
+    proc = pneumo_cli(["run", str(path), *sets, *output_args(tmp_path)], tmp_path)
+    assert_rejected(proc, ([str(path)] if kind == "file" else []) + case.fragments)
+    assert sorted(os.listdir(tmp_path)) == [SCENARIO]
+
+
+def test_a_missing_file_is_refused_end_to_end(tmp_path: Path, pneumo_cli: PneumoCli) -> None:
+    missing = tmp_path / "nowhere.toml"
+    proc = pneumo_cli(["run", str(missing), *output_args(tmp_path)], tmp_path)
+    assert_rejected(proc, [str(missing)])
     assert os.listdir(tmp_path) == []

@@ -54,7 +54,7 @@ def test_state_names_carry_units() -> None:
     assert all(units.values())
 
 
-def test_the_kernel_builds_with_numpy_and_numba_alone(src_env: dict[str, str]) -> None:
+def test_the_kernel_builds_with_numpy_and_numba_alone(pneumo_env: dict[str, str]) -> None:
     """pip's build environment has setuptools, numpy and numba only (pyproject.toml): the
     ahead-of-time build must import the kernel, its layout and the solvers without
     pydantic, scipy or pandas."""
@@ -66,6 +66,6 @@ def test_the_kernel_builds_with_numpy_and_numba_alone(src_env: dict[str, str]) -
             "import pneumo.solvers.aot, pneumo.solvers.fast, pneumo.solvers.kernel\n"
             "from pneumo.solvers.fast import kernel_digest\n"
             "print(kernel_digest()[:8])\n")
-    proc = subprocess.run([sys.executable, "-c", code], env=src_env, capture_output=True,
+    proc = subprocess.run([sys.executable, "-c", code], env=pneumo_env, capture_output=True,
                           text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr

@@ -126,7 +126,7 @@ def test_summary_warns_of_an_impact_above_the_allowable_energy(tmp_path: Path) -
 
 
 def test_a_misspelled_key_is_reported_as_unknown(tmp_path: Path) -> None:
-    text = (ROOT / "src" / "pneumo" / "presets" / "S1.toml").read_text()
+    text = (PACKAGE / "presets" / "S1.toml").read_text()
     path = write_scenario(tmp_path, text.replace("dead_volume_A", "dead_volumeA"))
     out = _cli("run", str(path))
     assert out.returncode == 2

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy import optimize
 
 import pneumo
 from pneumo.control.interface import N_INPUTS, N_OUTPUTS, I, O
@@ -22,39 +23,75 @@ CONTROL = Path(__file__).resolve().parents[1] / "examples" / "control"
 EXAMPLE = CONTROL / "force_regulated.toml"
 
 
+A_CAP, A_ANN, A_ROD, P0, STROKE, V_DEAD = 5.0e-3, 4.0e-3, 1.0e-3, 1.0e5, 0.4, 5.0e-5
+
+
+def _virtual_work_force(p_a: float, p_b: float, x: float = 0.1, h: float = 1e-4) -> float:
+    """The rod force [N] of chamber pressures ``p_a``, ``p_b`` [Pa abs] and the ambient,
+    by virtual work: the work of the gases over a small stroke ``h`` [m] around ``x``.
+
+    Chamber A grows by A_cap per metre of stroke, B shrinks by A_ann, and the rod pushes
+    A_rod of ambient aside; at fixed pressures the work is sum p dV, its finite difference
+    over the stroke the force on the rod (positive extending)."""
+    def work(x_: float) -> float:
+        v_a = V_DEAD + A_CAP * x_
+        v_b = V_DEAD + A_ANN * (STROKE - x_)
+        v_ambient = -A_ROD * x_  # the ambient's volume the rod has not taken
+        return p_a * v_a + p_b * v_b + P0 * v_ambient
+
+    return (work(x + h) - work(x - h)) / (2.0 * h)
+
+
+def _pressure_b_for(force: float, p_a: float) -> float:
+    """The chamber B pressure [Pa abs] at which ``p_a`` gives ``force`` [N] on the rod: the
+    virtual-work force is linear in p_b, so two evaluations find it."""
+    f0, f1 = _virtual_work_force(p_a, 0.0), _virtual_work_force(p_a, 1.0e5)
+    return (force - f0) / (f1 - f0) * 1.0e5
+
+
 def test_chamber_a_pressure_is_the_force_balance() -> None:
-    """With the measured force on target (no error, no integral), regulator A is set
-    to pA* = (F + pB A_ann + p0 A_rod)/A_cap: the command (pA* - p0)/full_gauge; B to
-    the larger of its own set pressure and (pA A_cap - p0 A_rod - F*)/A_ann."""
-    a_cap, a_ann, a_rod, p0 = 5.0e-3, 4.0e-3, 1.0e-3, 1.0e5
+    """The regulators' set pressures (command x full gauge + p0) put the force wanted on
+    the rod, by virtual work on the chambers' volumes (not by the step's own formula):
+    on target the force set, short of it the proportional and integral terms added; B
+    holds its own set pressure or, with too much force, what A as it is needs."""
     p = np.zeros(len(REGULATED_P))
     p[REGULATED_P.kp], p[REGULATED_P.ki], p[REGULATED_P.i_max] = 0.5, 5.0, 500.0
     p[REGULATED_P.pB_gauge], p[REGULATED_P.full_gauge] = 1.0e5, 6.0e5
-    p[REGULATED_P.A_cap], p[REGULATED_P.A_ann] = a_cap, a_ann
-    p[REGULATED_P.A_rod], p[REGULATED_P.p0] = a_rod, p0
+    p[REGULATED_P.A_cap], p[REGULATED_P.A_ann] = A_CAP, A_ANN
+    p[REGULATED_P.A_rod], p[REGULATED_P.p0] = A_ROD, P0
     i, o, s = np.zeros(N_INPUTS), np.zeros(N_OUTPUTS), np.zeros(1)
+
+    def set_pressure(command: float) -> float:
+        return P0 + command * 6.0e5
+
+    # the measured pressures put exactly the force set on the rod: no error
     f_set, p_b = 1200.0, 2.5e5
-    p_a = (f_set + p_b * a_ann + p0 * a_rod) / a_cap  # 4.6 bar abs
+    p_a = optimize.brentq(lambda pa: _virtual_work_force(pa, p_b) - f_set, 1e5, 1e6,
+                          xtol=1e-6)
     i[I.dt], i[I.setpoint], i[I.pA], i[I.pB] = 1e-3, f_set, p_a, p_b
     force_regulated_step(p, s, i, o)
-    assert o[O.command_A] == pytest.approx((p_a - p0) / 6.0e5, rel=1e-12)
-    # on target chamber B is held where it is (2.5 bar abs, above its 2 bar abs)
-    assert o[O.command_B] == pytest.approx(1.5e5 / 6.0e5, rel=1e-12)
-    # 500 N short: the proportional term adds half of it to the force wanted, and B
-    # falls back to its own set pressure (what A as it is needs, 0.62 bar abs, is below)
-    i[I.pA] = p_a - 500.0 / a_cap
+    # on target chamber B is held where it is (2.5 bar abs, above its 2 bar abs), A where
+    # it is
+    assert set_pressure(o[O.command_B]) == pytest.approx(p_b, rel=1e-9)
+    assert _virtual_work_force(set_pressure(o[O.command_A]), p_b) == pytest.approx(
+        f_set, rel=1e-9)
+    # 500 N short: the force wanted is 250 N (kp) and 2.5 N (ki dt) more; B falls back to
+    # its own set pressure, 2 bar abs
+    i[I.pA] = optimize.brentq(lambda pa: _virtual_work_force(pa, p_b) - (f_set - 500.0),
+                              1e5, 1e6, xtol=1e-6)
     force_regulated_step(p, s, i, o)
     f_cmd = f_set + 0.5 * 500.0 + 5.0 * 500.0 * 1e-3
-    wanted = (f_cmd + p_b * a_ann + p0 * a_rod) / a_cap
-    assert o[O.command_A] == pytest.approx((wanted - p0) / 6.0e5, rel=1e-12)
-    assert o[O.command_B] == pytest.approx(1.0 / 6.0, rel=1e-12)
+    assert _virtual_work_force(set_pressure(o[O.command_A]), p_b) == pytest.approx(
+        f_cmd, rel=1e-6)
+    assert set_pressure(o[O.command_B]) == pytest.approx(2.0e5, rel=1e-12)
     # 200 N too much: B is charged to what the force wanted needs against A as it is
     s[:] = 0.0
-    i[I.pA] = p_a + 200.0 / a_cap
+    i[I.pA] = optimize.brentq(lambda pa: _virtual_work_force(pa, p_b) - (f_set + 200.0),
+                              1e5, 1e6, xtol=1e-6)
     force_regulated_step(p, s, i, o)
     f_cmd = f_set - 0.5 * 200.0 - 5.0 * 200.0 * 1e-3
-    p_b_wanted = (i[I.pA] * a_cap - p0 * a_rod - f_cmd) / a_ann
-    assert o[O.command_B] == pytest.approx((p_b_wanted - p0) / 6.0e5, rel=1e-12)
+    assert set_pressure(o[O.command_B]) == pytest.approx(_pressure_b_for(f_cmd, i[I.pA]),
+                                                         rel=1e-6)
 
 
 def test_the_regulators_take_the_command_one_output_delay_later() -> None:
@@ -75,14 +112,21 @@ def test_the_regulators_take_the_command_one_output_delay_later() -> None:
             10.0 * result["control.command_B"][j], abs=1e-9)
 
 
+#: what the example measures 0.1 s and 0.2 s after its step (deterministic), held with
+#: the 25 % margin of test_control.py; the target (+-2 %, 30 N, 0.2 s after the step) is
+#: benchmarks/bench_control.py's, over its grid of steps
+MARGIN = 1.25
+DEVIATION_AFTER_0_1_S, DEVIATION_AFTER_0_2_S = 15.1, 2.90
+
+
 def test_the_example_settles_its_force_step_within_0_2_s() -> None:
-    """1000 N, then 1500 N at 0.8 s: within +-2 % 0.2 s after the step and to the end."""
+    """1000 N, then 1500 N at 0.8 s: 15 N off 0.1 s after the step, 2.9 N after 0.2 s."""
     result = pneumo.load(EXAMPLE, ['simulation.t_end="1.2 s"']).run()
     t = result.t
     force = result["cylinder.F_pA"] - result["cylinder.F_pB"] - result["cylinder.F_atm"]
-    after = t >= 1.0
-    assert np.all(np.abs(force[after] - 1500.0) <= 30.0)
-    assert np.any(np.abs(force[(t > 0.8) & (t < 0.9)] - 1500.0) > 30.0)  # it did step
+    assert np.max(np.abs(force[t >= 0.9] - 1500.0)) <= DEVIATION_AFTER_0_1_S * MARGIN
+    assert np.max(np.abs(force[t >= 1.0] - 1500.0)) <= DEVIATION_AFTER_0_2_S * MARGIN
+    assert np.any(np.abs(force[(t > 0.8) & (t < 0.9)] - 1500.0) > 400.0)  # it did step
 
 
 @pytest.mark.parametrize(("example", "controller", "allowed"), [

@@ -1,5 +1,9 @@
 """Reliability of the command line (issue 16): one-line errors, bounded work, outputs that
-never clobber, no temporary files left, workers that die with their sweep, names and paths."""
+never clobber, no temporary files left, workers that die with their sweep, names and paths.
+
+The commands run in this process (the ``run_cli`` fixture, ``cli.main``); those about
+processes (signals, a killed sweep) and one refusal end to end run ``python -m pneumo``
+in a subprocess."""
 
 from __future__ import annotations
 
@@ -14,32 +18,30 @@ import sys
 import time
 import tomllib
 from pathlib import Path
+from typing import Any
 
 import pytest
 
+from helpers import RunCli
 from pneumo.io.output import write_atomic
 
 ROOT = Path(__file__).resolve().parents[1]
-SRC = ROOT / "src"
 EXAMPLES = ROOT / "examples"
 PID = str(EXAMPLES / "control" / "position_pid.toml")
 
 
 def _env() -> dict[str, str]:
-    env = dict(os.environ)
-    old = env.get("PYTHONPATH")
-    env["PYTHONPATH"] = str(SRC) + (os.pathsep + old if old else "")
-    env["MPLBACKEND"] = "Agg"
-    return env
+    """A subprocess's environment: the installed pneumo, matplotlib without a display."""
+    return dict(os.environ, MPLBACKEND="Agg")
 
 
 def pneumo(args: list[str], cwd: Path, timeout: float = 120) -> subprocess.CompletedProcess[str]:
-    """``python -m pneumo ARGS`` in ``cwd`` with this checkout's sources."""
+    """``python -m pneumo ARGS`` in ``cwd``, in a subprocess (the installed pneumo)."""
     return subprocess.run([sys.executable, "-m", "pneumo", *args], cwd=cwd, env=_env(),
                           capture_output=True, text=True, timeout=timeout)
 
 
-def refused(proc: subprocess.CompletedProcess[str], *words: str) -> str:
+def refused(proc: Any, *words: str) -> str:
     """Assert a one-line refusal (exit 2, no traceback) that says each of ``words``."""
     assert proc.returncode == 2, (proc.returncode, proc.stderr[-2000:])
     lines = proc.stderr.strip().splitlines()
@@ -51,12 +53,14 @@ def refused(proc: subprocess.CompletedProcess[str], *words: str) -> str:
 
 
 # ------------------------------------------------------------------ item 1: tracebacks
-def test_a_deeply_nested_file_is_refused_in_one_line(tmp_path: Path) -> None:
+def test_a_deeply_nested_file_is_refused_in_one_line(tmp_path: Path, run_cli: RunCli) -> None:
+    """In this process, and the deepest end to end (a fresh interpreter's stack)."""
     for depth, text in ((600, "a = " + "[" * 600 + "]" * 600 + "\n"),
                         (300, "a = " + "[" * 300 + "]" * 300 + "\n"),
                         (200, "[" + ".".join(["a"] * 200) + "]\nx = 1\n")):
         (tmp_path / f"deep{depth}.toml").write_text(text)
-        refused(pneumo(["run", f"deep{depth}.toml"], tmp_path), f"deep{depth}.toml", "nested")
+        refused(run_cli(["run", f"deep{depth}.toml"], tmp_path), f"deep{depth}.toml", "nested")
+    refused(pneumo(["run", "deep600.toml"], tmp_path), "deep600.toml", "nested")
 
 
 @pytest.mark.parametrize("item", [
@@ -64,13 +68,14 @@ def test_a_deeply_nested_file_is_refused_in_one_line(tmp_path: Path) -> None:
     "scenario.x=" + "{a=" * 2000 + "1" + "}" * 2000,
     ".".join(["scenario"] * 2000) + "=1",
 ])
-def test_a_deeply_nested_set_is_refused_in_one_line(tmp_path: Path, item: str) -> None:
-    line = refused(pneumo(["run", "S1", "--set", item], tmp_path), "--set")
+def test_a_deeply_nested_set_is_refused_in_one_line(
+        tmp_path: Path, item: str, run_cli: RunCli) -> None:
+    line = refused(run_cli(["run", "S1", "--set", item], tmp_path), "--set")
     assert len(line) < 400  # the value is shortened in the message
 
 
-def test_a_negative_control_seed_is_refused(tmp_path: Path) -> None:
-    refused(pneumo(["run", PID, "--set", "control.seed=-1"], tmp_path), "control.seed", "-1")
+def test_a_negative_control_seed_is_refused(tmp_path: Path, run_cli: RunCli) -> None:
+    refused(run_cli(["run", PID, "--set", "control.seed=-1"], tmp_path), "control.seed", "-1")
 
 
 @pytest.mark.parametrize("setting, key", [
@@ -79,14 +84,15 @@ def test_a_negative_control_seed_is_refused(tmp_path: Path) -> None:
     ("simulation.max_steps=1e12", "simulation.max_steps"),
 ])
 def test_work_beyond_the_bound_is_refused_before_the_run(tmp_path: Path, setting: str,
-                                                         key: str) -> None:
+                                                         key: str, run_cli: RunCli) -> None:
     started = time.perf_counter()
-    refused(pneumo(["run", PID, "--set", setting], tmp_path), key)
+    refused(run_cli(["run", PID, "--set", setting], tmp_path), key)
     assert time.perf_counter() - started < 30
 
 
-def test_a_step_too_small_for_the_step_budget_is_refused_at_once(tmp_path: Path) -> None:
-    proc = pneumo(["run", "S1", "--set", "simulation.t_end=20", "--set",
+def test_a_step_too_small_for_the_step_budget_is_refused_at_once(
+        tmp_path: Path, run_cli: RunCli) -> None:
+    proc = run_cli(["run", "S1", "--set", "simulation.t_end=20", "--set",
                    "simulation.max_step=1e-9", "--set", "simulation.max_steps=1e7"], tmp_path)
     refused(proc, "simulation.max_step", "max_steps")
 
@@ -115,24 +121,25 @@ def test_the_reference_solver_keeps_to_max_steps() -> None:
 
 @pytest.mark.parametrize("option", ["--csv", "--metrics-json"])
 def test_an_output_that_is_a_folder_is_refused_before_the_run(tmp_path: Path,
-                                                              option: str) -> None:
+                                                              option: str, run_cli: RunCli) -> None:
     (tmp_path / "out").mkdir()
     other = "--metrics-json" if option == "--csv" else "--csv"
-    proc = pneumo(["run", "S1", other, "first.out", option, "out"], tmp_path)
+    proc = run_cli(["run", "S1", other, "first.out", option, "out"], tmp_path)
     refused(proc, option, "folder")
     assert sorted(os.listdir(tmp_path)) == ["out"]  # not the other output either
 
 
-def test_an_output_in_a_missing_folder_is_refused_before_the_run(tmp_path: Path) -> None:
-    proc = pneumo(["run", "S1", "--csv", "a.csv", "--metrics-json", "no/such/m.json"],
+def test_an_output_in_a_missing_folder_is_refused_before_the_run(
+        tmp_path: Path, run_cli: RunCli) -> None:
+    proc = run_cli(["run", "S1", "--csv", "a.csv", "--metrics-json", "no/such/m.json"],
                   tmp_path)
     refused(proc, "--metrics-json", "does not exist")
     assert os.listdir(tmp_path) == []
 
 
-def test_a_resume_journal_that_is_not_utf8_is_refused(tmp_path: Path) -> None:
+def test_a_resume_journal_that_is_not_utf8_is_refused(tmp_path: Path, run_cli: RunCli) -> None:
     (tmp_path / "s.csv.journal").write_bytes(b"\xff\xfe\x00garbage\x80\n")
-    proc = pneumo(["sweep", "S1", "--vary", "components.load.mass=1:5:2", "-o", "s.csv",
+    proc = run_cli(["sweep", "S1", "--vary", "components.load.mass=1:5:2", "-o", "s.csv",
                    "--resume", "--workers", "1"], tmp_path)
     refused(proc, "--resume", "UTF-8")
 
@@ -144,15 +151,15 @@ def test_stdout_for_dash() -> None:
     assert paths.output_kind("-") == paths.STREAM
 
 
-def test_csv_dash_writes_to_standard_output(tmp_path: Path) -> None:
-    proc = pneumo(["run", "S1", "--csv", "-"], tmp_path)
+def test_csv_dash_writes_to_standard_output(tmp_path: Path, run_cli: RunCli) -> None:
+    proc = run_cli(["run", "S1", "--csv", "-"], tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.startswith("t [s],")
     assert os.listdir(tmp_path) == []
 
 
-def test_two_outputs_to_standard_output_are_refused(tmp_path: Path) -> None:
-    refused(pneumo(["run", "S1", "--csv", "-", "--metrics-json", "-"], tmp_path),
+def test_two_outputs_to_standard_output_are_refused(tmp_path: Path, run_cli: RunCli) -> None:
+    refused(run_cli(["run", "S1", "--csv", "-", "--metrics-json", "-"], tmp_path),
             "standard output")
 
 
@@ -182,39 +189,40 @@ def _null_device(tmp_path: Path) -> Path:
     return device
 
 
-def test_a_character_device_is_written_through_not_replaced(tmp_path: Path) -> None:
+def test_a_character_device_is_written_through_not_replaced(
+        tmp_path: Path, run_cli: RunCli) -> None:
     device = _null_device(tmp_path)
     before = os.stat(device)
     assert stat.S_ISCHR(before.st_mode)
-    proc = pneumo(["run", "S1", "--metrics-json", str(device)], tmp_path)
+    proc = run_cli(["run", "S1", "--metrics-json", str(device)], tmp_path)
     assert proc.returncode == 0, proc.stderr
     after = os.stat(device)
     assert stat.S_ISCHR(after.st_mode) and after.st_ino == before.st_ino
     assert [n for n in os.listdir(tmp_path) if n.endswith(".tmp")] == []
 
 
-def test_a_symlink_is_followed_and_stays_a_link(tmp_path: Path) -> None:
+def test_a_symlink_is_followed_and_stays_a_link(tmp_path: Path, run_cli: RunCli) -> None:
     real = tmp_path / "data" / "m.json"
     real.parent.mkdir()
     real.write_text("old")
     link = tmp_path / "link.json"
     link.symlink_to(real)
-    proc = pneumo(["run", "S1", "--metrics-json", "link.json", "-q"], tmp_path)
+    proc = run_cli(["run", "S1", "--metrics-json", "link.json", "-q"], tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert link.is_symlink()
     assert json.loads(real.read_text())["x_final"] > 0.3
 
 
-def test_a_dangling_symlink_or_a_socket_is_refused(tmp_path: Path) -> None:
+def test_a_dangling_symlink_or_a_socket_is_refused(tmp_path: Path, run_cli: RunCli) -> None:
     import socket
 
     (tmp_path / "dangling.json").symlink_to(tmp_path / "nowhere" / "x.json")
-    refused(pneumo(["run", "S1", "--metrics-json", "dangling.json"], tmp_path),
+    refused(run_cli(["run", "S1", "--metrics-json", "dangling.json"], tmp_path),
             "symbolic link")
     sock = socket.socket(socket.AF_UNIX)
     try:
         sock.bind(str(tmp_path / "sock"))
-        refused(pneumo(["run", "S1", "--csv", "sock"], tmp_path), "socket")
+        refused(run_cli(["run", "S1", "--csv", "sock"], tmp_path), "socket")
     finally:
         sock.close()
 
@@ -226,7 +234,7 @@ def _dead_pid() -> int:
     return proc.pid
 
 
-def test_stale_temporary_files_of_a_killed_run_are_removed(tmp_path: Path) -> None:
+def test_stale_temporary_files_of_a_killed_run_are_removed(tmp_path: Path, run_cli: RunCli) -> None:
     dead = _dead_pid()
     stale = tmp_path / f".m.json.{dead}.abcd1234.tmp"
     stale.write_bytes(b"x" * 1000)
@@ -234,12 +242,13 @@ def test_stale_temporary_files_of_a_killed_run_are_removed(tmp_path: Path) -> No
     other.write_bytes(b"x")
     alive = tmp_path / f".m.json.{os.getppid()}.abcd1234.tmp"  # a running process's: kept
     alive.write_bytes(b"x")
-    proc = pneumo(["run", "S1", "--metrics-json", "m.json", "-q"], tmp_path)
+    proc = run_cli(["run", "S1", "--metrics-json", "m.json", "-q"], tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert sorted(os.listdir(tmp_path)) == sorted(["m.json", other.name, alive.name])
 
 
-def test_sigkill_during_a_write_leaves_a_file_the_next_run_removes(tmp_path: Path) -> None:
+def test_sigkill_during_a_write_leaves_a_file_the_next_run_removes(
+        tmp_path: Path, run_cli: RunCli) -> None:
     script = ("import os, signal\n"
               "from pneumo.io.output import write_atomic\n"
               "def write(fh):\n"
@@ -250,7 +259,7 @@ def test_sigkill_during_a_write_leaves_a_file_the_next_run_removes(tmp_path: Pat
     assert proc.returncode == -signal.SIGKILL
     left = [n for n in os.listdir(tmp_path) if n.endswith(".tmp")]
     assert len(left) == 1 and left[0].startswith(".big.csv.")
-    proc2 = pneumo(["run", "S1", "--csv", "big.csv", "-q"], tmp_path)
+    proc2 = run_cli(["run", "S1", "--csv", "big.csv", "-q"], tmp_path)
     assert proc2.returncode == 0, proc2.stderr
     assert os.listdir(tmp_path) == ["big.csv"]
 
@@ -319,18 +328,18 @@ def test_sweep_workers_exit_when_the_main_process_is_killed(tmp_path: Path) -> N
 
 
 # ------------------------------------------------------------------ item 5: names and paths
-def test_a_folder_named_like_a_preset_does_not_shadow_it(tmp_path: Path) -> None:
+def test_a_folder_named_like_a_preset_does_not_shadow_it(tmp_path: Path, run_cli: RunCli) -> None:
     (tmp_path / "paper").mkdir()
     (tmp_path / "S1").write_text("not toml [")
     for name in ("paper", "S1"):
-        proc = pneumo(["run", name, "-q"], tmp_path)
+        proc = run_cli(["run", name, "-q"], tmp_path)
         assert proc.returncode == 0, proc.stderr
-    refused(pneumo(["run", "./paper"], tmp_path), "folder")
+    refused(run_cli(["run", "./paper"], tmp_path), "folder")
 
 
-def test_a_name_that_is_no_preset_says_how_to_name_a_file(tmp_path: Path) -> None:
+def test_a_name_that_is_no_preset_says_how_to_name_a_file(tmp_path: Path, run_cli: RunCli) -> None:
     (tmp_path / "mine").write_text("")
-    refused(pneumo(["run", "mine"], tmp_path), "built-in", "./mine")
+    refused(run_cli(["run", "mine"], tmp_path), "built-in", "./mine")
 
 
 def test_names_and_paths_on_the_server_and_in_extends(tmp_path: Path) -> None:

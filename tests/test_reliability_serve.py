@@ -14,8 +14,8 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 
 import httpx
 import pytest
@@ -60,21 +60,30 @@ def _run(url: str, overrides: list[str], scenario: str = "paper",
                       timeout=timeout)
 
 
-# ------------------------------------------------------------------ item 7: budgets
-def test_work_beyond_the_budget_is_refused_before_the_run_and_validate_agrees() -> None:
+@pytest.fixture(scope="module")
+def shared() -> Iterator[str]:
+    """One ``pneumo serve --workers 1`` for the tests that neither kill its workers nor
+    stop it (each other test starts the server it attacks); its base URL."""
     with served("--workers", "1") as (url, _):
-        for overrides, key in ((["simulation.max_steps=1e12"], "simulation.max_steps"),
-                               (["simulation.max_steps=5000000"], "simulation.max_steps"),
-                               (["simulation.t_end=20", "simulation.max_step=1e-9"],
-                                "simulation.max_step")):
-            started = time.perf_counter()
-            r = _run(url, overrides)
-            assert r.status_code == 400, r.text
-            assert r.json()["key"] == key
-            v = httpx.post(f"{url}/api/validate", json={"scenario": "paper",
-                                                         "overrides": overrides}).json()
-            assert not v["ok"] and v["error"] == r.json()["error"]
-            assert time.perf_counter() - started < 10
+        yield url
+
+
+# ------------------------------------------------------------------ item 7: budgets
+def test_work_beyond_the_budget_is_refused_before_the_run_and_validate_agrees(
+        shared: str) -> None:
+    url = shared
+    for overrides, key in ((["simulation.max_steps=1e12"], "simulation.max_steps"),
+                           (["simulation.max_steps=5000000"], "simulation.max_steps"),
+                           (["simulation.t_end=20", "simulation.max_step=1e-9"],
+                            "simulation.max_step")):
+        started = time.perf_counter()
+        r = _run(url, overrides)
+        assert r.status_code == 400, r.text
+        assert r.json()["key"] == key
+        v = httpx.post(f"{url}/api/validate", json={"scenario": "paper",
+                                                     "overrides": overrides}).json()
+        assert not v["ok"] and v["error"] == r.json()["error"]
+        assert time.perf_counter() - started < 10
 
 
 def test_a_run_over_its_wall_clock_budget_is_stopped_and_the_pool_recovers() -> None:
@@ -118,10 +127,11 @@ def test_answers_are_bounded_in_size() -> None:
 def test_the_step_cap_keeps_a_long_run_within_memory() -> None:
     """max_steps above the cap is cut to it: the run stops at the cap, memory bounded."""
     with served("--workers", "1", "--max-steps", "20000") as (url, proc):
+        # 20 s in steps of at most 1 ms needs more than 20,000 steps: the run is stopped
+        # at the cap (17 s in) and answered as a failed run, not run on to its end
         r = _run(url, ["simulation.t_end=20", "simulation.max_step=1e-3"])
-        assert r.status_code in (200, 422), r.text
-        if r.status_code == 200:
-            assert r.json()["samples"] <= 20_100
+        assert r.status_code == 422, r.text
+        assert "the maximum number of steps was reached" in r.json()["error"], r.text
         rss, _ = tree_rss(proc.pid)
         assert rss < 1.5 * 2**30
 
@@ -145,12 +155,12 @@ def test_a_killed_worker_costs_no_other_request_and_its_own_is_retried() -> None
 
 
 # ------------------------------------------------------------------ item 9: no 500s
-def test_a_deeply_nested_body_is_a_400() -> None:
-    with served("--workers", "1") as (url, _):
-        text = '{"scenario": "paper", "overrides": ' + "[" * 30000 + "]" * 30000 + "}"
-        r = httpx.post(f"{url}/api/run", content=text,
-                       headers={"content-type": "application/json"}, timeout=30)
-        assert r.status_code in (400, 413), r.text
+def test_a_deeply_nested_body_is_a_400(shared: str) -> None:
+    url = shared
+    text = '{"scenario": "paper", "overrides": ' + "[" * 30000 + "]" * 30000 + "}"
+    r = httpx.post(f"{url}/api/run", content=text,
+                   headers={"content-type": "application/json"}, timeout=30)
+    assert r.status_code in (400, 413), r.text
 
 
 @pytest.mark.parametrize("override", [
@@ -197,23 +207,23 @@ def test_a_stop_during_a_run_is_prompt_and_takes_the_workers(sig: int) -> None:
 
 
 # ------------------------------------------------------------------ item 11: cross-site
-def test_cross_site_requests_are_refused() -> None:
-    with served("--workers", "1") as (url, _):
-        body = '{"scenario": "S1", "overrides": []}'
-        plain = httpx.post(f"{url}/api/run", content=body,
-                           headers={"content-type": "text/plain"})
-        assert plain.status_code == 415
-        port = url.rsplit(":", 1)[1]
-        rebound = httpx.get(f"{url}/api/scenarios", headers={"host": f"evil.example:{port}"})
-        assert rebound.status_code == 421
-        foreign = httpx.post(f"{url}/api/run", content=body, headers={
-            "content-type": "application/json", "origin": "http://evil.example"})
-        assert foreign.status_code == 403
-        own = httpx.post(f"{url}/api/run", content=body, headers={
-            "content-type": "application/json", "origin": url})
-        assert own.status_code == 200
-        assert httpx.get(f"{url}/api/scenarios",
-                         headers={"host": f"localhost:{port}"}).status_code == 200
+def test_cross_site_requests_are_refused(shared: str) -> None:
+    url = shared
+    body = '{"scenario": "S1", "overrides": []}'
+    plain = httpx.post(f"{url}/api/run", content=body,
+                       headers={"content-type": "text/plain"})
+    assert plain.status_code == 415
+    port = url.rsplit(":", 1)[1]
+    rebound = httpx.get(f"{url}/api/scenarios", headers={"host": f"evil.example:{port}"})
+    assert rebound.status_code == 421
+    foreign = httpx.post(f"{url}/api/run", content=body, headers={
+        "content-type": "application/json", "origin": "http://evil.example"})
+    assert foreign.status_code == 403
+    own = httpx.post(f"{url}/api/run", content=body, headers={
+        "content-type": "application/json", "origin": url})
+    assert own.status_code == 200
+    assert httpx.get(f"{url}/api/scenarios",
+                     headers={"host": f"localhost:{port}"}).status_code == 200
 
 
 def test_a_non_loopback_address_is_warned_about_in_one_line() -> None:
@@ -266,9 +276,8 @@ def test_slow_clients_are_timed_out_and_logged_in_one_line() -> None:
     assert "no whole request" in err
 
 
-def test_limits_are_listed(tmp_path: Path) -> None:
-    with served("--workers", "1") as (url, _):
-        lim = _limits(url)
+def test_limits_are_listed(shared: str) -> None:
+    lim = _limits(shared)
     for key in ("max_seconds", "max_steps", "max_values", "max_answer", "worker_pids"):
         assert key in lim
 

@@ -44,39 +44,60 @@ def test_the_spool_command_reaches_the_valve_one_output_delay_later() -> None:
     assert np.ptp(commanded) > 0.1  # the command does vary: the check can fail
 
 
-def test_the_force_rate_gain_is_the_chambers_a_over_v() -> None:
-    """g(x)/g(L/2) with g = A_cap/V_A + A_ann/V_B: 1 at mid-stroke, the closed form at
-    the end stop (the seed cylinder, 50 cm^3 dead volume on each side)."""
+def _plant_force_rate(x_mm: float) -> float:
+    """The plant's pressure-force change per kilogram of air moved from chamber B into A
+    at ``x_mm`` [N/kg], by a finite difference on the ideal gas at fixed volumes and
+    temperatures (p = m R T / V, so F_pA = pA A_cap scales with m_A and F_pB with m_B)."""
+    r = pneumo.load(SERVO, [f'components.cylinder.x0="{x_mm:g} mm"',
+                            'simulation.t_end="0.001 s"']).run()
+    m_a, m_b = r["cylinder.A.m"][0], r["cylinder.B.m"][0]
+    f_a, f_b = r["cylinder.F_pA"][0], r["cylinder.F_pB"][0]
+
+    def force(dm: float) -> float:
+        return f_a * (m_a + dm) / m_a - f_b * (m_b - dm) / m_b
+
+    dm = 1e-6 * min(m_a, m_b)
+    return (force(dm) - force(-dm)) / (2.0 * dm)
+
+
+@pytest.mark.parametrize("x_mm", [0.0, 50.0, 350.0, 400.0])
+def test_the_force_rate_gain_is_the_plants_force_rate_per_air_moved(x_mm: float) -> None:
+    """The schedule's g(x)/g(L/2) against the plant's own force rate per mass of air moved
+    (its chamber masses and pressure forces at x and at mid-stroke, the same temperature):
+    a spool command moves air at a rate, so this ratio is how much faster the force loop
+    is at x."""
     sim = pneumo.load(SERVO)
     assert sim.control is not None
     p = sim.control.params
-    a_cap, a_ann = np.pi / 4 * 0.08**2, np.pi / 4 * (0.08**2 - 0.036**2)
-    assert p[SERVO_P.A_cap] == pytest.approx(a_cap)
-    assert p[SERVO_P.V_A0] == pytest.approx(50e-6) and p[SERVO_P.stroke] == 0.4
-    def _force_rate_gain(p: np.ndarray, x: float) -> float:
-        return _chamber_gain(x, p[SERVO_P.A_cap], p[SERVO_P.A_ann], p[SERVO_P.stroke],
-                             p[SERVO_P.V_A0], p[SERVO_P.V_B0])
+    gain = _chamber_gain(x_mm * 1e-3, p[SERVO_P.A_cap], p[SERVO_P.A_ann], p[SERVO_P.stroke],
+                         p[SERVO_P.V_A0], p[SERVO_P.V_B0])
+    expected = _plant_force_rate(x_mm) / _plant_force_rate(200.0)
+    assert gain == pytest.approx(expected, rel=1e-6)
+    if x_mm == 0.0:
+        assert gain > 10.0  # why the end stop needs the schedule
 
-    assert _force_rate_gain(p, 0.2) == pytest.approx(1.0)
-    g0 = a_cap / 50e-6 + a_ann / (50e-6 + a_ann * 0.4)
-    g_mid = a_cap / (50e-6 + a_cap * 0.2) + a_ann / (50e-6 + a_ann * 0.2)
-    assert _force_rate_gain(p, 0.0) == pytest.approx(g0 / g_mid, rel=1e-9)
-    assert _force_rate_gain(p, 0.0) > 10.0  # why the end stop needs the schedule
+
+#: what the two servo steps below measure (the sensor noise is seeded: deterministic),
+#: held with the 25 % margin of test_control.py; the targets (0.05 mm, 0.5 mm, 0.5 s) are
+#: benchmarks/bench_servo.py's, over its grid of steps, loads and seeds
+MARGIN = 1.25
+STEP_SSE_MM, STEP_OVERSHOOT_MM, SETTLE_200_MM_S = 0.0364, 0.0430, 0.348
 
 
 def test_a_10_mm_step_from_the_retracted_end_stop_meets_the_servo_targets() -> None:
-    """Chamber A at ambient, B at the supply, 25 kg: error <= 0.05 mm, overshoot <= 0.5 mm."""
+    """Chamber A at ambient, B at the supply, 25 kg: error 0.036 mm, overshoot 0.043 mm
+    (the targets: 0.05 and 0.5 mm)."""
     result = _step(0.0, 10.0, 25.0, 0.8, "1 bar abs", "7 bar abs")
     metrics = result.metrics()
-    assert metrics["sse_mm"] <= 0.05
-    assert metrics["overshoot_mm"] <= 0.5
+    assert metrics["sse_mm"] <= STEP_SSE_MM * MARGIN
+    assert metrics["overshoot_mm"] <= STEP_OVERSHOOT_MM * MARGIN
 
 
-def test_a_200_mm_step_settles_to_a_tenth_of_a_millimetre_within_half_a_second() -> None:
+def test_a_200_mm_step_settles_to_a_tenth_of_a_millimetre_in_0_35_s() -> None:
     result = _step(50.0, 250.0, 5.0, 0.8, "4 bar abs", "4.76 bar abs")
     outside = np.nonzero(np.abs(result["cylinder.x"] - 0.25) > 0.1e-3)[0]
     assert outside[-1] + 1 < result.t.size
-    assert result.t[outside[-1] + 1] <= 0.5
+    assert result.t[outside[-1] + 1] <= SETTLE_200_MM_S * MARGIN
 
 
 def test_a_switching_controller_drives_the_proportional_valve_fully_or_centres_it() -> None:
@@ -84,8 +105,9 @@ def test_a_switching_controller_drives_the_proportional_valve_fully_or_centres_i
     exactly those values (fully P-A, centre, fully P-B)."""
     result = pneumo.load(SERVO, ['control.controller="position_bang_bang"',
                                  'simulation.t_end="0.3 s"']).run()
-    assert set(np.unique(result["valve.command"])) <= {-1.0, 0.0, 1.0}
-    assert abs(result["cylinder.x"][-1] - 0.1) < 2e-3
+    assert set(np.unique(result["valve.command"])) == {-1.0, 0.0, 1.0}
+    # it stops 0.31 mm short of 100 mm (the bang-bang's band): held with the 25 % margin
+    assert abs(result["cylinder.x"][-1] - 0.1) <= 0.311e-3 * MARGIN
 
 
 @pytest.mark.parametrize(("example", "controller", "allowed"), [

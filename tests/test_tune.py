@@ -232,12 +232,12 @@ def test_command_line_writes_the_file_and_the_report(scenario: Path, tuned: Tuni
     assert tomllib.loads(out.read_text())["control"]["gains"]["kv"] == data["gains"][0]["value"]
 
 
-def test_ctrl_c_stops_cleanly(scenario: Path, tmp_path: Path, src_env: dict[str, str]) -> None:
+def test_ctrl_c_stops_cleanly(scenario: Path, tmp_path: Path, pneumo_env: dict[str, str]) -> None:
     out = tmp_path / "tuned.toml"
     proc = subprocess.Popen(
         [sys.executable, "-m", "pneumo", "tune", str(scenario), f"--vary={VARY[0]}",
          f"--over={OVER[0]}", "--minimize", "sse_mm", "--budget", "100000", "--workers", "1",
-         "-o", str(out)], env=src_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+         "-o", str(out)], env=pneumo_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
         text=True)
     assert proc.stderr is not None
     deadline = time.monotonic() + 120
