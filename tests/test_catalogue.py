@@ -15,19 +15,16 @@ or a closed form written out here, never this package's own output:
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 import pneumo
-from helpers import load_text
+from helpers import RunCli, load_text
 from pneumo.components.valves import FlowPathParams
 from pneumo.physics import catalogue
 from pneumo.physics.flow import iso6358_mass_flow, nozzle_mass_flow
 
-SRC = Path(__file__).resolve().parents[1] / "src"
 DM3_S_BAR = 1e-8  # m^3/(s Pa)
 
 #: SMC CAT.EUS11-83B: series -> (C [dm^3/(s bar)], b, Cv, Q [l/min ANR])
@@ -189,21 +186,15 @@ def test_set_and_paths_replace_the_size_in_another_form(tmp_path: Path) -> None:
     assert pytest.approx(4e-8) == valve.path_flow("P_A").C  # type: ignore[attr-defined]
 
 
-def _flow_cli(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "pneumo", "flow", *args], capture_output=True,
-                          text=True, env={"PYTHONPATH": str(SRC), "PATH": "/usr/bin:/bin"},
-                          check=False)
-
-
-def test_pneumo_flow_prints_c_b_and_the_other_forms() -> None:
-    out = _flow_cli("Qn=780 l/min")
+def test_pneumo_flow_prints_c_b_and_the_other_forms(run_cli: RunCli) -> None:
+    out = run_cli(["flow", "Qn=780 l/min"])
     assert out.returncode == 0, out.stderr
     C = 780 / 60 / (7 * math.sqrt(1 - ((6 / 7 - 0.3) / 0.7) ** 2))  # dm^3/(s bar), b = 0.3
     assert f"C  = {C:.4g} dm^3/(s bar)" in out.stdout
     assert "b  = 0.3  (not given" in out.stdout
     for form in ("Qn = 780 l/min ANR", "SCFM", "Cv = ", "Kv = ", "S  = "):
         assert form in out.stdout, form
-    smc = _flow_cli("Qn=746 l/min", "b=0.37")
+    smc = run_cli(["flow", "Qn=746 l/min", "b=0.37"])
     assert "C  = 2.801 dm^3/(s bar)" in smc.stdout  # SMC SY5000: 2.8
 
 
@@ -213,8 +204,8 @@ def test_pneumo_flow_prints_c_b_and_the_other_forms() -> None:
     (["Q=780 l/min"], "KEY one of C, b, m, Qn"),
     (["b=0.3"], "give the size"),
 ])
-def test_pneumo_flow_bad_input(args: list[str], words: str) -> None:
-    out = _flow_cli(*args)
+def test_pneumo_flow_bad_input(args: list[str], words: str, run_cli: RunCli) -> None:
+    out = run_cli(["flow", *args])
     assert out.returncode == 2
     assert words in out.stderr and "Traceback" not in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from helpers import PACKAGE, PneumoCli
+from helpers import PACKAGE, PneumoCli, RunCli
 from pneumo import cli
 from pneumo.io import output
 
@@ -30,8 +30,8 @@ def metrics_of(args: list[str], capsys: pytest.CaptureFixture[str]) -> dict[str,
     return json.loads(out)
 
 
-def test_help(tmp_path: Path, pneumo_cli: PneumoCli) -> None:
-    proc = pneumo_cli(["--help"], tmp_path)
+def test_help(tmp_path: Path, run_cli: RunCli) -> None:
+    proc = run_cli(["--help"], tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.startswith("usage: pneumo")
     for word in ("run", "presets", "--version"):
@@ -39,8 +39,8 @@ def test_help(tmp_path: Path, pneumo_cli: PneumoCli) -> None:
     assert proc.stderr == ""
 
 
-def test_run_help(tmp_path: Path, pneumo_cli: PneumoCli) -> None:
-    proc = pneumo_cli(["run", "--help"], tmp_path)
+def test_run_help(tmp_path: Path, run_cli: RunCli) -> None:
+    proc = run_cli(["run", "--help"], tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.startswith("usage: pneumo run")
     for option in ("FILE", "--set", "--metrics-json", "--csv", "--plot", "--solver"):
@@ -61,6 +61,7 @@ def test_presets_lists_every_builtin_with_its_description(
 
 
 def test_run_s1_prints_summary(tmp_path: Path, pneumo_cli: PneumoCli) -> None:
+    """End to end: ``python -m pneumo run S1`` in a subprocess, as a user's shell runs it."""
     proc = pneumo_cli(["run", "S1"], tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert "Traceback" not in proc.stderr
@@ -157,8 +158,8 @@ def test_solver_reference(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
         assert ref[key] == pytest.approx(fast[key], rel=1e-3), key
 
 
-def test_plot_with_wrong_suffix_refused(tmp_path: Path, pneumo_cli: PneumoCli) -> None:
-    proc = pneumo_cli(["run", "S1", "--plot", "x.txt"], tmp_path)
+def test_plot_with_wrong_suffix_refused(tmp_path: Path, run_cli: RunCli) -> None:
+    proc = run_cli(["run", "S1", "--plot", "x.txt"], tmp_path)
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     lines = proc.stderr.splitlines()
@@ -208,11 +209,11 @@ def test_write_atomic_success(tmp_path: Path) -> None:
 
 
 def test_circuit_without_cylinder_summarises_and_plots(tmp_path: Path,
-                                                       pneumo_cli: PneumoCli) -> None:
+                                                       run_cli: RunCli) -> None:
     """A tank blowdown has no piston: the summary shows the tank only, the plot one axis."""
     example = Path(__file__).parents[1] / "examples" / "basics" / "tank_blowdown.toml"
     png = tmp_path / "blowdown.png"
-    proc = pneumo_cli(["run", str(example), "--plot", str(png)], tmp_path)
+    proc = run_cli(["run", str(example), "--plot", str(png)], tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert "p_tank_final" in proc.stdout and "t_move" not in proc.stdout
     assert png.read_bytes()[:8] == PNG_MAGIC

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 import pneumo
-from helpers import write_scenario
+from helpers import PACKAGE, RunCli, write_scenario
 from pneumo.errors import InputError
 from pneumo.sizing.notes import run_notes
 from pneumo.studies.optimize import parse_constraint
@@ -27,7 +27,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+    """``python -m pneumo ARGS`` in a subprocess (the installed pneumo), end to end."""
+    env = dict(os.environ, MPLBACKEND="Agg")
     return subprocess.run([sys.executable, "-m", "pneumo", *args], capture_output=True,
                           text=True, env=env, cwd=cwd, check=False)
 
@@ -94,8 +95,8 @@ def test_plots_say_which_designs_never_extend(half_never_extend: object) -> None
     assert lines.get_suptitle() == "4 of 4 designs never retract to the end stop"
 
 
-def test_sweep_plots_extension_time_by_default(tmp_path: Path) -> None:
-    out = _cli("sweep", "--help")
+def test_sweep_plots_extension_time_by_default(run_cli: RunCli) -> None:
+    out = run_cli(["sweep", "--help"])
     assert "default t_extend" in " ".join(out.stdout.split())
 
 
@@ -106,29 +107,30 @@ def test_summary_says_a_chamber_starts_at_ambient() -> None:
                      "1 bar abs"]
 
 
-def test_summary_says_the_piston_never_moved(tmp_path: Path) -> None:
-    out = _cli("run", "S1", "--set", "components.load.force=20000")
+def test_summary_says_the_piston_never_moved(run_cli: RunCli) -> None:
+    out = run_cli(["run", "S1", "--set", "components.load.force=20000"])
     assert out.returncode == 0, out.stderr
     assert "note: the piston never moved" in out.stdout
 
 
-def test_summary_warns_of_an_impact_above_the_allowable_energy(tmp_path: Path) -> None:
-    out = _cli("run", "S1", "--set", "components.cylinder.allowable_kinetic_energy=0.5 J",
-               "--metrics-json", "m.json", cwd=tmp_path)
+def test_summary_warns_of_an_impact_above_the_allowable_energy(tmp_path: Path,
+                                                              run_cli: RunCli) -> None:
+    out = run_cli(["run", "S1", "--set", "components.cylinder.allowable_kinetic_energy=0.5 J",
+                   "--metrics-json", "m.json"], tmp_path)
     assert out.returncode == 0, out.stderr
     import json
 
     v = json.loads((tmp_path / "m.json").read_text())["v_impact_extended"]
     energy = 0.5 * 5.0 * v**2  # S1's 5 kg load
     assert f"warning: impact at the extended end of 'cylinder': {energy:.3g} J" in out.stdout
-    quiet = _cli("run", "S1", "--set", "components.cylinder.allowable_kinetic_energy=5 J")
+    quiet = run_cli(["run", "S1", "--set", "components.cylinder.allowable_kinetic_energy=5 J"])
     assert "warning" not in quiet.stdout
 
 
-def test_a_misspelled_key_is_reported_as_unknown(tmp_path: Path) -> None:
+def test_a_misspelled_key_is_reported_as_unknown(tmp_path: Path, run_cli: RunCli) -> None:
     text = (PACKAGE / "presets" / "S1.toml").read_text()
     path = write_scenario(tmp_path, text.replace("dead_volume_A", "dead_volumeA"))
-    out = _cli("run", str(path))
+    out = run_cli(["run", str(path)])
     assert out.returncode == 2
     assert ("components.cylinder.dead_volumeA = '5.0e-5 m^3': unknown key (did you mean "
             "'dead_volume_A'?)") in out.stderr
@@ -143,9 +145,10 @@ def test_the_sequencer_example_finishes_the_cycles_it_states() -> None:
     assert metrics["x_final"] == pytest.approx(0.0, abs=1e-6)  # done, retracted
 
 
-def test_the_sweep_summary_says_which_strokes_never_happen(tmp_path: Path) -> None:
-    out = _cli("sweep", "S1", "--vary", "load.force=0,20000 N", "-o", "s.csv", "--workers",
-               "1", cwd=tmp_path)
+def test_the_sweep_summary_says_which_strokes_never_happen(tmp_path: Path,
+                                                          run_cli: RunCli) -> None:
+    out = run_cli(["sweep", "S1", "--vary", "load.force=0,20000 N", "-o", "s.csv",
+                   "--workers", "1"], tmp_path)
     assert out.returncode == 0, out.stderr
     assert ("1 of 2 designs never extend to the end stop; 2 of 2 designs never retract to "
             "the end stop") in out.stdout

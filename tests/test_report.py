@@ -20,6 +20,7 @@ from typing import Any
 import pytest
 
 import pneumo
+from helpers import RunCli
 from pneumo.physics.sizing import air_per_stroke, theoretical_force
 from pneumo.sizing.checks import CHECK_IDS, sizing_checks
 
@@ -30,7 +31,8 @@ PSI = 4.4482216152605 / 0.0254**2
 
 
 def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+    """``python -m pneumo ARGS`` in a subprocess (the installed pneumo), end to end."""
+    env = dict(os.environ, MPLBACKEND="Agg")
     return subprocess.run([sys.executable, "-m", "pneumo", *args], capture_output=True,
                           text=True, env=env, cwd=cwd, check=False)
 
@@ -118,15 +120,16 @@ def test_air_figures(run: tuple[Any, dict[str, Any]]) -> None:
     (["-o", "r.html", "--cycles-per-minute", "0"], "cycles per minute > 0"),
     (["-o", "r.html", "--t-extend", "3 bar abs"], "is for a pressure, not a time"),
 ])
-def test_bad_options_exit_2(tmp_path: Path, args: list[str], words: str) -> None:
-    out = _cli("report", str(EXAMPLE), *args, cwd=tmp_path)
+def test_bad_options_exit_2(tmp_path: Path, args: list[str], words: str,
+                            run_cli: RunCli) -> None:
+    out = run_cli(["report", str(EXAMPLE), *args], tmp_path)
     assert out.returncode == 2 and words in out.stderr, out.stderr
     assert len(out.stderr.strip().splitlines()) == 1 and not list(tmp_path.iterdir())
 
 
-def test_a_scenario_without_a_cylinder_is_refused(tmp_path: Path) -> None:
-    out = _cli("report", str(ROOT / "examples" / "basics" / "tank_blowdown.toml"), "-o",
-               "r.html", cwd=tmp_path)
+def test_a_scenario_without_a_cylinder_is_refused(tmp_path: Path, run_cli: RunCli) -> None:
+    out = run_cli(["report", str(ROOT / "examples" / "basics" / "tank_blowdown.toml"), "-o",
+                   "r.html"], tmp_path)
     assert out.returncode == 2 and "a sizing report needs a cylinder" in out.stderr
     assert not (tmp_path / "r.html").exists()
 

@@ -11,20 +11,16 @@ from pathlib import Path
 
 import pytest
 
+from helpers import RunCli
 from pneumo import cli
 
-SRC = Path(__file__).resolve().parents[1] / "src"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 GRID = ["--vary", "cylinder.bore=50mm:100mm:5", "--vary", "supply.p=4,6 bar gauge"]
 
 
 def _env() -> dict[str, str]:
-    return dict(os.environ, PYTHONPATH=str(SRC), MPLBACKEND="Agg")
-
-
-def run_cli(args: list[str], cwd: Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "pneumo", *args], cwd=cwd, env=_env(),
-                          capture_output=True, text=True, timeout=300)
+    """A subprocess's environment: the installed pneumo, matplotlib without a display."""
+    return dict(os.environ, MPLBACKEND="Agg")
 
 
 @pytest.mark.parametrize(("args", "words"), [
@@ -44,7 +40,7 @@ def run_cli(args: list[str], cwd: Path) -> subprocess.CompletedProcess[str]:
     (["--vary", "cylinder.bore=50,60 mm", "--set", "components.load.mass=-1"], "mass"),
 ])
 def test_bad_input_is_one_line_exit_2_and_no_file(tmp_path: Path, args: list[str],
-                                                  words: str) -> None:
+                                                  words: str, run_cli: RunCli) -> None:
     if "-o" not in args:
         args = [*args, "-o", "out.parquet"]
     proc = run_cli(["sweep", "S1", *args], tmp_path)
@@ -54,7 +50,7 @@ def test_bad_input_is_one_line_exit_2_and_no_file(tmp_path: Path, args: list[str
     assert os.listdir(tmp_path) == []
 
 
-def test_help_names_every_option(tmp_path: Path) -> None:
+def test_help_names_every_option(tmp_path: Path, run_cli: RunCli) -> None:
     proc = run_cli(["sweep", "--help"], tmp_path)
     assert proc.returncode == 0
     for option in ("--vary", "--lhs", "--random", "--seed", "--workers", "--dask", "--resume",
@@ -64,7 +60,7 @@ def test_help_names_every_option(tmp_path: Path) -> None:
         assert run_cli([command, "--help"], tmp_path).returncode == 0
 
 
-def test_piped_progress_is_a_few_plain_lines(tmp_path: Path) -> None:
+def test_piped_progress_is_a_few_plain_lines(tmp_path: Path, run_cli: RunCli) -> None:
     proc = run_cli(["sweep", "S1", *GRID, "--vary", "load.mass=5,10,20,40", "--workers", "1",
                     "-o", "s.csv"], tmp_path)
     assert proc.returncode == 0, proc.stderr
@@ -76,7 +72,7 @@ def test_piped_progress_is_a_few_plain_lines(tmp_path: Path) -> None:
     assert proc.stdout.startswith("sweep: 40 designs, 0 failed")
 
 
-def test_quiet_prints_nothing(tmp_path: Path) -> None:
+def test_quiet_prints_nothing(tmp_path: Path, run_cli: RunCli) -> None:
     proc = run_cli(["sweep", "S1", *GRID, "--workers", "1", "-o", "s.csv", "-q"], tmp_path)
     assert proc.returncode == 0
     assert proc.stderr == "" and proc.stdout == ""
