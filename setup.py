@@ -12,15 +12,27 @@ from setuptools import Distribution, setup
 from setuptools.command.build_py import build_py
 
 
+ROOT = os.path.dirname(os.path.abspath(__file__))
+
+
 class BuildPyWithKernel(build_py):
-    """build_py, then the kernel compiled into the built package."""
+    """build_py, then the kernel compiled into the built package.
+
+    An editable install (``pip install -e .``) imports the package from ``src``: the
+    kernel is compiled in place there, beside its sources (git ignores it).  It is used
+    while the kernel's sources are the ones it was compiled from (their hash is built
+    in); after an edit numba compiles them until the next install.
+    """
 
     def run(self):
         super().run()
         if os.environ.get("PNEUMO_NO_AOT"):
             return
-        target = os.path.join(self.build_lib, "pneumo", "solvers")
-        sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "src"))
+        if getattr(self, "editable_mode", False):
+            target = os.path.join(ROOT, "src", "pneumo", "solvers")
+        else:
+            target = os.path.join(self.build_lib, "pneumo", "solvers")
+        sys.path.insert(0, os.path.join(ROOT, "src"))
         try:
             from pneumo.solvers.aot import build
 

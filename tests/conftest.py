@@ -125,6 +125,47 @@ def run_cli(capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch)
     return run
 
 
+@pytest.fixture(scope="session")
+def python_loop() -> Callable[[Path], Any]:
+    """``python_loop(PATH)``: the control example's run on the Python reference loop, made
+    once a session and shared (the compiled loop and the C step are checked against it).
+
+    A session's fixture is a worker's under pytest-xdist: the modules that share it run
+    on one worker (:func:`pytest_xdist_make_scheduler`).  The result is shared: read it,
+    do not change it.
+    """
+    runs: dict[Path, Any] = {}
+
+    def run(path: Path) -> Any:
+        key = Path(path).resolve()
+        if key not in runs:
+            runs[key] = pneumo.load(key).run(loop="python")
+        return runs[key]
+
+    return run
+
+
+#: modules whose tests share a session fixture's runs (:func:`python_loop`): one worker
+#: runs them all, so that each run is made once
+SHARING = {"tests/test_compiled_loop.py": "python_loop", "tests/test_export.py": "python_loop"}
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_xdist_make_scheduler(config: pytest.Config, log: Any) -> Any:
+    """pytest-xdist's ``--dist loadscope`` (a module's tests on one worker, for its
+    module fixtures), with the modules of :data:`SHARING` as one scope."""
+    from xdist.scheduler import LoadScopeScheduling
+
+    class ModulesTogether(LoadScopeScheduling):  # type: ignore[misc]
+        def _split_scope(self, nodeid: str) -> str:
+            module = nodeid.split("::", 1)[0]
+            return SHARING.get(module, module)
+
+    if config.getoption("dist") != "loadscope":
+        return None
+    return ModulesTogether(config, log)
+
+
 CI_RUN = Path(__file__).resolve().parents[1] / ".ci" / "run"
 #: skip reasons naming something .ci/run provides besides its Debian packages
 INSTALLED_BY_CI = ("pneumo is not installed",)
@@ -175,35 +216,46 @@ _SKIPS: list[tuple[str, str]] = []
 _CI_FAILURES: list[tuple[str, str]] = []
 
 
-def _judge(report: Any, collecting: bool = False) -> None:
-    if not report.skipped or hasattr(report, "wasxfail"):
-        return
+def _ci_failure(report: Any) -> str | None:
+    """The failure a skipped ``report`` is under CI (a tool .ci/run installs), or None."""
+    if not report.skipped or hasattr(report, "wasxfail") or not under_ci():
+        return None
     reason = _reason(report)
-    tool = ci_tool(reason, ci_packages()) if under_ci() else None
+    tool = ci_tool(reason, ci_packages())
     if tool is None:
-        _SKIPS.append((report.nodeid, reason))
-        return
-    message = (f"CI=true: skipped for want of {tool}, which .ci/run installs; the install "
-               f"failed or was skipped ({reason})")
-    if collecting:
-        # a failed collection would stop the whole run: the module counts as failed at the end
-        _CI_FAILURES.append((report.nodeid, message))
-        return
-    report.outcome = "failed"
-    report.longrepr = message
+        return None
+    return (f"CI=true: skipped for want of {tool}, which .ci/run installs; the install "
+            f"failed or was skipped ({reason})")
 
 
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo[None]) -> Any:
+    # where the test runs (a worker of pytest-xdist, or this process): the report leaves
+    # as a failure
     outcome = yield
-    _judge(outcome.get_result())
+    report = outcome.get_result()
+    message = _ci_failure(report)
+    if message is not None:
+        report.outcome = "failed"
+        report.longrepr = message
 
 
-@pytest.hookimpl(hookwrapper=True)
-def pytest_make_collect_report(collector: pytest.Collector) -> Any:
-    # a whole module skipped at import (pytest.skip(allow_module_level=True), importorskip)
-    outcome = yield
-    _judge(outcome.get_result(), collecting=True)
+def pytest_runtest_logreport(report: pytest.TestReport) -> None:
+    # where the run is reported (pytest-xdist's controller, or this process): the list
+    if report.skipped and not hasattr(report, "wasxfail"):
+        _SKIPS.append((report.nodeid, _reason(report)))
+
+
+def pytest_collectreport(report: pytest.CollectReport) -> None:
+    # a whole module skipped at import (pytest.skip(allow_module_level=True), importorskip);
+    # a failed collection would stop the whole run: the module counts as failed at the end
+    if not report.skipped:
+        return
+    message = _ci_failure(report)
+    if message is None:
+        _SKIPS.append((report.nodeid, _reason(report)))
+    else:
+        _CI_FAILURES.append((report.nodeid, message))
 
 
 def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:

@@ -26,11 +26,10 @@ def served(*args: str, cwd: Path | None = None,
            env: dict[str, str] | None = None) -> Iterator[tuple[str, subprocess.Popen[str]]]:
     """Start ``pneumo serve`` on a free port; yields its base URL and the process.
 
-    The source tree's pneumo unless ``env`` is given (then as that environment finds it).
+    The pneumo the tests import (the installed one), or as ``env`` finds it.
     """
     if env is None:
         env = dict(os.environ)
-        env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "src"), env.get("PYTHONPATH", "")])
     proc = subprocess.Popen([sys.executable, "-m", "pneumo", "serve", "--port", "0", *args],
                             cwd=cwd or ROOT, env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)

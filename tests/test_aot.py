@@ -1,9 +1,11 @@
-"""The kernel compiled at install time is used by an installed pneumo and gives the same results.
+"""The tests run the kernel compiled at install time, as a user does.
 
-The tests themselves import pneumo from the source tree (numba compiles the
-kernel there); an installed copy (``pip install .``, as the README's commands
-do) carries the ahead-of-time kernel.  This runs the installed copy in a fresh
-process and compares it with the source tree's JIT kernel.
+The tests import the installed pneumo (``pip install ".[test]"``, or ``pip install -e
+".[test]"`` in a checkout, which builds the kernel in place): its solver kernel and
+compiled closed loop come from the extension module ``pneumo.solvers._kernel_aot``
+that ``setup.py`` builds.  When that build failed, or the kernel's sources changed
+since it ran, numba compiles the kernel on first use instead (minutes, then cached)
+and every test would measure that path: the first test here says so and fails.
 """
 
 from __future__ import annotations
@@ -17,57 +19,62 @@ from pathlib import Path
 import pytest
 
 import pneumo
+from helpers import PACKAGE
 
-SRC = Path(__file__).resolve().parents[1] / "src"
+CONTROL = Path(__file__).resolve().parents[1] / "examples" / "control"
+STALE = (f"the pneumo the tests import ({PACKAGE}) runs numba's just-in-time kernel, not the "
+         "one compiled at install: the install's build step failed (see pip's output of "
+         "setup.py) or the kernel's sources changed since; install again (README: pip "
+         "install -e \".[test]\" in a checkout)")
+
+
+def test_the_ahead_of_time_kernel_is_the_one_in_use() -> None:
+    from pneumo.solvers import fast
+
+    assert not os.environ.get("PNEUMO_JIT"), "PNEUMO_JIT is set: the tests run numba's kernel"
+    assert fast.kernel_kind() == "ahead-of-time", STALE
+    from pneumo.solvers import _kernel_aot  # type: ignore[attr-defined]
+
+    pneumo.load("S1").run()
+    pneumo.load(CONTROL / "position_pid.toml", ['simulation.t_end="0.05 s"']).run()
+    for name in ("integrate", "signals", "closed_loop"):
+        assert fast.compiled(name) is getattr(_kernel_aot, name), (name, STALE)
+
+
 PROBE = """
-import json, sys, time
-started = time.perf_counter()
+import json, sys
 import pneumo
 from pneumo.solvers import fast
-out = {"file": pneumo.__file__, "kind": fast.kernel_kind(), "metrics": {}}
+out = {"kind": fast.kernel_kind(), "metrics": {}}
 for name in ("S1", "S4", "S8", "paper"):
     out["metrics"][name] = pneumo.load(name).run().metrics()
-out["first_run_s"] = time.perf_counter() - started
 out["numba_imported"] = "numba" in sys.modules
 print(json.dumps(out))
 """
 
 
-def _installed(tmp_path: Path) -> dict:
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PNEUMO_JIT")}
+def test_a_fresh_process_runs_the_presets_without_numba(tmp_path: Path) -> None:
+    """With machine code ready, a first run imports no numba at all (what makes a
+    subprocess of the tests, and a user's first command, cost no compilation), and
+    gives what the tests' own process gives."""
+    env = {k: v for k, v in os.environ.items() if k != "PNEUMO_JIT"}
     proc = subprocess.run([sys.executable, "-c", PROBE], cwd=tmp_path, env=env,
                           capture_output=True, text=True, timeout=300)
-    if proc.returncode != 0 and "No module named 'pneumo'" in proc.stderr:
-        pytest.skip("pneumo is not installed in this environment (pip install . builds the "
-                    "ahead-of-time kernel); the source tree's JIT kernel is tested elsewhere")
     assert proc.returncode == 0, proc.stderr
     info = json.loads(proc.stdout.strip().splitlines()[-1])
-    if Path(info["file"]).resolve().is_relative_to(SRC):
-        pytest.skip("pneumo is installed in development mode (its kernel is compiled by numba)")
-    return info
-
-
-def test_installed_kernel_is_ahead_of_time_and_agrees(tmp_path: Path) -> None:
-    info = _installed(tmp_path)
-    assert info["kind"] == "ahead-of-time", (
-        "the installed pneumo has no ahead-of-time kernel: the build step of setup.py failed "
-        "(see the pip output)")
-    # with machine code ready, the first runs need no numba at all
+    assert info["kind"] == "ahead-of-time", STALE
     assert info["numba_imported"] is False
     for name, theirs in info["metrics"].items():
-        ours = pneumo.load(name).run().metrics()
-        for key, value in ours.items():
+        for key, value in pneumo.load(name).run().metrics().items():
             if value is None:
                 assert theirs[key] is None, (name, key)
             else:
-                assert theirs[key] == pytest.approx(value, rel=1e-9, abs=1e-12), (name, key)
+                assert theirs[key] == pytest.approx(value, rel=1e-12, abs=1e-15), (name, key)
 
 
 def test_installed_pneumo_runs_the_paper_and_writes_its_figures(tmp_path: Path) -> None:
-    """The README's first command, on the installed copy: ``pneumo run paper --plot DIR``."""
-    _installed(tmp_path)
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PNEUMO_JIT")}
-    env["MPLBACKEND"] = "Agg"
+    """The README's first command, end to end: ``pneumo run paper --plot DIR``."""
+    env = dict(os.environ, MPLBACKEND="Agg")
     proc = subprocess.run([sys.executable, "-m", "pneumo", "run", "paper", "--plot",
                            "paper-figures"], cwd=tmp_path, env=env, capture_output=True,
                           text=True, timeout=300)

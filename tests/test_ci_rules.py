@@ -9,6 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 SAMPLE = '''
@@ -32,7 +34,8 @@ pytest.skip("the browser tests need headless Chromium: install the Debian packag
 '''
 
 
-def _pytest(tmp_path: Path, ci: str | None) -> subprocess.CompletedProcess[str]:
+def _pytest(tmp_path: Path, ci: str | None, *options: str
+            ) -> subprocess.CompletedProcess[str]:
     (tmp_path / ".ci").mkdir(exist_ok=True)
     shutil.copy(ROOT / ".ci" / "run", tmp_path / ".ci" / "run")
     tests = tmp_path / "tests"
@@ -44,12 +47,16 @@ def _pytest(tmp_path: Path, ci: str | None) -> subprocess.CompletedProcess[str]:
     if ci is not None:
         env["CI"] = ci
     return subprocess.run([sys.executable, "-m", "pytest", "-p", "no:cacheprovider",
-                           "--rootdir", str(tmp_path), str(tests)], cwd=tmp_path, env=env,
+                           "--rootdir", str(tmp_path), *options, str(tests)], cwd=tmp_path,
+                          env=env,
                           capture_output=True, text=True, timeout=120)
 
 
-def test_under_ci_a_skip_for_a_ci_tool_fails(tmp_path: Path) -> None:
-    proc = _pytest(tmp_path, "true")
+@pytest.mark.parametrize("options", [(), ("-n", "2")], ids=["one-process", "xdist"])
+def test_under_ci_a_skip_for_a_ci_tool_fails(tmp_path: Path, options: tuple[str, ...]) -> None:
+    """In one process and on pytest-xdist's workers (the tests run there, the run is
+    reported by the controller)."""
+    proc = _pytest(tmp_path, "true", *options)
     assert proc.returncode == 1, proc.stdout[-3000:]
     assert "skipped for want of ffmpeg" in proc.stdout
     assert "skipped for want of chromium" in proc.stdout

@@ -219,6 +219,11 @@ def test_opcua_beyond_loopback_takes_only_its_user_over_basic256sha256(
 
     monkeypatch.setenv("PNEUMO_OPCUA_USER", "plc")
     monkeypatch.setenv("PNEUMO_OPCUA_PASSWORD", "s3cret")
+    # the server's certificate folder is made in a temporary folder of this test's own, so
+    # that another test's server (a parallel run) is not taken for this one's
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
     rt = runtime(lockstep=True)
     port = free_port()
     client_uri = "urn:pneumo:test:client"
@@ -271,7 +276,7 @@ def test_opcua_beyond_loopback_takes_only_its_user_over_basic256sha256(
         await setup_self_signed_certificate(key, cert, client_uri, "localhost",
                                             [ExtendedKeyUsageOID.CLIENT_AUTH], {})
         handle, _ = await start_server(rt, "0.0.0.0", port)
-        made = sorted(Path(tempfile.gettempdir()).glob("pneumo-opcua-*"))
+        made = sorted(scratch.glob("pneumo-opcua-*"))
         try:
             endpoints = await Client(f"opc.tcp://127.0.0.1:{port}/pneumo/"
                                      ).connect_and_get_server_endpoints()

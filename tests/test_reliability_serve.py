@@ -227,10 +227,8 @@ def test_cross_site_requests_are_refused(shared: str) -> None:
 
 
 def test_a_non_loopback_address_is_warned_about_in_one_line() -> None:
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "src"), env.get("PYTHONPATH", "")])
     proc = subprocess.Popen([sys.executable, "-m", "pneumo", "serve", "--host", "0.0.0.0",
-                             "--port", "0", "--workers", "1"], env=env, cwd=ROOT,
+                             "--port", "0", "--workers", "1"], env=dict(os.environ), cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         assert proc.stdout is not None and "serving on" in proc.stdout.readline()

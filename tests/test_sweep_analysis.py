@@ -2,15 +2,13 @@
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 import tomllib
 from pathlib import Path
 
 import pytest
 
 import pneumo
+from helpers import RunCli
 from pneumo import cli
 from pneumo.errors import InputError
 from pneumo.io.scenario import read_document
@@ -19,7 +17,6 @@ from pneumo.studies.optimize import optimize, parse_constraint
 from pneumo.studies.sensitivity import sensitivity
 from pneumo.studies.tomlout import dumps
 
-SRC = Path(__file__).resolve().parents[1] / "src"
 # less pressure or a smaller valve uses less air but is slower: the best lies on t <= 0.3 s
 SPACE = ["supply.p=2:8 bar gauge", "valve.flow.C=1:8 dm^3/(s bar)"]
 
@@ -90,13 +87,11 @@ def test_impossible_constraint_is_reported_with_exit_1(tmp_path: Path) -> None:
     (["--minimize", "air_nl", "-o", "best.txt"], "ending in .toml"),
     (["--minimize", "air_nl", "--vary", "cylinder.bore=1:2:3:4"], "START:STOP:N"),
 ])
-def test_optimize_bad_input_exit_2_no_file(tmp_path: Path, args: list[str], words: str
-                                           ) -> None:
+def test_optimize_bad_input_exit_2_no_file(tmp_path: Path, args: list[str], words: str,
+                                           run_cli: RunCli) -> None:
     if "--vary" not in args:
         args = [*args, "--vary", "supply.p=4:6 bar gauge"]
-    proc = subprocess.run([sys.executable, "-m", "pneumo", "optimize", "S1", *args],
-                          cwd=tmp_path, capture_output=True, text=True,
-                          env=dict(os.environ, PYTHONPATH=str(SRC)))
+    proc = run_cli(["optimize", "S1", *args], tmp_path)
     assert proc.returncode == 2, proc.stderr
     assert words in proc.stderr and proc.stderr.count("\n") == 1
     assert list(tmp_path.iterdir()) == []

@@ -16,13 +16,12 @@ import pneumo
 from pneumo.errors import InputError
 from pneumo.studies import store
 
-SRC = Path(__file__).resolve().parents[1] / "src"
 VARY = ["cylinder.bore=50mm:100mm:40", "supply.p=3:8:25 bar gauge"]  # 1000 designs
 N = 1000
 
 
 def _start(out: Path, workers: int = 1) -> subprocess.Popen[str]:
-    env = dict(os.environ, PYTHONPATH=str(SRC))
+    env = dict(os.environ)
     args = [sys.executable, "-m", "pneumo", "sweep", "S1", *(f"--vary={v}" for v in VARY),
             "--workers", str(workers), "-o", str(out)]
     return subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
