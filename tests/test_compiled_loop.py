@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -25,10 +26,10 @@ POSITION = CONTROL / "position_bang_bang.toml"
 
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=[p.stem for p in EXAMPLES])
-def test_both_loops_give_the_same_commands_and_figures(path: Path) -> None:
+def test_both_loops_give_the_same_commands_and_figures(path: Path, python_loop: Any) -> None:
     sim = pneumo.load(path)
     compiled = sim.run()
-    python = sim.run(loop="python")
+    python = python_loop(path)
     assert compiled.info["loop"] == "compiled" and python.info["loop"] == "python"
     # every scan: what the controller read and what it commanded
     for name in ("control.command_A", "control.command_B", "control.duty",

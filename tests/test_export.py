@@ -4,11 +4,13 @@ the Uno and gives the same commands on simavr (processor in the loop)."""
 
 from __future__ import annotations
 
+import dataclasses
 import re
 import shutil
 import subprocess
 import tomllib
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -16,7 +18,7 @@ import pytest
 from pneumo import cli
 from pneumo.control.controllers import CONTROLLERS
 from pneumo.export.codegen import Controller, c_files, structured_text
-from pneumo.export.commands import compare, controller_of, record_trace
+from pneumo.export.commands import controller_of, record_trace
 from pneumo.export.emit import number
 from pneumo.export.flatten import ExportError, flatten
 from pneumo.export.sil import GCC_FLAGS, c_step
@@ -94,12 +96,35 @@ def test_c_step_is_the_python_step_bit_for_bit(name: str) -> None:
 
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=IDS)
-def test_software_in_the_loop_is_identical(path: Path) -> None:
+def test_software_in_the_loop_is_identical(path: Path, python_loop: Any) -> None:
+    """The generated C in the Python loop, against the Python step's run of the same loop
+    (the session's, which the compiled loop is checked against too): the same command
+    at every scan, the same figures.  ``pneumo sil`` compares the two its own way, below."""
     _need("gcc", "gcc")
-    result = compare(str(path))
-    assert result.samples >= 1000
-    assert result.mismatched_samples == 0, result.first_mismatch_t
-    assert result.disagreeing == []
+    python = python_loop(path)
+    sim = load(path)
+    ctl = controller_of(sim)
+    step, scratch = c_step(ctl)
+    scans = []
+
+    def counted(p: np.ndarray, s: np.ndarray, i: np.ndarray, o: np.ndarray) -> None:
+        scans.append(i[0])
+        step(p, s, i, o)
+
+    try:
+        assert sim.control is not None
+        sim.control.spec = dataclasses.replace(sim.control.spec, step=counted)
+        c = sim.run(loop="python")
+    finally:
+        scratch.cleanup()
+    assert len(scans) >= 1000
+    for name in ("control.command_A", "control.command_B", "control.duty"):
+        assert np.array_equal(c[name], python[name]), name
+    ours, theirs = c.metrics(), python.metrics()
+    assert ours.keys() == theirs.keys()
+    for key, value in theirs.items():
+        assert ours[key] == (None if value is None else pytest.approx(value, rel=1e-9,
+                                                                      nan_ok=True)), key
 
 
 def test_sil_command_prints_the_samples_compared(capsys: pytest.CaptureFixture[str]) -> None:
@@ -180,6 +205,10 @@ def test_steps_outside_the_subset_are_refused() -> None:
             flatten(bad)
 
 
+#: scans of the recorded trace the simulated ATmega328P replays
+PIL_SCANS = 300
+
+
 @pytest.mark.parametrize("path", SCENARIOS, ids=IDS)
 def test_processor_in_the_loop_on_simavr(path: Path) -> None:
     """The ATmega328P build fits the Uno and gives Python's commands on a recorded trace."""
@@ -187,7 +216,12 @@ def test_processor_in_the_loop_on_simavr(path: Path) -> None:
     _need("simavr", "simavr")
     from pneumo.export.avr import FLASH_BYTES, RAM_BYTES, controller_size, run_trace
 
-    ctl, inputs, outputs = record_trace(str(path), ["control.precision=single"], 300)
+    # the trace's 300 scans and no more of the run (the sequencer's is 8,000 scans long)
+    scan = _controller(path).scan
+    ctl, inputs, outputs = record_trace(str(path), ["control.precision=single",
+                                                    f"simulation.t_end={PIL_SCANS * scan!r}"],
+                                        PIL_SCANS)
+    assert len(inputs) == len(outputs) == PIL_SCANS
     flash, _ = controller_size(ctl)
     run = run_trace(ctl, inputs)
     assert flash < FLASH_BYTES // 4 and run.ram < RAM_BYTES
