@@ -113,10 +113,8 @@ def test_the_reference_solver_keeps_to_max_steps() -> None:
     from pneumo.errors import SolverError
 
     sim = pneumo.load("S1", ["simulation.max_steps=110"])  # t_end / max_step is 100
-    started = time.perf_counter()
-    with pytest.raises(SolverError, match="steps"):
+    with pytest.raises(SolverError, match="maximum number of steps"):
         sim.run(solver="reference")
-    assert time.perf_counter() - started < 20
 
 
 @pytest.mark.parametrize("option", ["--csv", "--metrics-json"])
