@@ -40,6 +40,23 @@ def test_examples_do_not_list_the_built_in_scenarios_twice() -> None:
     assert "examples/seed/paper_buffer" in entries
 
 
+def test_a_link_to_a_checkouts_copy_of_a_built_in_is_listed_once(tmp_path: Path) -> None:
+    """examples/reference links to the checkout's presets; an installed pneumo's are
+    elsewhere: the link is still the built-in scenario, listed once."""
+    from pneumo.simulation import preset_path
+
+    copy = tmp_path / "checkout" / "S1.toml"
+    copy.parent.mkdir()
+    copy.write_bytes(preset_path("S1").read_bytes())
+    (tmp_path / "examples" / "reference").mkdir(parents=True)
+    (tmp_path / "examples" / "reference" / "S1.toml").symlink_to(copy)
+    (tmp_path / "examples" / "reference" / "S1_heavy.toml").write_bytes(
+        copy.read_bytes().replace(b'mass = "5 kg"', b'mass = "6 kg"'))
+    entries = catalogue([tmp_path / "examples"])
+    assert "S1" in entries and "examples/reference/S1" not in entries
+    assert "examples/reference/S1_heavy" in entries  # a file of its own is listed
+
+
 def test_the_run_carries_its_diagram_and_a_fixed_colour_scale(client: TestClient) -> None:
     runs = [client.post("/api/run", json={"scenario": "paper", "overrides": o}).json()
             for o in ([], ["components.load.mass=30"])]

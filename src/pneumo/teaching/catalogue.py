@@ -67,9 +67,11 @@ def catalogue(folders: Iterable[str | Path] = ()) -> dict[str, Entry]:
 
     out: dict[str, Entry] = {}
     builtin: set[Path] = set()
+    builtin_texts: set[bytes] = set()
     for name in presets():
         path = preset_path(name)
         builtin.add(path.resolve())
+        builtin_texts.add(path.read_bytes())
         text = _describe(path)
         if text is not None:
             out[name] = Entry(name, "built-in", path, text)
@@ -78,8 +80,11 @@ def catalogue(folders: Iterable[str | Path] = ()) -> dict[str, Entry]:
         if not root.is_dir():
             raise InputError("--examples", str(folder), "a folder of scenario files")
         for path in sorted(root.rglob("*.toml")):
-            if path.resolve() in builtin:
-                continue  # a link to a built-in scenario (examples/reference/S1.toml)
+            if path.resolve() in builtin or (path.is_symlink()
+                                             and path.read_bytes() in builtin_texts):
+                # a link to a built-in scenario (examples/reference/S1.toml), also when
+                # it links to a checkout's copy and pneumo is installed elsewhere
+                continue
             rel = path.relative_to(root).with_suffix("").as_posix()
             key = f"{root.name}/{rel}"
             text = _describe(path)
