@@ -1,11 +1,12 @@
 """Fixtures shared by the tests, and the test-run rules.
 
-The tests import pneumo from this checkout's ``src`` (pytest's ``pythonpath``
-setting); a command run in a subprocess gets the same sources through
-:func:`src_env`, and :func:`pneumo_cli` runs ``python -m pneumo`` with it, as a
-user's shell would.  Plain helpers (scenario texts, balances) stay in
-``helpers.py``, which the tests import (this file imports nothing from it, so
-that a broken helper fails only the tests that use it).
+The tests import pneumo as installed (``pip install ".[test]"``, or ``pip install -e
+".[test]"`` while developing, see the README): its kernel compiled ahead of time at the
+install, as a user gets it.  A command run in a subprocess gets the same pneumo through
+:func:`pneumo_env`, and :func:`pneumo_cli` runs ``python -m pneumo`` with it, as a
+user's shell would.  Plain helpers (scenario texts, balances) stay in ``helpers.py``,
+which the tests import (this file imports nothing from it, so that a broken helper
+fails only the tests that use it).
 
 Test-run rules: under CI, a skip for a tool that .ci/run installs is a failure; every run
 ends with the list of its skips and their reasons.
@@ -26,7 +27,7 @@ import subprocess
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import pytest
 
@@ -38,34 +39,131 @@ import pytest
 if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
     signal.signal(signal.SIGINT, signal.default_int_handler)
 
-#: the checkout's sources (also ``helpers.SRC``)
-SRC = Path(__file__).resolve().parents[1] / "src"
+try:
+    import pneumo
+except ImportError:  # pragma: no cover - a checkout not installed yet
+    raise pytest.UsageError(
+        "pneumo is not installed in this environment: the tests run the installed package "
+        "(README: pip install -e \".[test]\" in the checkout, or pip install \".[test]\")"
+    ) from None
+
+#: the folder of the pneumo the tests import (the installed package, also
+#: ``helpers.PACKAGE``)
+PACKAGE = Path(pneumo.__file__).resolve().parent
 PneumoCli = Callable[[list[str], Path], "subprocess.CompletedProcess[str]"]
 
 
 @pytest.fixture(scope="session")
-def src_env() -> dict[str, str]:
-    """The environment of a subprocess that runs this checkout's pneumo.
+def pneumo_env() -> dict[str, str]:
+    """The environment of a subprocess that runs the pneumo the tests import.
 
-    ``src`` first on ``PYTHONPATH`` (before an installed pneumo) and matplotlib
-    without a display.  A copy: a test may change it.
+    The installed package (this environment's, found by ``sys.executable``) and
+    matplotlib without a display.  A copy: a test may change it.
     """
     env = dict(os.environ)
-    old = env.get("PYTHONPATH")
-    env["PYTHONPATH"] = str(SRC) + (os.pathsep + old if old else "")
     env["MPLBACKEND"] = "Agg"
     return env
 
 
+@pytest.fixture(scope="session")
+def src_env(pneumo_env: dict[str, str]) -> dict[str, str]:
+    """:func:`pneumo_env` under its name from when the tests ran the source tree."""
+    return dict(pneumo_env)
+
+
 @pytest.fixture
-def pneumo_cli(src_env: dict[str, str]) -> PneumoCli:
+def pneumo_cli(pneumo_env: dict[str, str]) -> PneumoCli:
     """``pneumo_cli(ARGS, cwd)``: ``python -m pneumo ARGS`` in ``cwd``, its output captured."""
 
     def run(args: list[str], cwd: Path) -> subprocess.CompletedProcess[str]:
         return subprocess.run([sys.executable, "-m", "pneumo", *args], cwd=cwd,
-                              env=dict(src_env), capture_output=True, text=True, timeout=300)
+                              env=dict(pneumo_env), capture_output=True, text=True,
+                              timeout=300)
 
     return run
+
+
+class CliRun(NamedTuple):
+    """What a ``pneumo`` command gave: its exit code and its output (as a subprocess's)."""
+
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+RunCli = Callable[..., CliRun]
+
+
+@pytest.fixture
+def run_cli(capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> RunCli:
+    """``run_cli(ARGS, cwd=None)``: ``pneumo ARGS`` in this process (``cli.main``), in
+    ``cwd``; its exit code and output as :func:`pneumo_cli` gives them.
+
+    A third of a second where a subprocess takes three: the refusals and the command
+    line's behaviour are tested this way, and a handful of them end to end with
+    :func:`pneumo_cli`.  An exception out of the command fails the test with its
+    traceback (a subprocess would have printed it).
+    """
+    from pneumo import cli
+
+    def run(args: list[str], cwd: Path | None = None) -> CliRun:
+        if cwd is not None:
+            monkeypatch.chdir(cwd)
+        # 'pneumo run' takes SIGTERM for itself: the test run gets its own back
+        previous = signal.getsignal(signal.SIGTERM)
+        capsys.readouterr()
+        try:
+            code: object = cli.main(list(args))
+        except SystemExit as exc:  # argparse: --help (0) and bad usage (2)
+            code = exc.code
+        finally:
+            signal.signal(signal.SIGTERM, previous)
+        out = capsys.readouterr()
+        returncode = 0 if code is None else code if isinstance(code, int) else 1
+        return CliRun(returncode, out.out, out.err)
+
+    return run
+
+
+@pytest.fixture(scope="session")
+def python_loop() -> Callable[[Path], Any]:
+    """``python_loop(PATH)``: the control example's run on the Python reference loop, made
+    once a session and shared (the compiled loop and the C step are checked against it).
+
+    A session's fixture is a worker's under pytest-xdist: the modules that share it run
+    on one worker (:func:`pytest_xdist_make_scheduler`).  The result is shared: read it,
+    do not change it.
+    """
+    runs: dict[Path, Any] = {}
+
+    def run(path: Path) -> Any:
+        key = Path(path).resolve()
+        if key not in runs:
+            runs[key] = pneumo.load(key).run(loop="python")
+        return runs[key]
+
+    return run
+
+
+#: modules whose tests share a session fixture's runs (:func:`python_loop`): one worker
+#: runs them all, so that each run is made once
+SHARING = {"tests/test_compiled_loop.py": "python_loop", "tests/test_export.py": "python_loop"}
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_xdist_make_scheduler(config: pytest.Config, log: Any) -> Any:
+    """pytest-xdist's ``--dist loadscope`` (a module's tests on one worker, for its
+    module fixtures), with the modules of :data:`SHARING` as one scope."""
+    from xdist.scheduler import LoadScopeScheduling
+
+    class ModulesTogether(LoadScopeScheduling):  # type: ignore[misc]
+        def _split_scope(self, nodeid: str) -> str:
+            module = nodeid.split("::", 1)[0]
+            return SHARING.get(module, module)
+
+    if config.getoption("dist") != "loadscope":
+        return None
+    return ModulesTogether(config, log)
 
 
 CI_RUN = Path(__file__).resolve().parents[1] / ".ci" / "run"
@@ -118,35 +216,46 @@ _SKIPS: list[tuple[str, str]] = []
 _CI_FAILURES: list[tuple[str, str]] = []
 
 
-def _judge(report: Any, collecting: bool = False) -> None:
-    if not report.skipped or hasattr(report, "wasxfail"):
-        return
+def _ci_failure(report: Any) -> str | None:
+    """The failure a skipped ``report`` is under CI (a tool .ci/run installs), or None."""
+    if not report.skipped or hasattr(report, "wasxfail") or not under_ci():
+        return None
     reason = _reason(report)
-    tool = ci_tool(reason, ci_packages()) if under_ci() else None
+    tool = ci_tool(reason, ci_packages())
     if tool is None:
-        _SKIPS.append((report.nodeid, reason))
-        return
-    message = (f"CI=true: skipped for want of {tool}, which .ci/run installs; the install "
-               f"failed or was skipped ({reason})")
-    if collecting:
-        # a failed collection would stop the whole run: the module counts as failed at the end
-        _CI_FAILURES.append((report.nodeid, message))
-        return
-    report.outcome = "failed"
-    report.longrepr = message
+        return None
+    return (f"CI=true: skipped for want of {tool}, which .ci/run installs; the install "
+            f"failed or was skipped ({reason})")
 
 
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo[None]) -> Any:
+    # where the test runs (a worker of pytest-xdist, or this process): the report leaves
+    # as a failure
     outcome = yield
-    _judge(outcome.get_result())
+    report = outcome.get_result()
+    message = _ci_failure(report)
+    if message is not None:
+        report.outcome = "failed"
+        report.longrepr = message
 
 
-@pytest.hookimpl(hookwrapper=True)
-def pytest_make_collect_report(collector: pytest.Collector) -> Any:
-    # a whole module skipped at import (pytest.skip(allow_module_level=True), importorskip)
-    outcome = yield
-    _judge(outcome.get_result(), collecting=True)
+def pytest_runtest_logreport(report: pytest.TestReport) -> None:
+    # where the run is reported (pytest-xdist's controller, or this process): the list
+    if report.skipped and not hasattr(report, "wasxfail"):
+        _SKIPS.append((report.nodeid, _reason(report)))
+
+
+def pytest_collectreport(report: pytest.CollectReport) -> None:
+    # a whole module skipped at import (pytest.skip(allow_module_level=True), importorskip);
+    # a failed collection would stop the whole run: the module counts as failed at the end
+    if not report.skipped:
+        return
+    message = _ci_failure(report)
+    if message is None:
+        _SKIPS.append((report.nodeid, _reason(report)))
+    else:
+        _CI_FAILURES.append((report.nodeid, message))
 
 
 def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:

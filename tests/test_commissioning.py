@@ -219,6 +219,11 @@ def test_opcua_beyond_loopback_takes_only_its_user_over_basic256sha256(
 
     monkeypatch.setenv("PNEUMO_OPCUA_USER", "plc")
     monkeypatch.setenv("PNEUMO_OPCUA_PASSWORD", "s3cret")
+    # the server's certificate folder is made in a temporary folder of this test's own, so
+    # that another test's server (a parallel run) is not taken for this one's
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
     rt = runtime(lockstep=True)
     port = free_port()
     client_uri = "urn:pneumo:test:client"
@@ -271,7 +276,7 @@ def test_opcua_beyond_loopback_takes_only_its_user_over_basic256sha256(
         await setup_self_signed_certificate(key, cert, client_uri, "localhost",
                                             [ExtendedKeyUsageOID.CLIENT_AUTH], {})
         handle, _ = await start_server(rt, "0.0.0.0", port)
-        made = sorted(Path(tempfile.gettempdir()).glob("pneumo-opcua-*"))
+        made = sorted(scratch.glob("pneumo-opcua-*"))
         try:
             endpoints = await Client(f"opc.tcp://127.0.0.1:{port}/pneumo/"
                                      ).connect_and_get_server_endpoints()
@@ -304,16 +309,16 @@ def _start_cli(args: list[str], env: dict[str, str]) -> subprocess.Popen[str]:
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
-def test_cli_serves_in_real_time_and_reports_jitter(src_env: dict[str, str]) -> None:
+def test_cli_serves_in_real_time_and_reports_jitter(pneumo_env: dict[str, str]) -> None:
     port = free_port()
-    proc = _start_cli(["--modbus", str(port)], src_env)
+    proc = _start_cli(["--modbus", str(port)], pneumo_env)
     try:
         assert proc.stdout is not None
         banner = proc.stdout.readline()
         assert f"modbus tcp://127.0.0.1:{port}" in banner, banner
         # a second server on the same port: one line, exit 2
         clash = subprocess.run([sys.executable, "-m", "pneumo", "serve-plant", SCENARIO,
-                                "--modbus", str(port)], env=src_env, capture_output=True,
+                                "--modbus", str(port)], env=pneumo_env, capture_output=True,
                                text=True, timeout=60)
         assert clash.returncode == 2 and "in use" in clash.stderr
         assert len(clash.stderr.strip().splitlines()) == 1

@@ -13,7 +13,7 @@ import pytest
 
 from pneumo import cli
 from pneumo.control.controllers import CONTROLLERS
-from pneumo.control.interface import I, O, controller, slots, spec_of, with_helpers
+from pneumo.control.interface import I, O, controller, slots, spec_of
 from pneumo.errors import InputError
 from pneumo.export.commands import compare
 from pneumo.simulation import load
@@ -198,17 +198,19 @@ def test_input_error_names_the_file(tmp_path: Path) -> None:
 
 
 def test_every_step_compiles_with_numba_and_computes_the_same() -> None:
-    """What the compiled loop needs of a controller: with the helpers it may call compiled
-    (its module's functions and the shared blocks), the step compiles (the slots frozen
-    into literals) and gives Python's outputs."""
-    numba = pytest.importorskip("numba")
+    """What the compiled loop needs of a controller: the loop's own compiled_step (its
+    module's helpers compiled with it, the slots frozen into literals) gives Python's
+    outputs and states, scan for scan."""
+    from pneumo.control.compiled import compiled_step
 
     specs = [*CONTROLLERS.values(), load(SCENARIO).control.spec]  # type: ignore[union-attr]
     rng = np.random.default_rng(5)
     for spec in specs:
-        fast = numba.njit(with_helpers(spec.step, numba.njit))
+        fast = compiled_step(spec.step)
+        assert fast is not spec.step and fast is compiled_step(spec.step)  # compiled once
         p = np.array([1.0 if v is None else v for v in spec.defaults.values()])
         s_py, s_nb = np.zeros(len(spec.states)), np.zeros(len(spec.states))
+        varied = False
         for k in range(200):
             i = rng.normal(size=9) * [1, 0, 0.1, 3e5, 3e5, 3e5, 0.1, 1, 1]
             i += [0, 0, 0.2, 4e5, 4e5, 6e5, 0.2, 0, 0]
@@ -218,6 +220,8 @@ def test_every_step_compiles_with_numba_and_computes_the_same() -> None:
             spec.step(p, s_py, i, o_py)
             fast(p, s_nb, i, o_nb)
             assert np.array_equal(o_py, o_nb) and np.array_equal(s_py, s_nb), (spec.name, k)
+            varied = varied or bool(np.any(o_py != 0.0))
+        assert varied, spec.name  # the outputs compared are not all zero: the check can fail
 
 
 BLOCKS = '''
