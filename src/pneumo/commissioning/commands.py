@@ -30,10 +30,13 @@ def add_commands(sub: Any) -> None:
         "force (see --map and docs/virtual-commissioning.md); with --sensors control what "
         "the scenario's [control] controller reads instead, scan by scan.  Binds to "
         "127.0.0.1 unless "
-        "a host is given.  Stops on Ctrl-C (or after --duration) and reports the overruns "
-        "and the step jitter.",
+        "a host is given.  A write outside an input's range is refused (Modbus ILLEGAL DATA "
+        "VALUE, OPC UA BadOutOfRange); a step the solver cannot take sends the plant back "
+        "to its last good state, counted in plant.faults, and serving goes on.  Stops "
+        "within a second of Ctrl-C or SIGTERM (or after --duration) and reports the "
+        "overruns and the step jitter.",
         epilog="Exit codes: 0 stopped; 2 bad input (port in use, bad address, bad option); "
-        "3 the solver could not go on.")
+        "3 the solver could not take the first step.")
     srv.add_argument("scenario", metavar="FILE", help="scenario file or built-in name")
     srv.add_argument("--modbus", metavar="[HOST:]PORT",
                      help="serve Modbus TCP here (e.g. 5020 or 0.0.0.0:502)")
@@ -293,9 +296,6 @@ async def _run(name: str, plant: Any, regmap: Any, step: float, args: argparse.N
             with contextlib.suppress(Exception):
                 await close()
     print(runtime.report(), flush=True)
-    if runtime.failure is not None:
-        print(f"pneumo: {runtime.failure}", file=sys.stderr)
-        return 3
     return 0
 
 

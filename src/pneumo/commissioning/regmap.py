@@ -9,11 +9,16 @@ PLC notation 00001, 10001, 30001, 40001 is the address plus one):
 * **input registers** (read-only words): every sensor as raw counts of a 16-bit
   analog input card, ``value = offset + scale * count``: position 0 to the stroke,
   velocity signed, pressures 0 to a standard transducer range (absolute), gas
-  temperatures; then the plant time in ms as two words (high word first);
+  temperatures; then the plant time in ms as two words (high word first) and
+  ``plant.faults``, the solver failures the server recovered from (:data:`FAULTS`);
 * **holding registers** (read/write words): the path openings (proportional set-points,
-  0 to 10000 for 0 to 1) and each cylinder's external load force (signed, N per count).
+  0 to 10000 for 0 to 1), each cylinder's external load force (signed, N per count), a
+  proportional valve's spool command (signed, -10000 to 10000 for -1 to 1) and a
+  proportional regulator's command voltage (0 to 10000 for 0 to 10 V).
 
-A value beyond a register's raw range is refused (the write is not applied).
+The register of an input is its one declared range, over Modbus and OPC UA alike
+(:meth:`RegisterMap.input`, :attr:`Register.limits`): a value beyond it is refused
+(the write is not applied).
 """
 
 from __future__ import annotations
@@ -43,6 +48,15 @@ T_LOW, T_HIGH = 200.0, 400.0
 OPENING_FULL = 10_000
 #: full scale of a poppet lift sensor [m]
 LIFT_FULL = 0.01
+#: raw counts of a proportional valve's spool command of 1 (signed: -1 to 1)
+COMMAND_FULL = 10_000
+#: raw counts of a proportional regulator's command of :data:`VOLTAGE_FULL`
+VOLTAGE_COUNTS = 10_000
+#: full scale of a proportional regulator's command [V]
+VOLTAGE_FULL = 10.0
+#: the last input register of every map: how many times the solver failed while serving
+#: and the plant went back to its last good snapshot
+FAULTS = "plant.faults"
 
 
 @dataclass(frozen=True)
@@ -99,6 +113,13 @@ class Register:
         return word
 
     @property
+    def limits(self) -> tuple[float, float]:
+        """The lowest and highest engineering value (a client's writes stay inside)."""
+        if self.is_bit:
+            return 0.0, 1.0
+        return self.to_value(self.raw_min), self.to_value(self.raw_max)
+
+    @property
     def range_text(self) -> str:
         """The engineering range, for the table."""
         if self.is_bit:
@@ -122,6 +143,10 @@ class RegisterMap:
     def find(self, table: str, name: str) -> Register:
         """The register of ``table`` carrying ``name``."""
         return self.by_name[(table, name)]
+
+    def input(self, name: str) -> Register | None:
+        """The coil or holding register of the plant input ``name`` (None: not served)."""
+        return self.by_name.get((COIL, name)) or self.by_name.get((HOLDING, name))
 
     def rows(self) -> list[dict[str, Any]]:
         """The map as rows (the CSV's columns)."""
@@ -191,7 +216,7 @@ def build(plant: Any, title: str = "the plant") -> RegisterMap:
                                        raw_max, signed, doc))
 
     for name, ch in plant.inputs.items():
-        if ch.unit == "-" and not name.endswith(".opening"):
+        if ch.unit == "-" and not name.endswith((".opening", ".command")):
             add(COIL, name, "-", 0.0, 1.0, 0, 1, False, ch.doc)
     for c, cyl in enumerate(net.cyl_names):
         add(DISCRETE, f"{cyl}.retracted", "-", 0.0, 1.0, 0, 1, False,
@@ -219,6 +244,7 @@ def build(plant: Any, title: str = "the plant") -> RegisterMap:
     add(INPUT, "plant.t_ms.hi", "ms", 0.0, 65536.0, 0, 65535, False,
         "plant time in ms, high word (t = 65536 hi + lo)")
     add(INPUT, "plant.t_ms.lo", "ms", 0.0, 1.0, 0, 65535, False, "plant time in ms, low word")
+    append_register(regs, faults_register())
     for name, ch in plant.inputs.items():
         if name.endswith(".opening"):
             add(HOLDING, name, "-", 0.0, 1.0 / OPENING_FULL, 0, OPENING_FULL, False,
@@ -228,7 +254,21 @@ def build(plant: Any, title: str = "the plant") -> RegisterMap:
             c = list(net.cyl_names).index(name.removesuffix(".F_load"))
             regs.append(force_register(net, c, name, ch.doc,
                                        sum(1 for r in regs if r.table == HOLDING), p_full))
+    for name, ch in plant.inputs.items():
+        if name.endswith(".command"):
+            add(HOLDING, name, "-", 0.0, 1.0 / COMMAND_FULL, -COMMAND_FULL, COMMAND_FULL, True,
+                f"{ch.doc}; signed, -{COMMAND_FULL} to {COMMAND_FULL} for -1 to 1")
+        elif name.endswith(".voltage"):
+            add(HOLDING, name, "V", 0.0, VOLTAGE_FULL / VOLTAGE_COUNTS, 0, VOLTAGE_COUNTS, False,
+                f"{ch.doc}; 0 to {VOLTAGE_COUNTS} for 0 to {VOLTAGE_FULL:g} V")
     return RegisterMap(regs, title)
+
+
+def faults_register() -> Register:
+    """The input register :data:`FAULTS` (its address is set by :func:`append_register`)."""
+    return Register(INPUT, 0, FAULTS, "-", 0.0, 1.0, 0, 65535, False,
+                    "solver failures while serving (each time the plant went back to its "
+                    "last good state and inputs; 65535 and more read 65535)")
 
 
 def force_register(net: Any, c: int, name: str, doc: str, address: int,

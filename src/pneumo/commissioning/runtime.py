@@ -7,6 +7,12 @@ clock (scaled by the speed factor) and records how late each step started (the
 jitter) and how many finished after the next one was due (overruns).  In lockstep
 mode there is no thread: the server calls :meth:`PlantRuntime.step_once` after each
 request it answers.
+
+A step the solver cannot take does not end the serving: the plant goes back to its
+last good snapshot (taken before every step that applies new inputs, and every
+:data:`SNAPSHOT_EVERY` steps), with the inputs it held then; the failure is logged,
+counted in :attr:`PlantRuntime.faults` (the input register ``plant.faults``, the OPC
+UA variables ``plant.faults`` and ``plant.fault``) and serving goes on.
 """
 
 from __future__ import annotations
@@ -22,7 +28,15 @@ from typing import Any
 import numpy as np
 
 from pneumo.circuit import network as nw
-from pneumo.commissioning.regmap import COIL, DISCRETE, HOLDING, INPUT, REED_BAND, RegisterMap
+from pneumo.commissioning.regmap import (
+    COIL,
+    DISCRETE,
+    FAULTS,
+    HOLDING,
+    INPUT,
+    REED_BAND,
+    RegisterMap,
+)
 from pneumo.errors import PneumoError
 
 log = logging.getLogger("pneumo.commissioning")
@@ -34,6 +48,8 @@ RESYNC_AFTER = 0.2
 #: the record of the plant is dropped after this much plant time [s] (the server
 #: runs for hours; :meth:`Plant.discard_record`)
 RECORD_SPAN = 10.0
+#: steps between the snapshots a solver failure goes back to (with no new inputs)
+SNAPSHOT_EVERY = 100
 
 
 @dataclass(frozen=True)
@@ -113,7 +129,9 @@ class PlantRuntime:
         self.refusals = 0
         self.requests = 0
         self.connections = 0
-        self.failure: PneumoError | None = None
+        #: solver failures while serving, the last one's message
+        self.faults = 0
+        self.last_fault = ""
         self._pending: dict[str, float] = {}
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -122,23 +140,32 @@ class PlantRuntime:
         #: a plant stepped scan by scan (:class:`~pneumo.commissioning.sensed.SensedPlant`):
         #: in lockstep a read of the input registers starts the next scan
         self.scanned = bool(getattr(plant, "scanned", False))
+        self._plant_map = RegisterMap([r for r in regmap.registers if r.name != FAULTS],
+                                      regmap.title)
         self._sampled = False
         net = plant.net
         self._strokes = {c: float(net.cyl_f[i, nw.CF_STROKE]) for i, c in enumerate(net.cyl_names)}
-        held = plant.held()
         self.words: dict[str, list[int]] = {t: [0] * len(regs)
                                             for t, regs in regmap.by_table.items()}
+        self._encode_inputs()
+        # the first step loads the compiled kernel (hundreds of ms): take it before serving
+        snap = plant.snapshot()
+        plant.step(step)
+        plant.restore(snap)
+        self._good = plant.snapshot()
+        self._since_good = 0
+        self.outputs: dict[str, float] = plant.read()
+        self._encode(self.outputs)
+
+    def _encode_inputs(self) -> None:
+        """The coils and holding registers from the inputs the plant holds."""
+        plant, regmap = self.plant, self.map
+        held = plant.held()
         for k, reg in enumerate(regmap.by_table[COIL]):
             self.words[COIL][k] = reg.to_raw(held.get(reg.name, 0.0))
         for k, reg in enumerate(regmap.by_table[HOLDING]):
             value = held.get(reg.name, _initial_opening(plant, reg.name))
             self.words[HOLDING][k] = reg.word(reg.to_raw(value))
-        # the first step loads the compiled kernel (hundreds of ms): take it before serving
-        snap = plant.snapshot()
-        plant.step(step)
-        plant.restore(snap)
-        self.outputs: dict[str, float] = plant.read()
-        self._encode(self.outputs)
 
     # ------------------------------------------------------------------ registers
     def read(self, table: str, address: int, count: int) -> list[int] | None:
@@ -183,23 +210,32 @@ class PlantRuntime:
             self._pending.update(inputs)
         return None
 
+    def check_input(self, name: str, value: float) -> str | None:
+        """Why the plant input ``name`` may not take ``value`` (refused: counted and logged),
+        or None: the range of its register (:meth:`RegisterMap.input`), over every
+        protocol."""
+        reg = self.map.input(name)
+        if name not in self.plant.inputs or reg is None:
+            return self.refuse(f"{name}: not an input of this plant")
+        lo, hi = reg.limits
+        if not (math.isfinite(value) and lo <= value <= hi):
+            return self.refuse(f"{name} = {value:g}: allowed {reg.range_text}, as over "
+                               f"Modbus ({reg.table} {reg.address})")
+        return None
+
     def set_inputs(self, inputs: Mapping[str, float]) -> str | None:
         """Set plant inputs by name in engineering units (the OPC UA path); the reason
-        when refused."""
+        when refused (nothing is applied)."""
         for name, value in inputs.items():
-            if name not in self.plant.inputs:
-                return self.refuse(f"{name}: not an input of this plant")
-            if not math.isfinite(value):
-                return self.refuse(f"{name} = {value!r}: a finite number")
-            if name.endswith(".opening") and not 0.0 <= value <= 1.0:
-                return self.refuse(f"{name} = {value!r}: an opening from 0 to 1")
+            refusal = self.check_input(name, value)
+            if refusal is not None:
+                return refusal
         with self.lock:
             for name, value in inputs.items():
-                table = HOLDING if (HOLDING, name) in self.map.by_name else COIL
-                if (table, name) in self.map.by_name:
-                    reg = self.map.find(table, name)
-                    k = self.map.by_table[table].index(reg)
-                    self.words[table][k] = reg.word(reg.to_raw(value))
+                reg = self.map.input(name)
+                assert reg is not None  # checked above
+                k = self.map.by_table[reg.table].index(reg)
+                self.words[reg.table][k] = reg.word(reg.to_raw(value))
             self._pending.update(inputs)
         return None
 
@@ -213,10 +249,14 @@ class PlantRuntime:
         t = self.plant.t
         words = self.words
         if self.scanned:
-            words[INPUT], words[DISCRETE] = self.plant.encode(self.map)
+            # the plant publishes its own counts; the fault count (the last register) is ours
+            words[INPUT], words[DISCRETE] = self.plant.encode(self._plant_map)
+            words[INPUT].append(min(self.faults, 0xFFFF))
             return
         for k, reg in enumerate(self.map.by_table[INPUT]):
-            if reg.name == "plant.t_ms.hi":
+            if reg.name == FAULTS:
+                words[INPUT][k] = min(self.faults, 0xFFFF)
+            elif reg.name == "plant.t_ms.hi":
                 words[INPUT][k] = (round(t * 1e3) >> 16) & 0xFFFF
             elif reg.name == "plant.t_ms.lo":
                 words[INPUT][k] = round(t * 1e3) & 0xFFFF
@@ -234,21 +274,45 @@ class PlantRuntime:
         self._listeners.append(listener)
 
     def step_once(self) -> None:
-        """Apply the inputs written since the last step and advance one step."""
+        """Apply the inputs written since the last step and advance one step; back to the
+        last good snapshot if the solver fails (see the module)."""
         with self.lock:
             pending, self._pending = self._pending, {}
+        if pending or self._since_good >= SNAPSHOT_EVERY:
+            self._good = self.plant.snapshot()
+            self._since_good = 0
         try:
             out = self.plant.step(self.step, pending)
         except PneumoError as exc:
-            self.failure = exc
-            self._stop.set()
+            self._recover(exc)
             return
+        self._since_good += 1
         if self.plant.t - self._record_from > RECORD_SPAN:
             self.plant.discard_record()
             self._record_from = self.plant.t
         with self.lock:
             self.outputs = out
             self._encode(out)
+        for listener in self._listeners:
+            listener()
+
+    def _recover(self, exc: PneumoError) -> None:
+        """Back to the last good snapshot after a failed step: its state and inputs, its
+        registers; the failure counted and logged."""
+        t_failed = self.plant.t
+        self.plant.restore(self._good)
+        self._since_good = 0
+        out = self.plant.read()
+        with self.lock:
+            self.faults += 1
+            self.last_fault = (f"the solver failed at t = {t_failed:.6g} s ({exc}); the plant "
+                               f"went back to t = {self.plant.t:.6g} s with the inputs it "
+                               "held then")
+            self._pending.clear()
+            self._encode_inputs()
+            self.outputs = out
+            self._encode(out)
+        log.error("fault %d: %s; serving goes on", self.faults, self.last_fault)
         for listener in self._listeners:
             listener()
 
@@ -267,7 +331,7 @@ class PlantRuntime:
 
     @property
     def stopped(self) -> bool:
-        """The plant stopped (asked to, or the solver failed)."""
+        """The plant was asked to stop."""
         return self._stop.is_set()
 
     def _pace(self) -> None:
@@ -299,7 +363,8 @@ class PlantRuntime:
         """What the run did, in a few lines (printed when the server stops)."""
         s = self.stats.summary()
         lines = [f"plant time {self.plant.t:.3f} s; {self.requests} requests, "
-                 f"{self.connections} connections, {self.refusals} refused"]
+                 f"{self.connections} connections, {self.refusals} refused, "
+                 f"{self.faults} solver failures (restored)"]
         if self.lockstep:
             per = "read of the input registers" if self.scanned else "request"
             lines.append(f"lockstep: {int(self.plant.t / self.step + 0.5)} steps of "

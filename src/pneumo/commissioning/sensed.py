@@ -41,6 +41,7 @@ from pneumo.commissioning.regmap import (
     Register,
     RegisterMap,
     append_register,
+    faults_register,
     force_register,
 )
 from pneumo.components.valves import Valve
@@ -339,6 +340,7 @@ def build_sensed_map(plant: SensedPlant, title: str = "the plant") -> RegisterMa
         "sample instant in ms, high word (t = 65536 hi + lo)")
     add(INPUT, "plant.t_ms.lo", "ms", 0.0, 1.0, 0, 65535, False, "sample instant in ms, low "
         "word")
+    append_register(regs, faults_register())
     regs.append(force_register(plant.net, plant.body, f"{cyl}.F_load",
                                plant.inputs[f"{cyl}.F_load"].doc,
                                sum(1 for r in regs if r.table == HOLDING),

@@ -7,6 +7,7 @@ for scan, inside one compiled call (:mod:`pneumo.control.scan`).
 
 from __future__ import annotations
 
+import time
 import types
 from collections.abc import Callable
 from typing import Any
@@ -19,6 +20,7 @@ from pneumo.circuit.layout import Inputs
 from pneumo.circuit.openings import OpeningTrack
 from pneumo.control import scan as sc
 from pneumo.control.actuation import SpoolDriver, ValveDriver
+from pneumo.control.interface import N_OUTPUTS
 from pneumo.control.loop import ControlledRun, SampleLog, scan_count
 from pneumo.control.noise import new_state
 from pneumo.errors import InputError, SolverError
@@ -27,6 +29,10 @@ from pneumo.solvers.base import RawSolution, failure_state
 
 #: room for breakpoints planned ahead on every path, beyond its schedule's own
 _TRACK_ROOM = 256
+
+#: the scans of a first slice of the compiled loop (the examples' 2 s at 1 ms take 0.2 to
+#: 0.5 s in all; later slices take about SLICE_SECONDS each)
+FIRST_SLICE_SCANS = 500
 
 _STEPS: dict[int, tuple[Callable[..., None], Any]] = {}
 
@@ -95,7 +101,7 @@ def run_compiled(run: ControlledRun, rtol: float, max_step: float, max_steps: in
                  ) -> tuple[RawSolution, tuple[np.ndarray, ...], np.ndarray, SampleLog]:
     """Run ``run``'s closed loop compiled whole: the joined solution, its signals, the load
     force at every record and the sample log, as the reference loop gives them."""
-    from pneumo.solvers.fast import compiled
+    from pneumo.solvers.fast import call_compiled, compiled, next_slice
 
     net, s = run.net, run.settings
     run.drivers = run._drivers()  # fresh valves for every run
@@ -127,11 +133,34 @@ def run_compiled(run: ControlledRun, rtol: float, max_step: float, max_steps: in
     dist = np.array(run.disturbance, dtype=float).reshape(-1, 2)
     drivers = _driver_tables(run)
     bp_t, bp_v, bp_n = _track_tables(track)
-    out = compiled("closed_loop")(
-        compiled_step(run.spec.step), net.y0, rtol * net.scale, cf, ci, new_state(s.seed),
-        run.params.astype(float), len(run.spec.states), sp_t, sp_v,
-        np.ascontiguousarray(dist[:, 0]), np.ascontiguousarray(dist[:, 1]), net.force,
-        *drivers, bp_t, bp_v, bp_n, *net.plant_arrays())
+    ci[LI.left] = max_steps
+    y = net.y0.copy()
+    arrays = net.plant_arrays()
+    n_drv = len(run.drivers)
+    # every driver from its initial position, never switched, no analogue level yet
+    carry = sc.Carry(np.zeros(arrays.piston_i.shape[0], dtype=np.int64),
+                     np.zeros(len(run.spec.states)), np.zeros(N_OUTPUTS), drivers[5].copy(),
+                     np.full(n_drv, -np.inf), np.full(n_drv, -1.0), np.empty((scans, 4)))
+    loop = compiled("closed_loop")
+    step = compiled_step(run.spec.step)
+    noise = new_state(s.seed)
+    params = run.params.astype(float)
+    dist_t, dist_v = np.ascontiguousarray(dist[:, 0]), np.ascontiguousarray(dist[:, 1])
+    pieces = []
+    started = time.perf_counter()
+    k = 0
+    while True:
+        # a slice of the scans at a time, so that a signal is handled between slices
+        # (:func:`pneumo.solvers.fast.next_slice`); the carry makes them one run
+        ci[LI.first_scan] = k
+        ci[LI.last_scan] = k = min(scans, k + (FIRST_SLICE_SCANS if k == 0 else next_slice(
+            k, time.perf_counter() - started)))
+        pieces.append(call_compiled(
+            loop, step, y, rtol * net.scale, cf, ci, noise, params, sp_t, sp_v, dist_t, dist_v,
+            net.force, *drivers, bp_t, bp_v, bp_n, *arrays, *carry))
+        if pieces[-1][0] != rodas.OK or k >= scans:
+            break
+    out = pieces[0] if len(pieces) == 1 else _joined(pieces)
     status, t_stop, y_stop, t, y, mode, events = out[:7]
     signals, forces, (log_t, log_in, log_out, commands, stats) = out[7:16], out[16], out[17:]
     if status != rodas.OK:
@@ -149,6 +178,21 @@ def run_compiled(run: ControlledRun, rtol: float, max_step: float, max_steps: in
         "jacobians": int(stats[rodas.ST_JACOBIANS])})
     log = SampleLog(log_t, log_in, log_out, int(commands.shape[0]))
     return raw, tuple(signals), forces, log
+
+
+def _joined(pieces: list[tuple[Any, ...]]) -> tuple[Any, ...]:
+    """The outputs of the slices of one closed loop as one call's: where the last stopped,
+    the records and logs of all joined, the counters summed.
+
+    A slice after the first starts with the last record of the one before (see
+    :func:`pneumo.control.scan.closed_loop`): that row of its records is dropped.
+    """
+    last = pieces[-1]
+    joined = []
+    for j in range(3, 21):
+        lead = 0 if j == 6 or j >= 17 else 1  # events and logs are not records
+        joined.append(np.concatenate([pieces[0][j]] + [piece[j][lead:] for piece in pieces[1:]]))
+    return (*last[:3], *joined, sum(piece[21] for piece in pieces))
 
 
 def _driver_tables(run: ControlledRun) -> tuple[np.ndarray, ...]:

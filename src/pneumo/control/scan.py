@@ -51,11 +51,11 @@ from pneumo.solvers.rodas import AT_END_STOP, OK, grow_rows, integrate_into, new
 LoopF = namedtuple("LoopF", [
     "t_end", "scan", "rtol", "h_max", "x_resolution", "x_noise", "p_full_scale",
     "p_noise", "limit_band", "stroke", "p0", "pwm_period", "pwm_resolution", "delay",
-    "min_on"])
+    "min_on", "h_next", "t_record"])
 #: integer settings of a loop
 LoopI = namedtuple("LoopI", [
     "scans", "max_steps", "n_dyn", "x_delay", "p_delay", "x_state", "node_a", "node_b",
-    "node_supply", "body", "pwm", "drivers", "p_bits"])
+    "node_supply", "body", "pwm", "drivers", "p_bits", "first_scan", "last_scan", "left"])
 LF = LoopF(*range(len(LoopF._fields)))
 LI = LoopI(*range(len(LoopI._fields)))
 
@@ -67,6 +67,14 @@ LI = LoopI(*range(len(LoopI._fields)))
 #: command, clipped to 0..1, is the channel's opening)
 Drivers = namedtuple("Drivers", ["edges", "n_paths", "pos_open", "pos_tau", "code_pos",
                                  "initial", "analog"])
+#: what a run of scans hands on to the next (:func:`closed_loop` runs a slice of the scans
+#: and returns to Python): the modes, the controller's state and outputs, every driver's
+#: position, time of its last switch and last analogue level, and the true state at
+#: every sample instant (the sensors' delays read back in it); with the state ``y``, the
+#: noise generator and the opening track (updated in place) and ``LF.h_next``,
+#: ``LF.t_record`` (the time of the last record), ``LI.left`` (written back)
+Carry = namedtuple("Carry", ["mode", "state", "outputs", "pos", "since", "level",
+                             "history"])
 
 # statuses beyond the integrator's (``rodas.OK`` ... ``rodas.AT_END_STOP``)
 #: the run used its whole ``simulation.max_steps``
@@ -105,41 +113,35 @@ def _grown_signals(S: Signals, rows: int) -> Signals:
 
 
 @allocating
-def closed_loop(step: Step, P: PlantArrays, y0: np.ndarray, atol: np.ndarray,
+def closed_loop(step: Step, P: PlantArrays, y: np.ndarray, atol: np.ndarray,
                 cf: np.ndarray, ci: np.ndarray, noise: np.ndarray, params: np.ndarray,
-                n_states: int, sp_t: np.ndarray, sp_v: np.ndarray, dist_t: np.ndarray,
+                sp_t: np.ndarray, sp_v: np.ndarray, dist_t: np.ndarray,
                 dist_v: np.ndarray, force0: np.ndarray, D: Drivers, bp_t: np.ndarray,
-                bp_v: np.ndarray, bp_n: np.ndarray) -> tuple[Any, ...]:
-    """Run the closed loop of ``ci[LI.scans]`` scans; see the module.
+                bp_v: np.ndarray, bp_n: np.ndarray, C: Carry) -> tuple[Any, ...]:
+    """Run the scans ``ci[LI.first_scan]`` to ``ci[LI.last_scan] - 1`` of the closed loop of
+    ``ci[LI.scans]`` scans from the state ``y`` and the carry ``C`` (all updated in place
+    to where it stops); see the module.
 
-    Returns the status, the time and state it stopped at, the joined records (times,
-    states, modes, events), the nine derived signals, the load force on every piston
-    at every record, the sample log (times, inputs, outputs), the command log and the
-    integrator's counters.
+    Returns the status, the time and state it stopped at, the records of these scans
+    (times, states, modes, events), the nine derived signals, the load force on every
+    piston at every record, the sample log (times, inputs, outputs), the command log
+    and the integrator's counters.
     """
-    n = y0.size
+    n = y.size
     n_cyl = P.piston_i.shape[0]
     scans = ci[LI.scans]
+    k_first, k_last = ci[LI.first_scan], ci[LI.last_scan]
     scan = cf[LF.scan]
-    y = y0.copy()
-    mode = np.zeros(n_cyl, dtype=np.int64)
-    state = np.zeros(n_states)
+    mode, state, outputs, history = C.mode, C.state, C.outputs, C.history
+    pos, since, level = C.pos, C.since, C.level
     inputs = np.zeros(N_INPUTS)
-    outputs = np.zeros(N_OUTPUTS)
-    log_t = np.empty(scans)
-    log_in = np.empty((scans, N_INPUTS))
-    log_out = np.empty((scans, N_OUTPUTS))
-    history = np.empty((scans, 4))
+    log_t = np.empty(k_last - k_first)
+    log_in = np.empty((k_last - k_first, N_INPUTS))
+    log_out = np.empty((k_last - k_first, N_OUTPUTS))
+    # a disturbance sets the force from the load's own at every scan from its time on
     force = force0.copy()
     n_drv = ci[LI.drivers]
-    pos = np.empty(n_drv, dtype=np.int64)
-    since = np.empty(n_drv)
-    level = np.empty(n_drv)  # a proportional valve's input opening last commanded
-    for d in range(n_drv):
-        pos[d] = D.initial[d]
-        since[d] = -np.inf
-        level[d] = -1.0  # none yet: the first command always sets it
-    cap = 2 * scans + 16
+    cap = 2 * (k_last - k_first) + 16
     T = np.empty((cap, 1))
     Y = np.empty((cap, n))
     M = np.empty((cap, n_cyl), dtype=np.int64)
@@ -158,13 +160,22 @@ def closed_loop(step: Step, P: PlantArrays, y0: np.ndarray, atol: np.ndarray,
     # np.int64, not literals: the integrator's callees are compiled for int64 counts
     n_rec: int = np.int64(0)  # type: ignore[assignment]
     n_ev: int = np.int64(0)  # type: ignore[assignment]
-    left = ci[LI.max_steps]
-    h_next = 0.0
+    if k_first > 0:
+        # the last record of the slice before, again: a record's signals depend on the one
+        # before it (the segment a record on a boundary belongs to); the caller drops it
+        T[0, 0] = cf[LF.t_record]
+        for i in range(n):
+            Y[0, i] = y[i]
+        for c in range(n_cyl):
+            M[0, c] = mode[c]
+        n_rec += 1
+    left = ci[LI.left]
+    h_next = cf[LF.h_next]
     status = OK
     t_stop = 0.0
     p_last = np.empty(3)
     pwm = ci[LI.pwm] != 0
-    for k in range(scans):
+    for k in range(k_first, k_last):
         t0 = k * scan
         t1 = cf[LF.t_end] if k == scans - 1 else (k + 1) * scan
         # the true state at the sample instant: the pressures as the kernel computes them
@@ -233,11 +244,11 @@ def closed_loop(step: Step, P: PlantArrays, y0: np.ndarray, atol: np.ndarray,
             if status != OK:
                 t_stop = t0
                 break
-        log_t[k] = t0
+        log_t[k - k_first] = t0
         for j in range(N_INPUTS):
-            log_in[k, j] = inputs[j]
+            log_in[k - k_first, j] = inputs[j]
         for j in range(N_OUTPUTS):
-            log_out[k, j] = outputs[j]
+            log_out[k - k_first, j] = outputs[j]
         for j in range(dist_t.size):
             if t0 >= dist_t[j]:
                 # a disturbance adds to the load's own force
@@ -272,6 +283,10 @@ def closed_loop(step: Step, P: PlantArrays, y0: np.ndarray, atol: np.ndarray,
                 FL[r, c] = force[c]
         t_stop = t1
     kept = n_rec
+    ci[LI.left] = left
+    cf[LF.h_next] = h_next
+    if n_rec > 0:
+        cf[LF.t_record] = T[n_rec - 1, 0]
     return (status, t_stop, y.copy(), grow_rows(T, kept)[:, 0].copy(), grow_rows(Y, kept),
             grow_rows(M, kept), grow_rows(EV, n_ev), grow_rows(S.p, kept), grow_rows(S.T, kept),
             grow_rows(S.V, kept), grow_rows(S.q, kept), grow_rows(S.F, kept), grow_rows(S.a, kept),
@@ -307,9 +322,9 @@ def _measure_pressures(y: np.ndarray, P: PlantArrays, ci: np.ndarray, p0: float,
 
 
 @allocating
-def closed_loop_flat(step: Step, y0: np.ndarray, atol: np.ndarray,
+def closed_loop_flat(step: Step, y: np.ndarray, atol: np.ndarray,
                      cf: np.ndarray, ci: np.ndarray, noise: np.ndarray, params: np.ndarray,
-                     n_states: int, sp_t: np.ndarray, sp_v: np.ndarray, dist_t: np.ndarray,
+                     sp_t: np.ndarray, sp_v: np.ndarray, dist_t: np.ndarray,
                      dist_v: np.ndarray, force0: np.ndarray, edges: np.ndarray,
                      n_paths: np.ndarray, pos_open: np.ndarray, pos_tau: np.ndarray,
                      code_pos: np.ndarray, initial: np.ndarray, analog: np.ndarray,
@@ -319,10 +334,14 @@ def closed_loop_flat(step: Step, y0: np.ndarray, atol: np.ndarray,
                      nozzle_f: np.ndarray, pipe_f: np.ndarray, linear_f: np.ndarray,
                      piston_i: np.ndarray, piston_f: np.ndarray, poppet_i: np.ndarray,
                      poppet_f: np.ndarray, spear_i: np.ndarray, spear_f: np.ndarray,
-                     spool_i: np.ndarray, spool_f: np.ndarray) -> tuple[Any, ...]:
+                     spool_i: np.ndarray, spool_f: np.ndarray, mode: np.ndarray,
+                     state: np.ndarray, outputs: np.ndarray, pos: np.ndarray,
+                     since: np.ndarray, level: np.ndarray,
+                     history: np.ndarray) -> tuple[Any, ...]:
     """:func:`closed_loop` with flat arguments: the compiled entry point."""
     P = PlantArrays(gas, node_i, node_f, path_i, iso_f, nozzle_f, pipe_f, linear_f, piston_i,
                     piston_f, poppet_i, poppet_f, spear_i, spear_f, spool_i, spool_f)
     D = Drivers(edges, n_paths, pos_open, pos_tau, code_pos, initial, analog)
-    return closed_loop(step, P, y0, atol, cf, ci, noise, params, n_states, sp_t, sp_v, dist_t,
-                       dist_v, force0, D, bp_t, bp_v, bp_n)
+    return closed_loop(step, P, y, atol, cf, ci, noise, params, sp_t, sp_v, dist_t, dist_v,
+                       force0, D, bp_t, bp_v, bp_n,
+                       Carry(mode, state, outputs, pos, since, level, history))

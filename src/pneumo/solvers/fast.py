@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import os
+import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -172,6 +173,44 @@ def _prune_old_caches(max_age_days: float = 30.0) -> None:
             continue
 
 
+#: a compiled call returns to Python after about this much wall-clock time [s], so that
+#: a pending SIGINT or SIGTERM is handled (the interpreter runs signal handlers only
+#: between its own instructions, never inside machine code)
+SLICE_SECONDS = 0.2
+#: the steps of a first slice, before the cost of a step is known: S1 takes about 160
+#: steps and the seed paper's run about 1,000 per piece, so they run in one slice
+FIRST_SLICE_STEPS = 2_000
+
+
+def call_compiled(func: Callable[..., Any], *args: Any) -> Any:
+    """``func(*args)``, with a signal that arrived during the call raised as itself.
+
+    A SIGINT or SIGTERM whose handler ran while numba's dispatcher was returning (boxing
+    the results) comes back as a ``SystemError`` ("returned a result with an exception
+    set") whose context is the handler's exception (a ``KeyboardInterrupt``): that is
+    the user stopping the run, raised as such.
+    """
+    try:
+        return func(*args)
+    except SystemError as exc:
+        pending = exc.__cause__ or exc.__context__
+        if pending is not None and not isinstance(pending, Exception):
+            raise pending from None
+        raise
+
+
+def next_slice(done: int, elapsed: float, least: int = 100, most: int = 10_000_000) -> int:
+    """How many steps (or scans) the next slice takes: as many as :data:`SLICE_SECONDS`
+    holds at the cost measured so far, ``done`` of them in ``elapsed`` [s].
+
+    >>> next_slice(1_000, 0.01)
+    20000
+    """
+    if elapsed <= 0.0:
+        return most
+    return max(least, min(most, int(done * SLICE_SECONDS / elapsed)))
+
+
 class FastSolver:
     """RODAS4 with events, compiled; the default."""
 
@@ -181,25 +220,69 @@ class FastSolver:
               t_end: float, rtol: float, max_step: float, max_steps: int = 2_000_000,
               h0: float = 0.0, fresh: bool = True, land: bool = True) -> RawSolution:
         """Integrate ``net`` under the inputs ``u`` from ``(t0, y0, mode0)`` towards ``t_end``
-        (see :func:`pneumo.solvers.rodas.integrate` for ``h0``, ``fresh`` and ``land``)."""
+        (see :func:`pneumo.solvers.rodas.integrate` for ``h0``, ``fresh`` and ``land``).
+
+        The compiled integrator runs in slices of a bounded number of steps (about
+        :data:`SLICE_SECONDS` each), each resumed from where the last stopped (its state,
+        modes and proposed step), so that a signal is seen between them.  Resuming
+        takes the very steps of one call: only a chattering count at one instant
+        (:data:`~pneumo.solvers.rodas.MAX_EVENTS_AT_ONE_TIME`) restarts at a slice's start.
+        """
         integrate = compiled("integrate")
         atol = rtol * net.scale
-        status, t_reached, h_next, t, y, mode, events, stats = integrate(
-            y0, mode0, t0, t_end, h0, int(fresh), int(land), rtol, atol, max_step, max_steps,
-            net.n_dyn, *net.plant_arrays(), *u,
-        )
+        arrays = net.plant_arrays()
+        pieces: list[tuple[np.ndarray, ...]] = []
+        totals = np.zeros(4, dtype=np.int64)
+        used, limit = 0, min(max_steps, FIRST_SLICE_STEPS)
+        started = time.perf_counter()
+        while True:
+            status, t_reached, h_next, t, y, mode, events, stats = call_compiled(
+                integrate, y0, mode0, t0, t_end, h0, int(fresh), int(land), rtol, atol,
+                max_step, limit, net.n_dyn, *arrays, *u)
+            # a slice after the first repeats its starting state as its first record
+            skip = 1 if pieces else 0
+            pieces.append((t[skip:], y[skip:], mode[skip:], events))
+            totals += stats
+            used += limit
+            if status != rodas.MAX_STEPS or used >= max_steps:
+                break
+            y0, mode0, t0, h0, fresh = y[-1], mode[-1], t_reached, h_next, False
+            limit = min(max_steps - used, next_slice(used, time.perf_counter() - started))
+        if len(pieces) > 1:
+            t, y, mode, events = (np.concatenate(parts) for parts in zip(*pieces, strict=True))
         if status not in (rodas.OK, rodas.AT_END_STOP):
             raise SolverError(rodas.FAILURES.get(status, f"status {status}"), t_reached,
                               failure_state(net, u, y[-1]))
         return RawSolution(
             t=t[:, 0].copy(), y=y, mode=mode, events=events,
-            stats={"accepted": int(stats[rodas.ST_ACCEPTED]),
-                   "rejected": int(stats[rodas.ST_REJECTED]),
-                   "rhs_evaluations": int(stats[rodas.ST_RHS]),
-                   "jacobians": int(stats[rodas.ST_JACOBIANS])},
+            stats={"accepted": int(totals[rodas.ST_ACCEPTED]),
+                   "rejected": int(totals[rodas.ST_REJECTED]),
+                   "rhs_evaluations": int(totals[rodas.ST_RHS]),
+                   "jacobians": int(totals[rodas.ST_JACOBIANS])},
             at_end_stop=status == rodas.AT_END_STOP, h_next=h_next,
         )
 
     def signals(self, net: Network, u: Inputs, raw: RawSolution) -> tuple[np.ndarray, ...]:
-        """Derived signals of every record, by the compiled signals pass."""
-        return compiled("signals")(raw.t, raw.y, raw.mode, *net.plant_arrays(), *u)
+        """Derived signals of every record, by the compiled signals pass, in slices of
+        :data:`SIGNAL_ROWS` records (see :meth:`solve`).
+
+        A slice starts one record early: a record's segment depends on the one before it.
+        """
+        run = compiled("signals")
+        arrays = net.plant_arrays()
+        rows = raw.t.size
+        if rows <= SIGNAL_ROWS:
+            return call_compiled(run, raw.t, raw.y, raw.mode, *arrays, *u)
+        parts = []
+        for r0 in range(0, rows, SIGNAL_ROWS):
+            lead = 1 if r0 else 0
+            r1 = min(rows, r0 + SIGNAL_ROWS)
+            rows_of = slice(r0 - lead, r1)
+            out = call_compiled(run, raw.t[rows_of], raw.y[rows_of], raw.mode[rows_of],
+                                *arrays, *u)
+            parts.append(tuple(a[lead:] for a in out))
+        return tuple(np.concatenate(column) for column in zip(*parts, strict=True))
+
+
+#: records per call of the compiled signals pass (a few microseconds each)
+SIGNAL_ROWS = 50_000

@@ -13,6 +13,9 @@ STEP = "void(float64[::1], float64[::1], float64[::1], float64[::1])"
 #: the plant's tables: the network's arguments without the runtime inputs
 _PLANT = _NET.removesuffix(", float64[::1], float64[:, :, ::1], float64[::1]")
 _TABLE = "float64[:, ::1]"
+#: what a slice of the closed loop's scans hands on (:data:`pneumo.control.scan.Carry`)
+_CARRY = ("int64[::1], float64[::1], float64[::1], int64[::1], float64[::1], float64[::1], "
+          "float64[:, ::1]")
 SIGNATURES = {
     "integrate": (
         "Tuple((int64, float64, float64, float64[:, ::1], float64[:, ::1], int64[:, ::1], "
@@ -29,9 +32,9 @@ SIGNATURES = {
         + ", ".join([_TABLE] * 11) + ", float64[::1], float64[:, ::1], float64[:, ::1], "
         "float64[:, ::1], int64[::1]))"
         f"(FunctionType({STEP}), float64[::1], float64[::1], float64[::1], int64[::1], "
-        "uint64[::1], float64[::1], int64, float64[::1], float64[::1], float64[::1], "
+        "uint64[::1], float64[::1], float64[::1], float64[::1], float64[::1], "
         "float64[::1], float64[::1], int64[:, ::1], int64[::1], float64[:, :, ::1], "
         "float64[:, ::1], int64[:, ::1], int64[::1], int64[::1], float64[:, ::1], "
-        "float64[:, ::1], int64[::1], " + _PLANT + ")"
+        "float64[:, ::1], int64[::1], " + _PLANT + ", " + _CARRY + ")"
     ),
 }
