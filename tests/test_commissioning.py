@@ -193,7 +193,8 @@ def test_opcua_nodes_units_and_writes() -> None:
             solenoid = client.get_node(ua.NodeId("valve.solenoid_extend", idx))
             await solenoid.write_value(ua.Variant(True, ua.VariantType.Boolean))
             opening = client.get_node(ua.NodeId("valve.P_A.opening", idx))
-            await opening.write_value(ua.Variant(2.0, ua.VariantType.Double))
+            with pytest.raises(ua.UaStatusCodeError, match="BadOutOfRange"):
+                await opening.write_value(ua.Variant(2.0, ua.VariantType.Double))
             await asyncio.sleep(0.4)
             return {"names": names, "props": props, "x0": x0, "x1": await x.read_value(),
                     "opening": await opening.read_value()}
@@ -206,7 +207,7 @@ def test_opcua_nodes_units_and_writes() -> None:
     assert (seen["props"]["EURange"].Low, seen["props"]["EURange"].High) == (0.0, 0.4)
     assert seen["x0"] == pytest.approx(0.05)
     assert seen["x1"] > 0.06  # the solenoid written over OPC UA moved the piston
-    assert seen["opening"] == 0.0  # 2.0 was refused and the node set back
+    assert seen["opening"] == 0.0  # 2.0 was refused, not applied
     assert rt.refusals == 1
 
 

@@ -14,6 +14,8 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import os
+import signal
+import threading
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -130,6 +132,13 @@ class _AtOptLevel2:
         self.dispatcher = dispatcher
         self.compiled = False
 
+    @property
+    def loaded(self) -> bool:
+        """The machine code is loaded: a call runs it and nothing else."""
+        if not self.compiled and self.dispatcher.signatures:
+            self.compiled = True
+        return self.compiled
+
     def __call__(self, *args: Any) -> Any:
         # asking numba for its signatures costs more than a short run: ask once
         if self.compiled or self.dispatcher.signatures:
@@ -183,20 +192,70 @@ FIRST_SLICE_STEPS = 2_000
 
 
 def call_compiled(func: Callable[..., Any], *args: Any) -> Any:
-    """``func(*args)``, with a signal that arrived during the call raised as itself.
+    """``func(*args)`` with SIGINT and SIGTERM held back until it returns.
 
-    A SIGINT or SIGTERM whose handler ran while numba's dispatcher was returning (boxing
-    the results) comes back as a ``SystemError`` ("returned a result with an exception
-    set") whose context is the handler's exception (a ``KeyboardInterrupt``): that is
-    the user stopping the run, raised as such.
+    The interpreter runs a signal's handler at its next instruction, and a compiled
+    call may run some (numba calls back into Python to box its results): a handler
+    raising there would come back as a ``SystemError`` ("returned a result with an
+    exception set"), or worse.  So while ``func`` runs, a signal whose handler is a
+    Python function is only noted; its handler runs once ``func`` has returned.  A
+    signal with the default action (a worker process's SIGTERM) acts at once, as
+    before.  Outside the main thread (which alone runs handlers) nothing changes, nor
+    in a first call that loads or compiles the kernel (seconds of Python, which a
+    signal interrupts where it is).
     """
+    if (threading.current_thread() is not threading.main_thread()
+            or not getattr(func, "loaded", True)):
+        try:
+            return func(*args)
+        except SystemError as exc:
+            pending = _pending_signal(exc)
+            if pending is None:
+                raise
+            raise pending from None
+    noted: list[int] = []
+    note = _noting(noted)
+    previous: dict[int, Callable[..., Any]] = {}
+    for held in _HELD_BACK:
+        handler = signal.signal(held, note)
+        if callable(handler):
+            previous[held] = handler
+        else:
+            signal.signal(held, handler)
     try:
         return func(*args)
-    except SystemError as exc:
-        pending = exc.__cause__ or exc.__context__
-        if pending is not None and not isinstance(pending, Exception):
-            raise pending from None
-        raise
+    finally:
+        for number, handler in previous.items():
+            signal.signal(number, handler)
+        for number in noted[:1]:
+            if number in previous:
+                previous[number](number, None)
+            else:  # it came as its default action was being put back: act on it now
+                signal.raise_signal(number)
+
+
+def _pending_signal(exc: BaseException) -> BaseException | None:
+    """The signal handler's exception (``KeyboardInterrupt``, the command line's SIGTERM)
+    behind a ``SystemError`` from compiled code, if one is."""
+    seen: set[int] = set()
+    cause: BaseException | None = exc
+    while cause is not None and id(cause) not in seen:
+        if not isinstance(cause, Exception):
+            return cause
+        seen.add(id(cause))
+        cause = cause.__cause__ or cause.__context__
+    return None
+
+
+#: the signals :func:`call_compiled` holds back
+_HELD_BACK = (signal.SIGINT, signal.SIGTERM)
+
+
+def _noting(noted: list[int]) -> Callable[[int, Any], None]:
+    """A signal handler that appends the signal's number to ``noted``."""
+    def note(signum: int, frame: Any) -> None:
+        noted.append(signum)
+    return note
 
 
 def next_slice(done: int, elapsed: float, least: int = 100, most: int = 10_000_000) -> int:
