@@ -142,6 +142,32 @@ def test_a_sweep_in_this_process_stops_at_once(warm: None, src_env: dict[str, st
     assert not (tmp_path / "out.csv").exists()  # only the journal, to --resume from
 
 
+def test_a_served_plant_stops_at_once_and_reports(warm: None, src_env: dict[str, str],
+                                                 tmp_path: Path) -> None:
+    pytest.importorskip("pymodbus")
+    from test_commissioning import free_port
+
+    proc = subprocess.Popen([sys.executable, "-m", "pneumo", "serve-plant", SCENARIO,
+                             "--modbus", str(free_port())], cwd=tmp_path, env=src_env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout is not None
+        assert "serving the plant" in proc.stdout.readline()
+        time.sleep(1.0)
+        sent = time.perf_counter()
+        proc.send_signal(signal.SIGTERM)
+        out, err = proc.communicate(timeout=60)
+        took = time.perf_counter() - sent
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    # the documented way to stop a server: exit 0 with the report
+    assert proc.returncode == 0, err
+    assert took < 5.0, took
+    assert "0 solver failures" in out and "jitter p50" in out
+
+
 # ------------------------------------------------------------------ served plant: ranges
 def _runtime(overrides: list[str] | None = None, lockstep: bool = False) -> PlantRuntime:
     plant = pneumo.load(SCENARIO, overrides or []).plant(follow_schedule=False)
@@ -276,6 +302,7 @@ def test_clients_see_the_failures(caplog: pytest.LogCaptureFixture) -> None:
     pytest.importorskip("asyncua")
     from asyncua import ua
     from pymodbus.client import ModbusTcpClient
+
     from test_commissioning import free_port, serving
 
     rt = _runtime(["simulation.max_steps=60"])

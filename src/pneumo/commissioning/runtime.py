@@ -9,7 +9,7 @@ mode there is no thread: the server calls :meth:`PlantRuntime.step_once` after e
 request it answers.
 
 A step the solver cannot take does not end the serving: the plant goes back to its
-last good snapshot (taken before every step that applies new inputs, and every
+last good snapshot (taken before every step that changes an input, and every
 :data:`SNAPSHOT_EVERY` steps), with the inputs it held then; the failure is logged,
 counted in :attr:`PlantRuntime.faults` (the input register ``plant.faults``, the OPC
 UA variables ``plant.faults`` and ``plant.fault``) and serving goes on.
@@ -278,7 +278,10 @@ class PlantRuntime:
         last good snapshot if the solver fails (see the module)."""
         with self.lock:
             pending, self._pending = self._pending, {}
-        if pending or self._since_good >= SNAPSHOT_EVERY:
+        held = self.plant.held() if pending else {}
+        # a PLC writes its coils every scan: only a change is worth a snapshot
+        if any(held.get(k) != v for k, v in pending.items()) \
+                or self._since_good >= SNAPSHOT_EVERY:
             self._good = self.plant.snapshot()
             self._since_good = 0
         try:

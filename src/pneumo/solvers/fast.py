@@ -198,11 +198,11 @@ def call_compiled(func: Callable[..., Any], *args: Any) -> Any:
     call may run some (numba calls back into Python to box its results): a handler
     raising there would come back as a ``SystemError`` ("returned a result with an
     exception set"), or worse.  So while ``func`` runs, a signal whose handler is a
-    Python function is only noted; its handler runs once ``func`` has returned.  A
-    signal with the default action (a worker process's SIGTERM) acts at once, as
-    before.  Outside the main thread (which alone runs handlers) nothing changes, nor
-    in a first call that loads or compiles the kernel (seconds of Python, which a
-    signal interrupts where it is).
+    Python function is only noted (:func:`_holding`); its handler runs once ``func``
+    has returned.  A signal with the default action (a worker process's SIGTERM)
+    acts at once, as before.  Outside the main thread (which alone runs handlers)
+    nothing changes, nor in a first call that loads or compiles the kernel (seconds
+    of Python, which a signal interrupts where it is).
     """
     if (threading.current_thread() is not threading.main_thread()
             or not getattr(func, "loaded", True)):
@@ -213,25 +213,21 @@ def call_compiled(func: Callable[..., Any], *args: Any) -> Any:
             if pending is None:
                 raise
             raise pending from None
-    noted: list[int] = []
-    note = _noting(noted)
-    previous: dict[int, Callable[..., Any]] = {}
-    for held in _HELD_BACK:
-        handler = signal.signal(held, note)
-        if callable(handler):
-            previous[held] = handler
-        else:
-            signal.signal(held, handler)
+    for number in _HELD_BACK:
+        handler = signal.getsignal(number)
+        if callable(handler) and not hasattr(handler, "held_back"):
+            signal.signal(number, _holding(handler))
+    _HOLD.clear()
+    _HOLD.append(0)
     try:
         return func(*args)
     finally:
-        for number, handler in previous.items():
-            signal.signal(number, handler)
-        for number in noted[:1]:
-            if number in previous:
-                previous[number](number, None)
-            else:  # it came as its default action was being put back: act on it now
-                signal.raise_signal(number)
+        noted = _HOLD[1:]
+        _HOLD.clear()
+        if noted:
+            handler = signal.getsignal(noted[0])
+            if callable(handler):
+                handler(noted[0], None)
 
 
 def _pending_signal(exc: BaseException) -> BaseException | None:
@@ -249,13 +245,21 @@ def _pending_signal(exc: BaseException) -> BaseException | None:
 
 #: the signals :func:`call_compiled` holds back
 _HELD_BACK = (signal.SIGINT, signal.SIGTERM)
+#: empty outside a compiled call; inside, a marker and the signals noted meanwhile
+_HOLD: list[int] = []
 
 
-def _noting(noted: list[int]) -> Callable[[int, Any], None]:
-    """A signal handler that appends the signal's number to ``noted``."""
-    def note(signum: int, frame: Any) -> None:
-        noted.append(signum)
-    return note
+def _holding(handler: Callable[..., Any]) -> Callable[[int, Any], None]:
+    """``handler`` as it was, except inside :func:`call_compiled`, where the signal is
+    only noted.  Installed once (setting a handler costs a system call; reading one
+    does not), it stays: outside a compiled call it is ``handler``."""
+    def hold(signum: int, frame: Any) -> None:
+        if _HOLD:
+            _HOLD.append(signum)
+        else:
+            handler(signum, frame)
+    hold.held_back = handler  # type: ignore[attr-defined]
+    return hold
 
 
 def next_slice(done: int, elapsed: float, least: int = 100, most: int = 10_000_000) -> int:
