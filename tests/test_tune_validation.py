@@ -141,3 +141,31 @@ def test_the_validation_count_is_at_least_twice_the_conditions() -> None:
     with pytest.raises(InputError, match="--validate = 3: at least 4 conditions"):
         tune(EXAMPLE, VARY, OVER, minimize="sse_mm", grid_n=2, budget=400, validate=3,
              workers=closed_form_runs)
+
+
+def test_coupled_conditions_come_as_bundles() -> None:
+    from pneumo.errors import InputError
+    from pneumo.studies.tune_report import command_line
+
+    starts = ["cylinder.x0=0 mm; cylinder.pA0=1 bar abs; cylinder.pB0=7 bar abs",
+              "cylinder.x0=100 mm; cylinder.pA0=3 bar abs; cylinder.pB0=4 bar abs"]
+    t = tune(EXAMPLE, VARY, OVER, minimize="sse_mm", grid_n=2, budget=400,
+             workers=closed_form_runs, bundles=starts)
+    # every --over condition with each bundle: 2 masses x 2 starts
+    assert len(t.conditions) - len(t.added) == 4
+    starts_seen = {(c["components.cylinder.x0"], c["components.cylinder.pA0"])
+                   for c in t.conditions}
+    assert starts_seen == {("0 mm", "1 bar abs"), ("100 mm", "3 bar abs")}
+    assert "cylinder.x0=100 mm, cylinder.pA0=3 bar abs" in t.label(1)
+    # the validation conditions take the bundles in turn, and are still never tuned on
+    xs = [c["components.cylinder.x0"] for c in t.validation_conditions]
+    assert set(xs) == {"0 mm", "100 mm"}
+    assert not any(c in t.conditions for c in t.validation_conditions)
+    assert "--bundle 'cylinder.x0=0 mm; cylinder.pA0=1 bar abs; cylinder.pB0=7 bar abs'" \
+        in command_line(t)
+    for bad, words in ((["load.mass=5 kg"], "neither tuned nor in --over"),
+                       (["cylinder.x0=900 mm"], "values the scenario takes"),
+                       (["cylinder.x0"], "has no value")):
+        with pytest.raises(InputError, match=words):
+            tune(EXAMPLE, VARY, OVER, minimize="sse_mm", grid_n=2, budget=400,
+                 workers=closed_form_runs, bundles=bad)

@@ -159,6 +159,11 @@ def _add_tune(sub: Any) -> None:
                       "KEY=LO:HI (--grid values from end to end, or sampled), KEY=LO:HI:N or "
                       "KEY=a,b,c, e.g. 'load.mass=5:40 kg', 'supply.p=5:8 bar abs' "
                       "(repeatable)")
+    tune.add_argument("--bundle", metavar="'KEY=VALUE; KEY=VALUE'", action="append",
+                      default=[], dest="bundles",
+                      help="coupled conditions set together, e.g. a start: 'cylinder.x0=0 mm; "
+                      "cylinder.pA0=1 bar abs; cylinder.pB0=7 bar abs' (repeatable: every "
+                      "--over condition runs with each bundle)")
     tune.add_argument("--minimize", metavar="METRIC", required=True,
                       help="metric whose worst case is minimised, e.g. sse_mm, overshoot_mm, "
                       "settling_s, speed_error_pct")
@@ -336,7 +341,8 @@ def _run_tune(args: argparse.Namespace) -> int:
                      targets=args.target, grid_n=args.grid, samples=args.samples,
                      seed=args.seed, budget=args.budget, popsize=args.popsize,
                      overrides=args.overrides, solver=args.solver, workers=workers,
-                     progress=not args.quiet, validate=args.validate)
+                     progress=not args.quiet, validate=args.validate,
+                     bundles=args.bundles)
     if not args.quiet:
         print(summary(tuned))
     if args.output:

@@ -220,6 +220,8 @@ class Tuning:
     #: rounds of tuning and validation, and the conditions validation added to tuning
     rounds: int = 1
     added: list[Point] = field(default_factory=list)
+    #: the coupled conditions (``--bundle``): keys set together, one bundle a condition
+    bundles: list[Point] = field(default_factory=list)
 
     @property
     def feasible(self) -> bool:
@@ -237,9 +239,13 @@ class Tuning:
 
     def validation_label(self, i: int) -> str:
         """Validation condition ``i`` written as :meth:`label` writes a condition."""
-        point = self.validation_conditions[i]
-        return ", ".join(f"{v.key.removeprefix('components.')}={point[v.key]}"
-                         for v in self.over)
+        return self._label(self.validation_conditions[i])
+
+    def _label(self, point: Point) -> str:
+        keys = [v.key for v in self.over] + list(dict.fromkeys(
+            k for b in self.bundles for k in b))
+        return ", ".join(f"{k.removeprefix('components.')}={point[k]}" for k in keys
+                         if k in point)
 
     @property
     def runs_per_s(self) -> float:
@@ -248,9 +254,7 @@ class Tuning:
 
     def label(self, i: int) -> str:
         """Condition ``i`` written as ``load.mass=40 kg, supply.p=5 bar abs``."""
-        point = self.conditions[i]
-        return ", ".join(f"{v.key.removeprefix('components.')}={point[v.key]}"
-                         for v in self.over)
+        return self._label(self.conditions[i])
 
 
 def _check_figures(setpoint: str, objective: str, targets: Sequence[Constraint]) -> None:
@@ -351,6 +355,49 @@ def validation_conditions(over: Sequence[Variable], n: int, seed: int | None,
     return points
 
 
+def parse_bundles(study: Any, bundles: Sequence[str], tuned: set[str], over: set[str],
+                  overrides: Sequence[str]) -> list[Point]:
+    """``--bundle "KEY=VALUE; KEY=VALUE"`` options as condition points, each checked by
+    building the scenario with it (a one-line refusal naming the bundle)."""
+    from pneumo.studies.space import _scalar, resolve_key
+    from pneumo.studies.sweep import load_study
+
+    out: list[Point] = []
+    for text in bundles:
+        point: Point = {}
+        items = [item.strip() for item in text.split(";") if item.strip()]
+        if not items:
+            raise InputError("--bundle", text, "KEY=VALUE pairs separated by ';', e.g. "
+                             "'cylinder.x0=0 mm; cylinder.pA0=1 bar abs'")
+        for item in items:
+            key, sep, value = item.partition("=")
+            if not sep or not value.strip():
+                raise InputError("--bundle", text, f"KEY=VALUE pairs separated by ';' "
+                                 f"({item!r} has no value)")
+            full = resolve_key(key.strip(), study.document, "--bundle", text)
+            if full in tuned or full in over:
+                raise InputError("--bundle", text, f"keys neither tuned nor in --over "
+                                 f"({full} is)")
+            point[full] = _scalar(value.strip())
+        try:
+            load_study(study.source, [*overrides, *(f"{k}={v}" for k, v in point.items())],
+                       study.solver)
+        except InputError as exc:
+            raise InputError("--bundle", text, f"values the scenario takes ({exc})") from None
+        if out and set(point) != set(out[0]):
+            raise InputError("--bundle", text, "the same keys in every bundle: "
+                             + ", ".join(out[0]))
+        out.append(point)
+    return out
+
+
+def _bundled(points: list[Point], bundles: list[Point], start: int = 0) -> list[Point]:
+    """Validation points with the bundles taken in turn."""
+    if not bundles:
+        return points
+    return [{**p, **bundles[(start + i) % len(bundles)]} for i, p in enumerate(points)]
+
+
 def validation_holds(train: Evaluation, check: Evaluation, objective: str,
                      targets: Sequence[Constraint]) -> bool:
     """Whether the gains' figures over the validation conditions hold what the tuning
@@ -393,7 +440,8 @@ def tune(scenario: str | Path, vary: Sequence[str], over: Sequence[str], *, mini
          targets: Iterable[Constraint | str] = (), grid_n: int = 3,
          samples: int | None = None, seed: int | None = 0, budget: int = 3000,
          popsize: int = 5, overrides: Sequence[str] = (), solver: str | None = None,
-         workers: Any = None, progress: bool = False, validate: int | None = None) -> Tuning:
+         workers: Any = None, progress: bool = False, validate: int | None = None,
+         bundles: Sequence[str] = ()) -> Tuning:
     """Find the gains whose worst case over the conditions is best, meeting the targets.
 
     Parameters
@@ -428,6 +476,11 @@ def tune(scenario: str | Path, vary: Sequence[str], over: Sequence[str], *, mini
         Print a line per generation on standard error.
     validate : int, optional
         Validation conditions (default, and at least, twice the tuning conditions).
+    bundles : list of str
+        Coupled conditions, each ``"KEY=VALUE; KEY=VALUE"``: keys that only make sense
+        together (a start: ``cylinder.x0`` with ``pA0`` and ``pB0``).  Every ``--over``
+        condition is run with each bundle; validation conditions take the bundles in
+        turn.
 
     Returns
     -------
@@ -456,6 +509,11 @@ def tune(scenario: str | Path, vary: Sequence[str], over: Sequence[str], *, mini
     check_keys(study, gain_vars)
     check_keys(study, over_vars, "--over")
     conditions, design = _conditions(over_vars, grid_n, samples, seed)
+    bundle_points = parse_bundles(study, bundles, tuned_keys,
+                                  {k for v in over_vars for k in v.keys}, overrides)
+    if bundle_points:
+        conditions = [{**point, **b} for point in conditions for b in bundle_points]
+        design += f" x {len(bundle_points)} bundles"
     n_cond = len(conditions)
     n_val = 2 * n_cond if validate is None else validate
     if n_val < 2 * n_cond:
@@ -472,7 +530,8 @@ def tune(scenario: str | Path, vary: Sequence[str], over: Sequence[str], *, mini
                          f"over {n_cond} conditions, and the tuned gains over {n_val} "
                          "validation conditions (or fewer conditions, or a smaller "
                          "--popsize)")
-    validation = validation_conditions(over_vars, n_val, seed, conditions)
+    validation = _bundled(validation_conditions(over_vars, n_val, seed, conditions),
+                          bundle_points)
     if workers is None or isinstance(workers, int):
         n = default_workers() if workers is None else workers
         where = f"{n} worker{'s' if n != 1 else ''}"
@@ -574,8 +633,9 @@ def tune(scenario: str | Path, vary: Sequence[str], over: Sequence[str], *, mini
                     train.append(validation[i])
                     added.append(validation[i])
                 kept = [c for i, c in enumerate(validation) if i not in worst]
-                validation = kept + validation_conditions(
-                    over_vars, n_val - len(kept), (seed or 0) + 31 * rounds, train + kept)
+                validation = kept + _bundled(validation_conditions(
+                    over_vars, n_val - len(kept), (seed or 0) + 31 * rounds, train + kept),
+                    bundle_points, start=len(kept))
                 x0 = [_fraction_of(g, best.values) for g in gains]
     except KeyboardInterrupt:
         print(f"tune: interrupted after {runs[0]} runs; nothing written", file=sys.stderr)
@@ -596,7 +656,8 @@ def tune(scenario: str | Path, vary: Sequence[str], over: Sequence[str], *, mini
                   message=result_message, history=list(history), validation=check,
                   validation_conditions=validation,
                   validation_design=f"{n_val} Latin hypercube samples of the ranges, never "
-                  f"tuned on (seed {VALIDATION_SEED + (seed or 0)})", rounds=rounds, added=added)
+                  f"tuned on (seed {VALIDATION_SEED + (seed or 0)})", rounds=rounds, added=added,
+                  bundles=bundle_points)
 
 
 def _fraction_of(g: Gain, values: dict[str, Value]) -> float:

@@ -38,6 +38,9 @@ def command_line(t: Tuning) -> str:
         words += ["--vary", g.variable.text]
     for v in t.over:
         words += ["--over", v.text]
+    for b in t.bundles:
+        words += ["--bundle", "; ".join(f"{k.removeprefix('components.')}={v}"
+                                        for k, v in b.items())]
     for item in t.overrides:
         words += ["--set", item]
     words += ["--minimize", t.objective]
