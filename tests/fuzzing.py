@@ -1,9 +1,16 @@
-"""The fuzz of the examples: every numeric leaf of every example file, mutated seven ways.
+"""The fuzz of the examples and the built-in scenarios: every value of every file, mutated.
 
-Each number (``20``, ``0.05``) or quantity (``"80 mm"``, ``"7 bar abs"``) that an
-example file states, at any depth (arrays of set-points and schedules included),
-becomes in turn zero, its negation, 1e9, nan, inf, a word, or is removed.  The
-mutated scenario is loaded and run in this process; the outcome is one of
+Two families of mutation:
+
+* every numeric leaf (a number such as ``20`` or ``0.05``, or a quantity such as
+  ``"80 mm"``, at any depth: arrays of set-points and schedules included) becomes
+  in turn zero, its negation, 1e9, 1e-320 (a subnormal), nan, inf, a word, or is
+  removed (:data:`HOW`);
+* every entry of every table and array, numeric or not (a component's ``type``,
+  a connection, a whole table) is replaced by a list holding it, by a table
+  holding it, by a string, or is deleted (:data:`NODE_HOW`).
+
+The mutated scenario is loaded and run in this process; the outcome is one of
 
 ``refused``
     an :class:`~pneumo.errors.InputError`: one line naming the key;
@@ -15,7 +22,9 @@ mutated scenario is loaded and run in this process; the outcome is one of
 ``bad``
     anything else: a traceback, a message of several lines, a non-finite figure.
 
-``python tests/fuzzing.py`` runs every mutation and prints the counts
+``python tests/fuzzing.py`` runs every mutation in worker processes (``--workers``,
+default 2), each run under a wall-clock limit (``--timeout``, default 60 s: a run
+that reaches it is killed and counted ``slow``), and prints the counts
 (docs/reliability.md lists them); the test suite runs a fixed sample
 (tests/test_fuzz.py).  Each run is bounded by ``simulation.max_steps`` =
 :data:`STEPS` so that one mutation costs at most a fraction of a second.
@@ -23,8 +32,10 @@ mutated scenario is loaded and run in this process; the outcome is one of
 
 from __future__ import annotations
 
+import argparse
 import copy
 import math
+import multiprocessing
 import sys
 import time
 from collections import Counter
@@ -34,9 +45,16 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = sorted((ROOT / "examples").rglob("*.toml"))
+PRESETS = sorted((ROOT / "src" / "pneumo" / "presets").glob("*.toml"))
+FILES = EXAMPLES + PRESETS
 #: the step budget of each fuzzed run (the examples need at most about 30 000)
 STEPS = 100_000
-HOW = ("zero", "negated", "1e9", "nan", "inf", "text", "removed")
+#: mutations of a numeric leaf
+HOW = ("zero", "negated", "1e9", "tiny", "nan", "inf", "text", "removed")
+#: mutations of any entry of a table or an array
+NODE_HOW = ("list", "table", "string", "deleted")
+#: a subnormal double: lengths and volumes made of it underflow to zero
+TINY = 1e-320
 
 Path_ = tuple[str | int, ...]
 
@@ -60,34 +78,56 @@ def _number_of(value: Any) -> tuple[float, str] | None:
     return None
 
 
+def nodes(doc: Any, path: Path_ = ()) -> Iterator[Path_]:
+    """The paths of every entry of every table and array of ``doc``, parents first."""
+    children = doc.items() if isinstance(doc, dict) else enumerate(doc) \
+        if isinstance(doc, list) else ()
+    for key, value in children:
+        yield (*path, key)
+        yield from nodes(value, (*path, key))
+
+
 def leaves(doc: Any, path: Path_ = ()) -> Iterator[Path_]:
     """The paths of every numeric leaf of ``doc``."""
-    if isinstance(doc, dict):
-        for key, value in doc.items():
-            yield from leaves(value, (*path, key))
-    elif isinstance(doc, list):
-        for k, value in enumerate(doc):
-            yield from leaves(value, (*path, k))
-    elif _number_of(doc) is not None:
-        yield path
+    for p in nodes(doc, path):
+        if _number_of(_at(doc, p[len(path):])) is not None:
+            yield p
+
+
+def _at(doc: Any, path: Path_) -> Any:
+    for part in path:
+        doc = doc[part]
+    return doc
+
+
+def _string(value: Any) -> str:
+    """The string a value is replaced by: a number's text (``20`` -> ``"20"``), else a word."""
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        return repr(value)
+    return "x" if value != "x" else "y"
 
 
 def mutated(doc: dict[str, Any], path: Path_, how: str) -> dict[str, Any]:
-    """A copy of ``doc`` with the leaf at ``path`` mutated ``how`` (one of :data:`HOW`)."""
+    """A copy of ``doc`` with the entry at ``path`` mutated ``how`` (:data:`HOW`, :data:`NODE_HOW`;
+    ``"none"`` leaves it as it is)."""
     out = copy.deepcopy(doc)
-    node: Any = out
-    for part in path[:-1]:
-        node = node[part]
+    if how == "none":
+        return out
+    node: Any = _at(out, path[:-1])
     last = path[-1]
     value = node[last]
-    number, unit = _number_of(value) or (0.0, "")
-    if how == "removed":
+    if how in ("removed", "deleted"):
         del node[last]
         return out
+    if how in NODE_HOW:
+        node[last] = {"list": lambda: [value], "table": lambda: {"value": value},
+                      "string": lambda: _string(value)}[how]()
+        return out
+    number, unit = _number_of(value) or (0.0, "")
     if how == "text":
         node[last] = "text"
         return out
-    new = {"zero": 0.0, "negated": -number, "1e9": 1e9, "nan": math.nan,
+    new = {"zero": 0.0, "negated": -number, "1e9": 1e9, "tiny": TINY, "nan": math.nan,
            "inf": math.inf}[how]
     if isinstance(value, str):
         node[last] = f"{new!r}{unit}"
@@ -98,17 +138,42 @@ def mutated(doc: dict[str, Any], path: Path_, how: str) -> dict[str, Any]:
     return out
 
 
-def cases() -> list[tuple[Path, Path_, str]]:
-    """Every (example file, leaf, mutation) of the fuzz, in a fixed order."""
+def _fuzzed(path: Path_) -> bool:
+    """Whether ``path`` is mutated: not ``simulation.max_steps``, which bounds each run."""
+    return path[:2] != ("simulation", "max_steps") and path != ("simulation",)
+
+
+def _mutations(raw: dict[str, Any], merged: dict[str, Any]) -> list[tuple[Path_, str]]:
+    """The (path, kind) mutations of one file: its own entries, as they are in ``merged``
+    (the file laid over the scenario it extends)."""
+    out = []
+    for path in nodes(raw):
+        if not _fuzzed(path):
+            continue
+        try:
+            value = _at(merged, path)
+        except (KeyError, IndexError, TypeError):
+            continue  # 'extends' itself, consumed by the merge
+        if _number_of(value) is not None:
+            out += [(path, how) for how in HOW]
+            kinds: tuple[str, ...] = ("list", "table", "string")  # 'removed' deletes it
+        else:
+            kinds = NODE_HOW if not isinstance(value, dict) else ("list", "string", "deleted")
+        out += [(path, how) for how in kinds]
+    return out
+
+
+def cases(files: list[Path] | None = None) -> list[tuple[Path, Path_, str]]:
+    """Every (file, entry, mutation) of the fuzz, in a fixed order."""
     import tomllib
 
+    sys.path.insert(0, str(ROOT / "src"))
+    from pneumo.io.scenario import read_with_base
+
     out = []
-    for file in EXAMPLES:
+    for file in FILES if files is None else files:
         raw = tomllib.loads(file.read_text())
-        for path in leaves(raw):
-            if path[:2] == ("simulation", "max_steps"):
-                continue  # the fuzz sets it to bound each run
-            out += [(file, path, how) for how in HOW]
+        out += [(file, path, how) for path, how in _mutations(raw, read_with_base(file))]
     return out
 
 
@@ -139,26 +204,186 @@ def outcome(file: Path, path: Path_, how: str) -> tuple[str, str]:
     return "finite", ""
 
 
+def sample(everything: list[tuple[Path, Path_, str]], per_group: int, seed: int = 23
+           ) -> list[tuple[Path, Path_, str]]:
+    """At most ``per_group`` cases of every (file, mutation kind), drawn with ``seed``: every
+    file and every kind represented, the same cases every time."""
+    import random
+
+    groups: dict[tuple[Path, str], list[tuple[Path, Path_, str]]] = {}
+    for case in everything:
+        groups.setdefault((case[0], case[2]), []).append(case)
+    rng = random.Random(seed)
+    picked = []
+    for key in sorted(groups, key=lambda k: (str(k[0]), k[1])):
+        group = groups[key]
+        picked += group if len(group) <= per_group else rng.sample(group, per_group)
+    return picked
+
+
+def _label(file: Path, path: Path_, how: str) -> str:
+    return f"{file.relative_to(ROOT)} {'.'.join(str(p) for p in path)} {how}"
+
+
 def run(sample: list[tuple[Path, Path_, str]]) -> tuple[Counter[str], list[str]]:
-    """The outcome counts of ``sample`` and a line for every ``bad`` one."""
+    """The outcome counts of ``sample`` (in this process) and a line for every ``bad`` one."""
     counts: Counter[str] = Counter()
     bad = []
     for file, path, how in sample:
         kind, detail = outcome(file, path, how)
         counts[kind] += 1
         if kind == "bad":
-            key = ".".join(str(p) for p in path)
-            bad.append(f"{file.relative_to(ROOT)} {key} {how}: {detail}")
+            bad.append(f"{_label(file, path, how)}: {detail}")
     return counts, bad
 
 
-if __name__ == "__main__":  # pragma: no cover - the full fuzz, for docs/reliability.md
+def _warm_up() -> None:  # pragma: no cover - a worker of the full fuzz
+    """Run every file as it is, so that compiling the kernels is not counted in a run's time."""
+    for file in FILES:
+        outcome(file, (), "none")
+
+
+def _serve(conn: Any) -> None:  # pragma: no cover - a worker of the full fuzz
+    """A worker: warm up, say so, then run each case received on ``conn`` and send back
+    (outcome, detail, seconds)."""
     sys.path.insert(0, str(ROOT / "src"))
-    started = time.perf_counter()
+    _warm_up()
+    conn.send("ready")
+    while True:
+        try:
+            case = conn.recv()
+        except EOFError:  # the fuzz is gone
+            return
+        if case is None:
+            return
+        started = time.perf_counter()
+        kind, detail = outcome(*case)
+        conn.send((kind, detail, time.perf_counter() - started))
+
+
+class _Worker:  # pragma: no cover - a worker of the full fuzz
+    def __init__(self, ctx: Any):
+        self.conn, child = ctx.Pipe()
+        self.process = ctx.Process(target=_serve, args=(child,), daemon=True)
+        self.process.start()
+        child.close()
+        self.ready = False
+        self.case: tuple[Path, Path_, str] | None = None
+        self.started = 0.0
+
+    def give(self, case: tuple[Path, Path_, str]) -> None:
+        self.case, self.started = case, time.perf_counter()
+        self.conn.send(case)
+
+    def kill(self) -> None:
+        self.process.kill()
+        self.process.join()
+
+
+def run_parallel(everything: list[tuple[Path, Path_, str]], workers: int, timeout: float,
+                 progress: bool = True) -> tuple[Counter[str], list[str], float]:
+    """Every case in ``workers`` processes, each run killed after ``timeout`` s (``slow``).
+
+    Returns the counts, a line for each ``bad`` or ``slow`` case, and the longest run [s].
+    A worker warms up (runs every file unmutated) before its first case, untimed.
+    """
+    from multiprocessing.connection import wait
+
+    ctx = multiprocessing.get_context("spawn")
+    # the first worker compiles the kernels into numba's cache; the others start once it is
+    # ready and load them from there
+    pool = [_Worker(ctx)]
+    wait([pool[0].conn])
+    todo = list(reversed(everything))
+    counts: Counter[str] = Counter()
+    lines: list[str] = []
+    longest = 0.0
+    done = 0
+    pool += [_Worker(ctx) for _ in range(workers - 1)]
+    while done < len(everything):
+        busy = [w for w in pool if w.case is not None]
+        now = time.perf_counter()
+        left = min((w.started + timeout - now for w in busy), default=None)
+        ready = wait([w.conn for w in pool if w.case is not None or not w.ready],
+                     timeout=None if left is None else max(0.0, left))
+        for i, w in enumerate(pool):
+            if not w.ready:
+                if w.conn in ready:
+                    try:
+                        w.ready = w.conn.recv() == "ready"
+                    except EOFError:  # died warming up: start another
+                        w.kill()
+                        pool[i] = _Worker(ctx)
+                        continue
+                    if todo:
+                        w.give(todo.pop())
+                continue
+            if w.case is None:
+                continue
+            case = w.case
+            if w.conn in ready:
+                try:
+                    kind, detail, seconds = w.conn.recv()
+                except EOFError:  # the worker died (a crash in compiled code)
+                    kind, detail, seconds = "bad", "the worker process died", 0.0
+                    w.kill()
+                    pool[i] = w = _Worker(ctx)
+            elif time.perf_counter() - w.started >= timeout:
+                kind, detail, seconds = "slow", f"killed after {timeout:g} s", timeout
+                w.kill()
+                pool[i] = w = _Worker(ctx)
+            else:
+                continue
+            w.case = None
+            done += 1
+            longest = max(longest, seconds)
+            counts[kind] += 1
+            if kind in ("bad", "slow"):
+                lines.append(f"{_label(*case)}: {detail}")
+                if progress:
+                    print(f"  {kind}: {lines[-1]}", file=sys.stderr, flush=True)
+            if progress and done % 500 == 0:
+                print(f"fuzz: {done}/{len(everything)}", file=sys.stderr, flush=True)
+            if todo and w.ready:
+                w.give(todo.pop())
+    for w in pool:
+        if w.ready:
+            w.conn.send(None)
+        w.process.join(timeout=5)
+        if w.process.is_alive():
+            w.kill()
+    return counts, lines, longest
+
+
+def main(argv: list[str] | None = None) -> int:  # pragma: no cover - the full fuzz
+    """``python tests/fuzzing.py``: every mutation, the counts for docs/reliability.md."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--timeout", type=float, default=60.0,
+                        help="wall-clock limit of one run [s] (default 60)")
+    parser.add_argument("--kinds", help="comma-separated mutation kinds (default: all)")
+    parser.add_argument("--per-group", type=int, metavar="N",
+                        help="at most N cases of each file and kind, drawn with a fixed seed "
+                        "(default: every case)")
+    args = parser.parse_args(argv)
     everything = cases()
-    counts, bad = run(everything)
-    print(f"{len(everything)} mutations of {len(EXAMPLES)} example files in "
-          f"{time.perf_counter() - started:.0f} s: " +
-          ", ".join(f"{counts[k]} {k}" for k in ("refused", "finite", "solver", "bad")))
-    for line in bad:
+    if args.kinds:
+        wanted = set(args.kinds.split(","))
+        everything = [c for c in everything if c[2] in wanted]
+    if args.per_group:
+        everything = sample(everything, args.per_group)
+    started = time.perf_counter()
+    counts, lines, longest = run_parallel(everything, args.workers, args.timeout)
+    print(f"{len(everything)} mutations of {len({c[0] for c in everything})} files in "
+          f"{time.perf_counter() - started:.0f} s ({args.workers} workers), longest run "
+          f"{longest:.1f} s: " + ", ".join(f"{counts[k]} {k}" for k in
+                                          ("refused", "finite", "solver", "bad", "slow")))
+    by_kind = Counter(c[2] for c in everything)
+    print("  by kind: " + ", ".join(f"{k} {n}" for k, n in by_kind.items()))
+    for line in lines:
         print("  " + line)
+    return 1 if counts["bad"] or counts["slow"] else 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

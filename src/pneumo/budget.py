@@ -9,6 +9,14 @@ A run's work is known, or bounded, before any integration:
 * the controller scans: ``t_end / control.scan``, at most :data:`MAX_SCANS`
   (each scan keeps its piece of the solution: about 8 kB).
 
+A study's work is known before its first run too: the designs of a sweep (the
+product of the axes' counts, or the samples), the runs of an optimisation
+(population times generations), of a sensitivity analysis (the samples SALib
+draws) and of a tuning (its budget, and the conditions each set of gains runs
+over).  :func:`check_designs` holds each to at most ``max_designs``
+(:data:`MAX_DESIGNS` unless ``--max-designs`` says otherwise) before anything
+is built, so that no list of a hundred million designs is ever made.
+
 A request beyond a bound is an :class:`~pneumo.errors.InputError` before the
 run; a run that reaches its step budget stops with a
 :class:`~pneumo.errors.SolverError` saying when.
@@ -17,17 +25,54 @@ run; a run that reaches its step budget stops with a
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from pneumo.circuit.layout import Inputs
-from pneumo.circuit.network import Network
 from pneumo.errors import InputError, SolverError
-from pneumo.solvers.base import RawSolution, Solver, failure_state
+
+if TYPE_CHECKING:  # the study commands read the limits here without importing the solvers
+    import numpy as np
+
+    from pneumo.circuit.layout import Inputs
+    from pneumo.circuit.network import Network
+    from pneumo.solvers.base import RawSolution, Solver
 
 #: the most controller scans a run may take (``t_end / control.scan``)
 MAX_SCANS = 100_000
+#: the most designs (runs) a study may make unless ``--max-designs`` allows more
+MAX_DESIGNS = 1_000_000
+
+
+def check_designs(count: int, option: str, value: object, what: str,
+                  max_designs: int = MAX_DESIGNS, fewer: str = "") -> None:
+    """Refuse a study of more than ``max_designs`` designs, before any is built.
+
+    Parameters
+    ----------
+    count : int
+        The designs (or runs) the study would make.
+    option : str
+        The option that asks for them (``--vary``, ``--popsize``), for the message.
+    value : object
+        That option's value as given.
+    what : str
+        How ``count`` is made, e.g. ``"the grid of the --vary values, 8 x 5"``.
+    max_designs : int
+        The limit (``--max-designs``).
+    fewer : str
+        What to lower instead, e.g. ``"--popsize or --maxiter"``.
+
+    >>> check_designs(1000, "--lhs", 1000, "the samples")
+    >>> check_designs(10**8, "--lhs", 10**8, "the samples", max_designs=10)
+    Traceback (most recent call last):
+    ...
+    pneumo.errors.InputError: --lhs = 100000000: at most --max-designs = 10 designs per \
+study, and this asks for 100000000 (the samples): ask for fewer, or raise --max-designs
+    """
+    if count > max_designs:
+        lower = f"lower {fewer}" if fewer else "ask for fewer"
+        raise InputError(option, value, f"at most --max-designs = {max_designs} designs per "
+                         f"study, and this asks for {count} ({what}): {lower}, or raise "
+                         "--max-designs")
 
 
 def check_before(scenario: Any, scan: float | None, max_step: float) -> None:
@@ -77,6 +122,8 @@ class Budgeted:
               t_end: float, rtol: float, max_step: float, max_steps: int = 2_000_000,
               h0: float = 0.0, fresh: bool = True, land: bool = True) -> RawSolution:
         """Integrate with at most the steps left (and at most ``max_steps``)."""
+        from pneumo.solvers.base import failure_state
+
         if self.left <= 0:
             raise SolverError(f"the run used its whole budget of simulation.max_steps = "
                               f"{self.max_steps} steps", float(t0), failure_state(net, u, y0))

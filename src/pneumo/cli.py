@@ -208,7 +208,11 @@ def summary(sim_name: str, description: str, metrics: dict[str, float | None],
 
 def _is_folder(path: str) -> bool:
     p = Path(path)
-    return p.is_dir() or path.endswith(("/", os.sep)) or not p.suffix
+    try:
+        is_dir = p.is_dir()
+    except OSError:  # a name too long to look up: the output checks say so
+        is_dir = False
+    return is_dir or path.endswith(("/", os.sep)) or not p.suffix
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -217,15 +221,14 @@ def _run(args: argparse.Namespace) -> int:
     check_outputs([("--csv", args.csv), ("--metrics-json", args.metrics_json)])
     _check_output("--csv", args.csv)
     if args.plot and _is_folder(args.plot):
+        from pneumo.io.paths import check_name_length, check_output_folder
+
+        check_name_length("--plot", args.plot, extra=0)
         folder = Path(args.plot)
         if folder.exists() and not folder.is_dir():
             raise InputError("--plot", args.plot, "a folder, or a file ending in .png, .pdf "
                              "or .svg")
-        if folder.is_dir():
-            if not os.access(folder, os.W_OK | os.X_OK):
-                raise InputError("--plot", args.plot, "a folder this user may write")
-        else:
-            _check_output("--plot", str(folder), stdout=False)
+        check_output_folder("--plot", args.plot)
     else:
         _check_output("--plot", args.plot, _PLOT_FORMATS, stdout=False)
     _check_output("--metrics-json", args.metrics_json)
@@ -332,7 +335,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 128 + signal.SIGTERM
     except MemoryError:
         print("pneumo: the run needs more memory than this computer gives it; shorten "
-              "simulation.t_end or lower simulation.max_steps", file=sys.stderr)
+              "simulation.t_end or lower simulation.max_steps (a study: fewer designs, "
+              "--max-designs)", file=sys.stderr)
         return EXIT_SOLVER
     except BrokenPipeError:
         # the reader (head, less) went away: stop quietly, as Unix tools do

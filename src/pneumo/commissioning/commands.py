@@ -84,20 +84,15 @@ def add_commands(sub: Any) -> None:
 
 
 def _soft_plc(args: argparse.Namespace) -> int:
-    from pathlib import Path
 
     from pneumo.commissioning.softplc import build_softplc
     from pneumo.export.commands import controller_of
+    from pneumo.io.paths import check_output_folder
     from pneumo.simulation import load
 
+    out = check_output_folder("-o", args.output)
     sim = load(args.scenario, args.overrides)
     ctl = controller_of(sim)
-    out = Path(args.output)
-    if out.exists() and not out.is_dir():
-        raise InputError("-o", args.output, "a folder")
-    if not out.parent.is_dir():
-        raise InputError("-o", args.output, f"a folder in an existing one ('{out.parent}' "
-                         "does not exist)")
     regmap = served_map(sim, args.sensors)[1]
     out.mkdir(exist_ok=True)
     exe = build_softplc(ctl, sim, regmap, out)

@@ -111,6 +111,7 @@ def build(path: str, output: Path, overrides: list[str] | None = None,
     (pythonfmu) or 3.0 (pythonfmu3), with the scenario values ``parameters`` as FMU
     parameters."""
     from pneumo.commissioning.fmu_model import add_units
+    from pneumo.io.output import write_atomic
 
     if fmi == 3:
         from pythonfmu3 import FmuBuilder
@@ -137,7 +138,8 @@ def build(path: str, output: Path, overrides: list[str] | None = None,
         if fmi == 2:  # pythonfmu3 writes the units itself
             add_units(Path(built), {**{name: unit for name, unit, _ in _channels(sim)},
                                     **dict(_parameter_units(sim, parameters))})
-        shutil.move(str(built), output)
+        data = Path(built).read_bytes()
+    write_atomic(output, lambda fh: fh.write(data))
     return output
 
 
@@ -177,9 +179,12 @@ def _export_fmu(args: argparse.Namespace) -> int:
     from pneumo.commissioning.commands import require
 
     require("pythonfmu3" if args.fmi == 3 else "pythonfmu", "fmu")
+    from pneumo.io.paths import check_output
+
     out = Path(args.output)
-    if out.suffix != ".fmu" or not out.parent.is_dir():
+    if out.suffix != ".fmu":
         raise InputError("-o", args.output, "a file ending in .fmu in an existing folder")
+    check_output("-o", args.output, ("fmu",), stdout=False)
     build(args.scenario, out, parameters=args.parameters, fmi=args.fmi)
     print(f"wrote {out}")
     return 0

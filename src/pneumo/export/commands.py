@@ -7,7 +7,6 @@ import argparse
 import dataclasses
 import math
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -73,15 +72,11 @@ def add_commands(sub: Any) -> None:
 def _export(args: argparse.Namespace) -> int:
     from pneumo.export.arduino import sketch
     from pneumo.io.output import write_atomic
+    from pneumo.io.paths import check_output_folder
     from pneumo.simulation import load
 
+    out = check_output_folder("-o", args.output)
     ctl = controller_of(load(args.scenario, args.overrides))
-    out = Path(args.output)
-    if out.exists() and not out.is_dir():
-        raise InputError("-o", args.output, "a folder")
-    if not out.parent.is_dir():
-        raise InputError("-o", args.output, f"a folder in an existing one ('{out.parent}' "
-                         "does not exist)")
     if args.target == "c":
         files = c_files(ctl)
     elif args.target == "st":

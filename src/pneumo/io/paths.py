@@ -19,6 +19,11 @@ a character device or a FIFO (``/dev/null``, ``/dev/stdout``, a named pipe)
 a folder, a socket or a block device
     refused in one line.
 
+A name too long for the file system (with the temporary file's additions:
+:data:`TEMPORARY_EXTRA` bytes), or a path the system refuses to look at, is
+refused in one line too.  Outputs that are folders (``export-controller -o``,
+``soft-plc -o``, ``run --plot DIR``) are checked by :func:`check_output_folder`.
+
 The temporary files are named ``.NAME.PID.XXXXXXXX.tmp``; one whose process
 no longer runs (the run was killed) is removed by the next write of ``NAME``.
 """
@@ -29,6 +34,7 @@ import contextlib
 import os
 import re
 import stat
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -65,8 +71,52 @@ def final_path(path: str | Path) -> Path:
     return p
 
 
+#: bytes a temporary file's name adds to its output's: ``.``, ``.PID.`` (at most 7 digits
+#: on Linux), 8 random characters and ``.tmp``
+TEMPORARY_EXTRA = 1 + 9 + 8 + 4
+
+
+def _name_max(folder: Path) -> int:
+    """The longest file name [bytes] the file system of ``folder`` (or the nearest existing
+    folder above it) takes; 255 where it does not say."""
+    for above in (folder, *folder.parents):
+        try:
+            return int(os.pathconf(above, "PC_NAME_MAX"))
+        except (OSError, ValueError):
+            continue
+    return 255
+
+
+def check_name_length(option: str, text: str, extra: int = TEMPORARY_EXTRA) -> None:
+    """Refuse a path whose file name, with ``extra`` bytes more (the temporary file beside
+    it, a journal's suffix), or any of whose folders' names, is too long to create.
+
+    >>> check_name_length("-o", "a" * 300 + ".csv")
+    Traceback (most recent call last):
+    ...
+    pneumo.errors.InputError: -o = 'aaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaa...': \
+a name of at most 233 bytes (this one has 304; the file system takes 255, and the \
+temporary file written beside it needs 22 more)
+    """
+    p = Path(text)
+    limit = _name_max(p.parent if str(p.parent) else Path("."))
+    shown = text if len(text) <= 60 else text[:40] + "..."
+    for part in p.parts[:-1]:
+        if len(os.fsencode(part)) > limit:
+            raise InputError(option, shown, f"folder names of at most {limit} bytes (one of "
+                             f"this path has {len(os.fsencode(part))})")
+    name = len(os.fsencode(p.name))
+    if name + extra > limit:
+        beside = f", and the temporary file written beside it needs {extra} more" \
+            if extra else ""
+        raise InputError(option, shown, f"a name of at most {limit - extra} bytes (this "
+                         f"one has {name}; the file system takes {limit}{beside})")
+    if len(os.fsencode(text)) >= 4096:
+        raise InputError(option, shown, "a path of fewer than 4096 bytes")
+
+
 def check_output(option: str, path: str | Path | None, suffixes: Sequence[str] = (),
-                 stdout: bool = True) -> None:
+                 stdout: bool = True, extra: int = TEMPORARY_EXTRA) -> None:
     """Refuse, before any work, an output path that cannot be written.
 
     Parameters
@@ -79,6 +129,9 @@ def check_output(option: str, path: str | Path | None, suffixes: Sequence[str] =
         File name endings allowed (without the dot); empty for any.
     stdout : bool
         Whether ``-`` (standard output) is allowed.
+    extra : int
+        Bytes the longest name written beside the output adds to its name
+        (:data:`TEMPORARY_EXTRA`; a sweep's journal adds more).
     """
     if path is None:
         return
@@ -90,10 +143,21 @@ def check_output(option: str, path: str | Path | None, suffixes: Sequence[str] =
         return
     if not text:
         raise InputError(option, text, "a file name")
+    if "\0" in text:
+        raise InputError(option, text, "a path without NUL characters")
+    try:
+        _check_file(option, text, suffixes, extra)
+    except OSError as exc:  # a path the system will not look at (a loop of links, ...)
+        raise InputError(option, text, f"a path this system can write ({exc.strerror})"
+                         ) from None
+
+
+def _check_file(option: str, text: str, suffixes: Sequence[str], extra: int) -> None:
     if output_kind(text) == THROUGH:
         if not os.access(text, os.W_OK):
             raise InputError(option, text, "a device or pipe this user may write")
         return
+    check_name_length(option, text, extra)
     p = Path(text)
     if p.is_symlink() and not p.exists():
         raise InputError(option, text, f"a symbolic link to '{os.readlink(p)}', which does "
@@ -111,10 +175,78 @@ def check_output(option: str, path: str | Path | None, suffixes: Sequence[str] =
         raise InputError(option, text, f"the folder '{parent}' is not writable")
     if target.exists() and not os.access(target, os.W_OK):
         raise InputError(option, text, "a file this user may write (it is read-only)")
+    _probe(option, text, parent, target.name)
     if suffixes and target.suffix.lstrip(".").lower() not in suffixes and \
             p.suffix.lstrip(".").lower() not in suffixes:
         raise InputError(option, text, "a file name ending in " + ", ".join(
             f".{s}" for s in suffixes))
+    check_name_length(option, str(target), extra)
+
+
+def _probe(option: str, text: str, folder: Path, name: str, folder_itself: bool = False
+           ) -> None:
+    """Create and remove a temporary file (or folder) in ``folder``: the permission bits
+    do not tell everything (root may write anywhere by them, yet not into /proc; a file
+    system may be mounted read-only)."""
+    try:
+        if folder_itself:
+            os.rmdir(tempfile.mkdtemp(prefix=temporary_prefix(name), suffix=".tmp",
+                                      dir=folder))
+        else:
+            fd, tmp = tempfile.mkstemp(prefix=temporary_prefix(name), suffix=".tmp",
+                                       dir=folder)
+            os.close(fd)
+            os.unlink(tmp)
+    except OSError as exc:
+        what = "a folder in a writable one" if folder_itself else "a file in a writable folder"
+        raise InputError(option, text, f"{what}: nothing can be created in '{folder}' "
+                         f"({exc.strerror})") from None
+
+
+def check_output_folder(option: str, path: str | Path) -> Path:
+    """Refuse, before any work, a folder output that cannot be made or written; return it.
+
+    The folder may exist (it must be a folder this user may write) or not (its
+    parent must exist and be writable, and the name fit); ``-`` is refused, since a
+    folder cannot be standard output, and so are a file, a dangling symbolic link
+    and a name too long.  Files written into it get names of their own (short ones).
+    """
+    text = str(path)
+    if text == STDOUT:
+        raise InputError(option, text, "a folder name; files are written into it, so it "
+                         "cannot be standard output")
+    if not text or "\0" in text:
+        raise InputError(option, text, "a folder name")
+    try:
+        return _check_folder(option, text)
+    except OSError as exc:
+        raise InputError(option, text, f"a folder this system can write ({exc.strerror})"
+                         ) from None
+
+
+def _check_folder(option: str, text: str) -> Path:
+    # a folder's files are written through temporary files of names up to ~40 bytes
+    check_name_length(option, text, extra=0)
+    p = Path(text)
+    if p.is_symlink() and not p.exists():
+        raise InputError(option, text, f"a symbolic link to '{os.readlink(p)}', which does "
+                         "not exist")
+    if p.exists():
+        if not p.is_dir():
+            raise InputError(option, text, "a folder (this is a file)")
+        if not os.access(p, os.W_OK | os.X_OK):
+            raise InputError(option, text, "a folder this user may write")
+        _probe(option, text, p, "probe")
+        return p
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        state = "is not a folder" if parent.exists() else "does not exist"
+        raise InputError(option, text, f"a folder in an existing one ('{parent}' {state})")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise InputError(option, text, f"a folder in a writable one ('{parent}' is not "
+                         "writable)")
+    _probe(option, text, parent, p.name, folder_itself=True)
+    return p
 
 
 def check_outputs(outputs: Sequence[tuple[str, str | None]]) -> None:

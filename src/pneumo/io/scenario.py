@@ -359,7 +359,7 @@ def build_scenario(doc: dict[str, Any], source: str, set_keys: set[str] | None =
         if not isinstance(data, dict):
             raise InputError(prefix, data, "a table with a 'type' key", where)
         kind = data.get("type")
-        if kind not in COMPONENT_TYPES:
+        if not isinstance(kind, str) or kind not in COMPONENT_TYPES:
             raise InputError(f"{prefix}.type", kind,
                              f"one of {', '.join(COMPONENT_TYPES)}",
                              source_of(f"{prefix}.type", set_keys, source))

@@ -26,11 +26,14 @@ class QuantityValidator(BeforeValidator):
         Largest value accepted, in SI, or None.
     example : str
         How to write such a value, e.g. ``"80 mm"``.
+    floor : float or None
+        Smallest value > 0 accepted, in SI, or None (0 itself may still be allowed).
     """
 
     dimension: str = ""
     ceiling: float | None = None
     example: str = ""
+    floor: float | None = None
 
 
 def to_si(value: Any, dimension: str, p_ambient: float | None = None) -> float:
@@ -54,11 +57,15 @@ def to_si(value: Any, dimension: str, p_ambient: float | None = None) -> float:
 
 
 def _converter(dimension: str, ceiling: float | None = None,
-               example: str = "") -> QuantityValidator:
-    """Validator converting to SI; values above ``ceiling`` (SI) are refused as a likely unit slip.
+               example: str = "", floor: float | None = None,
+               floor_text: str = "") -> QuantityValidator:
+    """Validator converting to SI; values above ``ceiling`` (SI) are refused as a likely unit
+    slip, values above 0 but below ``floor`` (SI) as no physical size.
 
     A bare number is SI, so ``C = 4`` means 4 m^3/(s Pa), 10^8 times any valve:
-    the ceiling catches such slips with a message that says how to write it.
+    the ceiling catches such slips with a message that says how to write it.  The
+    floor keeps the model's arithmetic meaningful: a pipe 1e-320 m across has a
+    volume of exactly 0 in floating point, and the mass of air in it too.
     """
 
     def convert(value: Any, info: ValidationInfo) -> float:
@@ -68,25 +75,46 @@ def _converter(dimension: str, ceiling: float | None = None,
                 f"{si:g} (SI) is more than any pneumatic component has (at most {ceiling:g}); "
                 f"a bare number is in SI units: write the unit, e.g. '{example}'"
             )
+        if floor is not None and 0 < si < floor:
+            what = dimension.replace("_", " ")
+            raise ValueError(f"{si:g} (SI) is smaller than any {what} a model can use: at "
+                             f"least {floor:g} ({floor_text})")
         return si
 
-    return QuantityValidator(convert, dimension=dimension, ceiling=ceiling, example=example)
+    return QuantityValidator(convert, dimension=dimension, ceiling=ceiling, example=example,
+                             floor=floor)
 
 
-Length = Annotated[float, _converter("length", 10.0, "80 mm"), Field(gt=0)]
+#: the smallest sizes a model accepts [SI]: below them the arithmetic of volumes, masses
+#: and rates underflows (a volume of exactly 0) or no longer describes a pneumatic part
+MIN_LENGTH = 1e-6  # 1 µm
+MIN_AREA = 1e-12  # 1 µm^2
+MIN_VOLUME = 1e-12  # 0.001 mm^3
+MIN_MASS = 1e-9  # 1 µg
+MIN_TIME = 1e-9  # 1 ns
+MIN_TEMPERATURE = 1.0  # 1 K
+MIN_PRESSURE = 1.0  # 1 Pa abs
+
+
+Length = Annotated[float, _converter("length", 10.0, "80 mm", MIN_LENGTH, "1 µm"),
+                   Field(gt=0)]
 #: lengths of lines, which run to tens of metres
-LineLength = Annotated[float, _converter("length", 1000.0, "5 m"), Field(gt=0)]
+LineLength = Annotated[float, _converter("length", 1000.0, "5 m", MIN_LENGTH, "1 µm"),
+                       Field(gt=0)]
 LengthOrZero = Annotated[float, _converter("length", 10.0, "200 mm"), Field(ge=0)]
 Position = Annotated[float, _converter("length")]
-Area = Annotated[float, _converter("area", 1.0, "20 mm^2"), Field(gt=0)]
-Volume = Annotated[float, _converter("volume", 100.0, "2 L"), Field(gt=0)]
-Mass = Annotated[float, _converter("mass"), Field(gt=0)]
+Area = Annotated[float, _converter("area", 1.0, "20 mm^2", MIN_AREA, "1 µm^2"), Field(gt=0)]
+Volume = Annotated[float, _converter("volume", 100.0, "2 L", MIN_VOLUME, "0.001 mm^3"),
+                   Field(gt=0)]
+Mass = Annotated[float, _converter("mass", None, "", MIN_MASS, "1 µg"), Field(gt=0)]
 Force = Annotated[float, _converter("force")]
 ForceOrZero = Annotated[float, _converter("force"), Field(ge=0)]
-Duration = Annotated[float, _converter("time"), Field(gt=0)]
+Duration = Annotated[float, _converter("time", None, "", MIN_TIME, "1 ns"), Field(gt=0)]
 TimeOrZero = Annotated[float, _converter("time"), Field(ge=0)]
-Temperature = Annotated[float, _converter("temperature"), Field(gt=0)]
-Pressure = Annotated[float, _converter("pressure", 1e8, "7 bar abs"), Field(gt=0)]
+Temperature = Annotated[float, _converter("temperature", None, "", MIN_TEMPERATURE, "1 K"),
+                        Field(gt=0)]
+Pressure = Annotated[float, _converter("pressure", 1e8, "7 bar abs", MIN_PRESSURE,
+                                       "1 Pa abs"), Field(gt=0)]
 PressureDrop = Annotated[float, _converter("pressure_difference"), Field(ge=0)]
 Conductance = Annotated[
     float, _converter("conductance", 1e-5, "4 dm^3/(s bar)"), Field(gt=0)

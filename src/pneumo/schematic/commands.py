@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 from typing import Any
 
@@ -35,14 +34,12 @@ def add_schematic_command(sub: Any) -> None:
 
 def check_target(path: str) -> None:
     """A writable .svg or .png path, else an :class:`InputError` naming ``-o``."""
+    from pneumo.io.paths import check_output
+
     p = Path(path)
     if p.suffix.lstrip(".").lower() not in ("svg", "png"):
         raise InputError("-o", path, "a file name ending in .svg or .png")
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise InputError("-o", path, f"the folder '{parent}' does not exist")
-    if not os.access(parent, os.W_OK):
-        raise InputError("-o", path, f"the folder '{parent}' is not writable")
+    check_output("-o", path, ("svg", "png"), stdout=False)
 
 
 def _schematic(args: argparse.Namespace) -> int:

@@ -63,6 +63,9 @@ def _report(args: argparse.Namespace) -> int:
     from pneumo.io.paths import check_output
 
     check_output("-o", args.output, ("html",))
+    pdf_path = Path(args.output).with_suffix(".pdf")
+    if args.pdf:
+        check_output("-o", str(pdf_path), ("pdf",))
     rate = args.cycles_per_minute
     if not (math.isfinite(rate) and rate > 0):
         raise InputError("--cycles-per-minute", rate, "a number of cycles per minute > 0")
@@ -87,9 +90,15 @@ def _report(args: argparse.Namespace) -> int:
     metrics = result.metrics()
     figures = {k: v for k, v in figure_set(result).items() if k != "flows"}
     text = report.render(sim.scenario, result, metrics, rate, targets, figures)
+    # the PDF first: a Chromium that cannot print leaves no report half written
+    pdf = report.pdf_bytes(text, pdf_path.parent if str(pdf_path.parent) else ".") \
+        if args.pdf else None
     report.write_report(args.output, text)
-    if args.pdf:
-        report.write_pdf(args.output, Path(args.output).with_suffix(".pdf"))
+    if pdf is not None:
+        from pneumo.io.output import write_atomic
+
+        data: bytes = pdf
+        write_atomic(pdf_path, lambda fh: fh.write(data))
     if not args.quiet:
         from pneumo.sizing.checks import sizing_checks
 
@@ -97,5 +106,5 @@ def _report(args: argparse.Namespace) -> int:
         warned = [c.name for c in checks if c.status == "warn"]
         print(f"report: {len(checks)} checks, {len(warned)} warn"
               + (f" ({', '.join(warned)})" if warned else "") + f"; written to {args.output}"
-              + (f" and {Path(args.output).with_suffix('.pdf')}" if args.pdf else ""))
+              + (f" and {pdf_path}" if args.pdf else ""))
     return 0

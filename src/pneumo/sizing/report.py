@@ -196,25 +196,45 @@ def chromium() -> str | None:
     return None
 
 
-def write_pdf(html_path: str | Path, pdf_path: str | Path) -> None:
-    """Print ``html_path`` to ``pdf_path`` with headless Chromium, atomically."""
+#: what to install when Chromium is missing or cannot print
+_CHROMIUM = ("install the Debian package 'chromium' (headless Chromium prints the PDF), or "
+             "leave out --pdf")
+
+
+def pdf_bytes(text: str, folder: str | Path = ".") -> bytes:
+    """The HTML ``text`` printed to PDF by headless Chromium (in a temporary folder in
+    ``folder``); a Chromium missing or unable to print is an :class:`InputError` naming
+    ``--pdf`` and what to install."""
     exe = chromium()
     if exe is None:
-        raise InputError("--pdf", None, "headless Chromium is needed for a PDF: install the "
-                         "Debian package 'chromium'")
+        raise InputError("--pdf", None, f"headless Chromium is needed for a PDF: {_CHROMIUM}")
+    with tempfile.TemporaryDirectory(dir=folder, prefix=".pneumo-pdf-") as tmp:
+        page = Path(tmp) / "report.html"
+        page.write_text(text, encoding="utf-8")
+        out = Path(tmp) / "report.pdf"
+        try:
+            proc = subprocess.run(
+                [exe, "--headless", "--no-sandbox", "--disable-gpu", "--no-pdf-header-footer",
+                 f"--user-data-dir={tmp}/profile", f"--print-to-pdf={out}", page.as_uri()],
+                capture_output=True, text=True, timeout=120, check=False)
+        except subprocess.TimeoutExpired:
+            raise InputError("--pdf", None, f"{exe} did not print the PDF within 120 s; "
+                             f"{_CHROMIUM}") from None
+        except OSError as exc:
+            raise InputError("--pdf", None, f"{exe} could not be started ({exc.strerror}); "
+                             f"{_CHROMIUM}") from None
+        if proc.returncode != 0 or not out.is_file() or out.stat().st_size == 0:
+            tail = (proc.stderr.strip().splitlines() or ["no message"])[-1][:200]
+            raise InputError("--pdf", None, f"{exe} could not print the PDF (exit code "
+                             f"{proc.returncode}: {tail}); {_CHROMIUM}")
+        return out.read_bytes()
+
+
+def write_pdf(html_path: str | Path, pdf_path: str | Path) -> None:
+    """Print ``html_path`` to ``pdf_path`` with headless Chromium, atomically."""
     pdf_path = Path(pdf_path)
     folder = pdf_path.parent if str(pdf_path.parent) else Path(".")
-    with tempfile.TemporaryDirectory(dir=folder, prefix=".pneumo-pdf-") as tmp:
-        out = Path(tmp) / "report.pdf"
-        proc = subprocess.run(
-            [exe, "--headless", "--no-sandbox", "--disable-gpu", "--no-pdf-header-footer",
-             f"--user-data-dir={tmp}/profile", f"--print-to-pdf={out}",
-             Path(html_path).resolve().as_uri()],
-            capture_output=True, text=True, timeout=120, check=False)
-        if proc.returncode != 0 or not out.exists():
-            tail = (proc.stderr.strip().splitlines() or ["no output"])[-1]
-            raise RuntimeError(f"Chromium could not print the PDF: {tail}")
-        data = out.read_bytes()
+    data = pdf_bytes(Path(html_path).read_text(encoding="utf-8"), folder)
     write_atomic(pdf_path, lambda fh: fh.write(data))
 
 

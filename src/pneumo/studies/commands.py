@@ -14,6 +14,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
 
+from pneumo.budget import MAX_DESIGNS
 from pneumo.errors import InputError
 
 _VARY_HELP = ("a parameter to vary, as --set takes it (the 'components.' prefix may be left "
@@ -57,6 +58,9 @@ def _common(p: argparse.ArgumentParser, vary_help: str = _VARY_HELP) -> None:
     p.add_argument("--solver", choices=("fast", "reference"),
                    help="override the scenario's solver (default: fast)")
     p.add_argument("-q", "--quiet", action="store_true", help="print no progress or summary")
+    p.add_argument("--max-designs", metavar="N", type=_positive, default=MAX_DESIGNS,
+                   help=f"the most designs (runs) the study may make (default {MAX_DESIGNS}); "
+                   "a study of more is refused before it starts")
 
 
 def add_study_commands(sub: Any) -> None:
@@ -233,7 +237,8 @@ def _check_plot(args: argparse.Namespace) -> None:
     check_plot_path(args.plot)
     check_metric(args.plot_metric)
     study = load_study(args.scenario, args.overrides)
-    keys = [v.key for v in parse_space(args.vary, study.document, need_n=False)]
+    keys = [v.key for v in parse_space(args.vary, study.document, need_n=False,
+                                       max_designs=args.max_designs)]
     pick_key(args.plot_x, keys, "--plot-x")
     if args.plot_y is not None and args.plot_y.lower() != "none":
         pick_key(args.plot_y, keys, "--plot-y")
@@ -244,7 +249,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
     from pneumo.studies.sweep import sweep
 
     store.table_format(args.output, "-o")
-    store.check_writable(args.output, "-o")
+    store.check_writable(args.output, "-o", journal=True)
     if args.plot:
         _check_plot(args)
     design = "lhs" if args.lhs else "random" if args.random else "grid"
@@ -252,7 +257,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
         df = sweep(args.scenario, args.vary, design=design, n=args.lhs or args.random,
                    seed=args.seed, workers=workers, out=args.output, resume=args.resume,
                    overrides=args.overrides, solver=args.solver,
-                   progress=not args.quiet)
+                   progress=not args.quiet, max_designs=args.max_designs)
     failed = int((df["error"] != "").sum())
     if len(df) and failed == len(df):
         first = str(df["error"][df["error"] != ""].iloc[0])
@@ -287,7 +292,7 @@ def _run_optimize(args: argparse.Namespace) -> int:
                         maximize=args.maximize, constraints=constraints,
                         overrides=args.overrides, solver=args.solver, seed=args.seed,
                         maxiter=args.maxiter, popsize=args.popsize, workers=workers,
-                        progress=not args.quiet)
+                        progress=not args.quiet, max_designs=args.max_designs)
     print(best.summary())
     if args.output:
         best.write_scenario(args.output)
@@ -304,7 +309,7 @@ def _run_sensitivity(args: argparse.Namespace) -> int:
                             metrics=args.metric or ["t_extend", "air_nl"],
                             samples=args.samples, seed=args.seed, overrides=args.overrides,
                             solver=args.solver, workers=workers,
-                            progress=not args.quiet)
+                            progress=not args.quiet, max_designs=args.max_designs)
     print(table.to_string(index=False, float_format=lambda x: f"{x:.3f}"))
     if args.output:
         from pneumo.io.output import write_atomic
@@ -328,7 +333,7 @@ def _run_tune(args: argparse.Namespace) -> int:
                      targets=args.target, grid_n=args.grid, samples=args.samples,
                      seed=args.seed, budget=args.budget, popsize=args.popsize,
                      overrides=args.overrides, solver=args.solver, workers=workers,
-                     progress=not args.quiet)
+                     progress=not args.quiet, max_designs=args.max_designs)
     if not args.quiet:
         print(summary(tuned))
     if args.output:

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from pneumo.budget import MAX_DESIGNS, check_designs
 from pneumo.errors import InputError
 from pneumo.io.output import write_atomic
 from pneumo.results.metric_info import METRICS, parse_bound
@@ -192,7 +193,7 @@ def optimize(scenario: str | Path, vary: Sequence[str], *, minimize: str | None 
              maximize: str | None = None, constraints: Iterable[Constraint | str] = (),
              overrides: Iterable[str] = (), solver: str | None = None, seed: int | None = 0,
              maxiter: int = 30, popsize: int = 10, workers: Any = None,
-             progress: bool = False) -> Best:
+             progress: bool = False, max_designs: int = MAX_DESIGNS) -> Best:
     """Find the design that minimises (or maximises) a metric subject to constraints.
 
     Parameters
@@ -211,6 +212,9 @@ def optimize(scenario: str | Path, vary: Sequence[str], *, minimize: str | None 
         Generations, and population per varied key.
     workers : int, str, executor or callable, optional
         Where the runs go, as for :func:`pneumo.sweep`.
+    max_designs : int
+        The most runs the search may make: ``popsize`` x the varied keys x
+        (``maxiter`` + 1) is refused before any run when larger.
 
     Returns
     -------
@@ -226,7 +230,13 @@ def optimize(scenario: str | Path, vary: Sequence[str], *, minimize: str | None 
     objective = goal if minimize else f"-{goal}"
     cons = [c if isinstance(c, Constraint) else parse_constraint(c) for c in constraints]
     study = load_study(scenario, overrides, solver)
-    variables = parse_space(vary_items(vary), study.document, need_n=False)
+    variables = parse_space(vary_items(vary), study.document, need_n=False,
+                            max_designs=max_designs)
+    members = popsize * len(variables)  # scipy's population: popsize per varied key
+    check_designs(members * (maxiter + 1), "--popsize", popsize,
+                  f"{maxiter + 1} populations of {members} designs: --popsize x "
+                  f"{len(variables)} varied keys, the first and --maxiter = {maxiter} "
+                  "generations", max_designs, "--popsize or --maxiter")
     check_keys(study, variables)
     bounds = [(v.lo, v.hi) if v.is_range else (0, len(v.values) - 1) for v in variables]
     integrality = [not v.is_range for v in variables]

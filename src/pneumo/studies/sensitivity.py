@@ -24,6 +24,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from pneumo.budget import MAX_DESIGNS, check_designs
 from pneumo.errors import InputError
 from pneumo.studies.executors import execute
 from pneumo.studies.plotting import check_metric
@@ -55,7 +56,8 @@ def _salib() -> Any:
 def sensitivity(scenario: str | Path, vary: Sequence[str], *, method: str = "sobol",
                 metrics: Sequence[str] = ("t_extend", "air_nl"), samples: int = 64,
                 seed: int | None = 0, overrides: Iterable[str] = (), solver: str | None = None,
-                workers: Any = None, progress: bool | None = False) -> pd.DataFrame:
+                workers: Any = None, progress: bool | None = False,
+                max_designs: int = MAX_DESIGNS) -> pd.DataFrame:
     """Sensitivity indices of ``metrics`` to the ``vary`` ranges.
 
     Parameters
@@ -74,6 +76,8 @@ def sensitivity(scenario: str | Path, vary: Sequence[str], *, method: str = "sob
         Seed of the samples and of the bootstrap confidence intervals.
     workers : optional
         Where the runs go, as for :func:`pneumo.sweep`.
+    max_designs : int
+        The most runs the analysis may make; more are refused before any sample is drawn.
 
     Returns
     -------
@@ -94,10 +98,16 @@ def sensitivity(scenario: str | Path, vary: Sequence[str], *, method: str = "sob
         raise InputError("-n", samples, "a power of two for Sobol sampling (e.g. 64, 128, 256)")
     sobol_sample, sobol_analyze, morris_sample, morris_analyze = _salib()
     study = load_study(scenario, overrides, solver)
-    variables = parse_space(vary_items(vary), study.document, need_n=False)
+    variables = parse_space(vary_items(vary), study.document, need_n=False,
+                            max_designs=max_designs)
     for v in variables:
         if not v.is_range:
             raise InputError("--vary", v.text, "a range KEY=LO:HI for a sensitivity analysis")
+    d = len(variables)
+    runs, rule = (samples * (d + 2), "N x (D + 2)") if method == "sobol" else \
+        (samples * (d + 1), "N x (D + 1)")
+    check_designs(runs, "-n", samples, f"{method} runs {rule} with N = {samples}, D = {d} "
+                  "keys", max_designs, "-n")
     check_keys(study, variables)
     problem = {"num_vars": len(variables), "names": [v.key for v in variables],
                "bounds": [[v.lo, v.hi] for v in variables]}

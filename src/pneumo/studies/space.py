@@ -34,6 +34,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from pneumo.budget import MAX_DESIGNS, check_designs
 from pneumo.errors import InputError
 from pneumo.io.scenario import SECTIONS
 from pneumo.physics.constants import P_ANR
@@ -197,7 +198,8 @@ def _common_unit(units: Iterable[str], option: str, item: str) -> str:
     return given[0] if given else ""
 
 
-def _parse_range(text: str, option: str, item: str, p_amb: float, need_n: bool
+def _parse_range(text: str, option: str, item: str, p_amb: float, need_n: bool,
+                 max_designs: int = MAX_DESIGNS
                  ) -> tuple[tuple[Value, ...], float, float, str, Display]:
     parts = text.split(":")
     if len(parts) not in (2, 3):
@@ -213,6 +215,7 @@ def _parse_range(text: str, option: str, item: str, p_amb: float, need_n: bool
         n, un = int(match.group(1)), match.group(2)
         if n < 1:
             raise InputError(option, item, "N (the number of values) must be a whole number >= 1")
+        check_designs(n, option, item, "the N values of one range", max_designs, "N")
     elif need_n:
         raise InputError(option, item, "START:STOP:N: give N, the number of values, for a grid")
     unit = _common_unit((u0, u1, un), option, item)
@@ -253,7 +256,7 @@ def _column_value(value: Value, p_amb: float) -> float | str:
 
 
 def parse_vary(item: str, doc: Mapping[str, Any], option: str = "--vary",
-               need_n: bool = True) -> Variable:
+               need_n: bool = True, max_designs: int = MAX_DESIGNS) -> Variable:
     """Read one ``KEY=SPEC`` option against the scenario document ``doc``.
 
     Parameters
@@ -267,6 +270,8 @@ def parse_vary(item: str, doc: Mapping[str, Any], option: str = "--vary",
     need_n : bool
         Whether a range must say how many values (grid designs) or may be
         ``START:STOP`` (sampled designs, optimisation).
+    max_designs : int
+        The most values a range may have (``--max-designs``).
 
     Returns
     -------
@@ -282,7 +287,8 @@ def parse_vary(item: str, doc: Mapping[str, Any], option: str = "--vary",
         raise InputError(option, item, _FORMS)
     p_amb = _p_ambient(doc)
     if ":" in text:
-        values, lo, hi, unit, display = _parse_range(text, option, item, p_amb, need_n)
+        values, lo, hi, unit, display = _parse_range(text, option, item, p_amb, need_n,
+                                                       max_designs)
         si = tuple(_column_value(v, p_amb) for v in values)
         return Variable(key, item, values, si, lo, hi, unit, display, also)
     pieces = [p.strip() for p in text.split(",")]
@@ -305,11 +311,12 @@ def parse_vary(item: str, doc: Mapping[str, Any], option: str = "--vary",
 
 
 def parse_space(items: Sequence[str], doc: Mapping[str, Any], option: str = "--vary",
-                need_n: bool = True) -> list[Variable]:
-    """Read every ``--vary`` option; a key varied twice is an error."""
+                need_n: bool = True, max_designs: int = MAX_DESIGNS) -> list[Variable]:
+    """Read every ``--vary`` option; a key varied twice is an error, and so is a range of
+    more than ``max_designs`` values."""
     if not items:
         raise InputError(option, None, f"give at least one {option} {_FORMS}")
-    out = [parse_vary(item, doc, option, need_n) for item in items]
+    out = [parse_vary(item, doc, option, need_n, max_designs) for item in items]
     seen: dict[str, str] = {}
     for v in out:
         for k in v.keys:
@@ -321,6 +328,21 @@ def parse_space(items: Sequence[str], doc: Mapping[str, Any], option: str = "--v
 
 #: a design point: the document value of every varied key
 Point = dict[str, Value]
+
+
+def grid_size(variables: Sequence[Variable]) -> int:
+    """The number of points of :func:`grid`: the product of the variables' counts."""
+    return math.prod(len(v.values) for v in variables)
+
+
+def check_grid(variables: Sequence[Variable], max_designs: int = MAX_DESIGNS,
+               option: str = "--vary") -> None:
+    """Refuse, before it is built, a grid of more than ``max_designs`` points."""
+    count = grid_size(variables)
+    counts = " x ".join(str(len(v.values)) for v in variables)
+    check_designs(count, option, " ".join(v.text for v in variables),
+                  f"the grid of the {option} values, {counts}", max_designs,
+                  "the values' counts N")
 
 
 def grid(variables: Sequence[Variable]) -> list[Point]:
@@ -376,12 +398,16 @@ def sampled(variables: Sequence[Variable], kind: str, n: int, seed: int | None
 
 
 def build_design(variables: Sequence[Variable], kind: str = "grid", n: int | None = None,
-                 seed: int | None = None) -> tuple[list[Point], list[dict[str, float | str]]]:
-    """The points of a design of ``kind`` (``grid``, ``lhs``, ``random``) and their SI columns."""
+                 seed: int | None = None, max_designs: int = MAX_DESIGNS
+                 ) -> tuple[list[Point], list[dict[str, float | str]]]:
+    """The points of a design of ``kind`` (``grid``, ``lhs``, ``random``) and their SI columns;
+    a design of more than ``max_designs`` points is refused before it is built."""
     if kind == "grid":
+        check_grid(variables, max_designs)
         return grid(variables), grid_columns(variables)
     if kind not in ("lhs", "random"):
         raise InputError("design", kind, "grid, lhs or random")
     if n is None:
         raise InputError(f"--{kind}", None, "give the number of designs, e.g. --lhs 200")
+    check_designs(n, f"--{kind}", n, f"the --{kind} points", max_designs, f"--{kind}")
     return sampled(variables, kind, n, seed)

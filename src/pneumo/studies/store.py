@@ -23,10 +23,12 @@ from typing import IO, Any
 
 from pneumo.errors import InputError
 from pneumo.io.output import write_atomic
-from pneumo.io.paths import check_output
+from pneumo.io.paths import TEMPORARY_EXTRA, check_output
 from pneumo.studies.runner import INDEX
 
 FORMATS = ("parquet", "csv")
+#: the suffix of a sweep's journal, added to the output's name
+JOURNAL = ".journal"
 _MAGIC = "pneumo-sweep-journal"
 
 
@@ -44,9 +46,11 @@ def table_format(path: str | Path, option: str = "-o") -> str:
     return suffix
 
 
-def check_writable(path: str | Path, option: str = "-o") -> None:
-    """An InputError unless a file can be written at ``path`` (see :mod:`pneumo.io.paths`)."""
-    check_output(option, str(path), stdout=False)
+def check_writable(path: str | Path, option: str = "-o", journal: bool = False) -> None:
+    """An InputError unless a file can be written at ``path`` (see :mod:`pneumo.io.paths`);
+    with ``journal``, its journal (:func:`journal_path`) beside it too."""
+    extra = TEMPORARY_EXTRA + (len(JOURNAL) if journal else 0)
+    check_output(option, str(path), stdout=False, extra=extra)
 
 
 def fingerprint(parts: object) -> str:
@@ -58,7 +62,7 @@ def fingerprint(parts: object) -> str:
 def journal_path(out: str | Path) -> Path:
     """The journal beside the output ``out``."""
     p = Path(out)
-    return p.with_name(p.name + ".journal")
+    return p.with_name(p.name + JOURNAL)
 
 
 class Journal:

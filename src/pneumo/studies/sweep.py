@@ -20,6 +20,7 @@ from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from pneumo.budget import MAX_DESIGNS
 from pneumo.errors import InputError, PneumoError
 from pneumo.io.scenario import apply_overrides, build_scenario, read_document
 from pneumo.studies import store
@@ -145,7 +146,7 @@ def sweep(scenario: str | Path, vary: Sequence[str] | Mapping[str, Any], *,
           design: str = "grid", n: int | None = None, seed: int | None = 0,
           workers: Any = None, out: str | Path | None = None, resume: bool = False,
           overrides: Iterable[str] = (), solver: str | None = None,
-          progress: bool | None = False) -> pd.DataFrame:
+          progress: bool | None = False, max_designs: int = MAX_DESIGNS) -> pd.DataFrame:
     """Run a scenario over a design space; one row per design.
 
     Parameters
@@ -176,6 +177,9 @@ def sweep(scenario: str | Path, vary: Sequence[str] | Mapping[str, Any], *,
         ``fast`` or ``reference``; default the scenario's own.
     progress : bool or None
         Report progress on standard error (None: only on a terminal).
+    max_designs : int
+        The most designs the sweep may have (:data:`pneumo.budget.MAX_DESIGNS`); a
+        larger one is refused before any design is built.
 
     Returns
     -------
@@ -186,16 +190,17 @@ def sweep(scenario: str | Path, vary: Sequence[str] | Mapping[str, Any], *,
         in design order.  ``df.attrs`` says how the design was made.
     """
     study = load_study(scenario, overrides, solver)
-    variables = parse_space(vary_items(vary), study.document, need_n=design == "grid")
+    variables = parse_space(vary_items(vary), study.document, need_n=design == "grid",
+                            max_designs=max_designs)
     check_keys(study, variables)
-    points, columns = build_design(variables, design, n, seed)
+    points, columns = build_design(variables, design, n, seed, max_designs)
     tasks = list(enumerate(points))
     attrs = _attrs(study, variables, design, n, seed)
     journal = None
     done: dict[int, dict[str, Any]] = {}
     if out is not None:
         store.table_format(out)
-        store.check_writable(out)
+        store.check_writable(out, journal=True)
         jpath = store.journal_path(out)
         if jpath.exists() and not resume:
             raise InputError("-o", str(out), f"'{jpath}' holds the rows of an interrupted sweep: "

@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from pneumo.budget import MAX_DESIGNS, check_designs
 from pneumo.errors import InputError
 from pneumo.studies.executors import default_workers, execute, open_workers
 from pneumo.studies.optimize import _FAILED, _INFEASIBLE, Constraint, parse_constraint
@@ -287,7 +288,8 @@ def tune(scenario: str | Path, vary: Sequence[str], over: Sequence[str], *, mini
          targets: Iterable[Constraint | str] = (), grid_n: int = 3,
          samples: int | None = None, seed: int | None = 0, budget: int = 3000,
          popsize: int = 5, overrides: Sequence[str] = (), solver: str | None = None,
-         workers: Any = None, progress: bool = False) -> Tuning:
+         workers: Any = None, progress: bool = False,
+         max_designs: int = MAX_DESIGNS) -> Tuning:
     """Find the gains whose worst case over the conditions is best, meeting the targets.
 
     Parameters
@@ -320,6 +322,9 @@ def tune(scenario: str | Path, vary: Sequence[str], over: Sequence[str], *, mini
         Where the runs go, as for :func:`pneumo.sweep`.
     progress : bool
         Print a line per generation on standard error.
+    max_designs : int
+        The most runs (``budget``) and conditions the tuning may have; more are
+        refused before any condition is built.
 
     Returns
     -------
@@ -336,10 +341,23 @@ def tune(scenario: str | Path, vary: Sequence[str], over: Sequence[str], *, mini
                          "ends, so the corners are conditions)")
     if samples is not None and samples < 1:
         raise InputError("--samples", samples, "a number of conditions >= 1")
+    check_designs(budget, "--budget", budget, "the runs --budget allows", max_designs,
+                  "--budget")
     study = load_study(scenario, overrides, solver)
-    gain_vars = parse_space(list(vary), study.document, need_n=False)
+    gain_vars = parse_space(list(vary), study.document, need_n=False, max_designs=max_designs)
     gains = _gains(study, gain_vars, objective, cons)
-    over_vars = parse_space(list(over), study.document, option="--over", need_n=False)
+    over_vars = parse_space(list(over), study.document, option="--over", need_n=False,
+                            max_designs=max_designs)
+    if samples is not None:
+        check_designs(samples, "--samples", samples, "the conditions --samples asks for",
+                      max_designs, "--samples")
+    else:
+        counts = [len(v.values) or grid_n for v in over_vars]
+        by_grid = any(not v.values for v in over_vars)
+        check_designs(math.prod(counts), "--grid" if by_grid else "--over",
+                      grid_n if by_grid else " ".join(v.text for v in over_vars),
+                      "the conditions of the grid, " + " x ".join(map(str, counts)),
+                      max_designs, "--grid or the --over counts")
     tuned_keys = {v.key for v in gain_vars}
     for v in over_vars:
         if tuned_keys & set(v.keys):

@@ -58,15 +58,16 @@ def frame_times(t_end: float, fps: float, speed: float) -> np.ndarray:
     >>> float(frame_times(2.0, 10, 0.5)[-1])
     2.0
     """
-    if not (np.isfinite(fps) and 0 < fps <= 120):
+    if not (np.isfinite(fps) and 1 <= fps <= 120):
         raise InputError("--fps", fps, "a frame rate from 1 to 120 frames per second")
     if not (np.isfinite(speed) and 0 < speed <= 100):
         raise InputError("--speed", speed, "a playback speed > 0 and at most 100 (0.1 is "
                          "ten times slower than real time)")
-    n = max(2, round(t_end * fps / speed))
-    if n > MAX_FRAMES:
-        raise InputError("--speed", speed, f"this clip would have {n} frames, more than "
-                         f"{MAX_FRAMES}: raise --speed, lower --fps or shorten the run")
+    frames = t_end * fps / speed  # inf for a speed of 1e-320
+    if not frames <= MAX_FRAMES:
+        raise InputError("--speed", speed, f"this clip would have {frames:.4g} frames, more "
+                         f"than {MAX_FRAMES}: raise --speed, lower --fps or shorten the run")
+    n = max(2, round(frames))
     return np.linspace(0.0, t_end, n)
 
 

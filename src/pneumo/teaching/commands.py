@@ -21,16 +21,20 @@ from pneumo.errors import InputError
 DEFAULT_PORT = 8765
 
 
-def _number(kind: str, low: float, high: float) -> Any:
+def _number(kind: str, low: float, high: float, inclusive: bool = False) -> Any:
+    """A parser of a number above ``low`` (at least ``low`` when ``inclusive``), at most
+    ``high``."""
+    allowed = f"a number from {low:g} to {high:g}" if inclusive else \
+        f"a number > {low:g} and at most {high:g}"
+
     def parse(text: str) -> float:
         try:
             value = float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"invalid {kind} {text!r}: a number from "
-                                             f"{low:g} to {high:g}") from None
-        if not (math.isfinite(value) and low < value <= high):
-            raise argparse.ArgumentTypeError(f"invalid {kind} {text!r}: a number > {low:g} "
-                                             f"and at most {high:g}")
+            raise argparse.ArgumentTypeError(f"invalid {kind} {text!r}: {allowed}") from None
+        above = value >= low if inclusive else value > low
+        if not (math.isfinite(value) and above and value <= high):
+            raise argparse.ArgumentTypeError(f"invalid {kind} {text!r}: {allowed}")
         return value
 
     return parse
@@ -84,8 +88,9 @@ def add_teaching_commands(sub: Any) -> None:
     anim.add_argument("--speed", type=_number("speed", 0.0, 100.0), default=1.0,
                       help="simulated seconds per second of animation (default 1; 0.1 is "
                       "ten times slower than real time)")
-    anim.add_argument("--fps", type=_number("frame rate", 0.0, 120.0), default=20.0,
-                      help="frames per second of the animation (default 20)")
+    anim.add_argument("--fps", type=_number("frame rate", 1.0, 120.0, inclusive=True),
+                      default=20.0, help="frames per second of the animation, 1 to 120 "
+                      "(default 20)")
     anim.add_argument("--set", dest="overrides", metavar="KEY=VALUE", action="append",
                       default=[], help="override a parameter, as for 'pneumo run'")
     anim.add_argument("--pressure-range", metavar="LO:HI", type=_pressure_range, default=None,
