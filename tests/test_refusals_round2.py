@@ -156,6 +156,13 @@ def test_positive_quantities_have_a_physical_floor(capsys, key, value, floor) ->
     refused(capsys, ["run", "S1", "-q", "--set", f"{key}={value}"], key, floor)
 
 
+def test_a_controlled_run_shorter_than_one_scan_is_refused(capsys) -> None:
+    """Found by the fuzz: t_end = 1e-320 (or 2 ns) on a control example recorded no
+    sample at all and the figures failed with an IndexError."""
+    refused(capsys, ["run", PID, "-q", "--set", "simulation.t_end=2e-9"], "simulation.t_end",
+            "at least one controller scan")
+
+
 # ---------------------------------------------------------------- item 5: outputs
 
 LONG = "a" * 300

@@ -90,6 +90,10 @@ def check_before(scenario: Any, scan: float | None, max_step: float) -> None:
     sim = scenario.simulation
     written = scenario.document.get("simulation", {})
     if scan is not None:
+        if sim.t_end < scan:  # no scan at all: nothing would be recorded
+            raise InputError("simulation.t_end", written.get("t_end", sim.t_end),
+                             f"at least one controller scan (control.scan = {scan:g} s)",
+                             scenario.source_of("simulation.t_end"))
         scans = math.floor(sim.t_end / scan + 1e-9)
         if scans > MAX_SCANS:
             raise InputError("simulation.t_end", written.get("t_end", sim.t_end),
