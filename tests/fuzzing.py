@@ -23,8 +23,9 @@ The mutated scenario is loaded and run in this process; the outcome is one of
     anything else: a traceback, a message of several lines, a non-finite figure.
 
 ``python tests/fuzzing.py`` runs every mutation in worker processes (``--workers``,
-default 2), each run under a wall-clock limit (``--timeout``, default 60 s: a run
-that reaches it is killed and counted ``slow``), and prints the counts
+default 2); a run of more than ``--timeout`` (default 60 s) of processor time, or
+killed after three times that on the wall clock, is counted ``slow``; it prints the
+counts
 (docs/reliability.md lists them); the test suite runs a fixed sample
 (tests/test_fuzz.py).  Each run is bounded by ``simulation.max_steps`` =
 :data:`STEPS` so that one mutation costs at most a fraction of a second.
@@ -237,10 +238,16 @@ def run(sample: list[tuple[Path, Path_, str]]) -> tuple[Counter[str], list[str]]
     return counts, bad
 
 
+#: files whose runs load every compiled kernel (open loop, compiled closed loop)
+WARM_UP = ("src/pneumo/presets/paper.toml", "examples/control/position_pid.toml",
+           "examples/control/force_regulated.toml")
+
+
 def _warm_up() -> None:  # pragma: no cover - a worker of the full fuzz
-    """Run every file as it is, so that compiling the kernels is not counted in a run's time."""
-    for file in FILES:
-        outcome(file, (), "none")
+    """Run a few files as they are, so that loading (or compiling) the kernels is not
+    counted in a run's time."""
+    for name in WARM_UP:
+        outcome(ROOT / name, (), "none")
 
 
 def _serve(conn: Any) -> None:  # pragma: no cover - a worker of the full fuzz
@@ -256,9 +263,9 @@ def _serve(conn: Any) -> None:  # pragma: no cover - a worker of the full fuzz
             return
         if case is None:
             return
-        started = time.perf_counter()
+        started, cpu = time.perf_counter(), time.process_time()
         kind, detail = outcome(*case)
-        conn.send((kind, detail, time.perf_counter() - started))
+        conn.send((kind, detail, time.perf_counter() - started, time.process_time() - cpu))
 
 
 class _Worker:  # pragma: no cover - a worker of the full fuzz
@@ -281,29 +288,34 @@ class _Worker:  # pragma: no cover - a worker of the full fuzz
 
 
 def run_parallel(everything: list[tuple[Path, Path_, str]], workers: int, timeout: float,
-                 progress: bool = True) -> tuple[Counter[str], list[str], float]:
-    """Every case in ``workers`` processes, each run killed after ``timeout`` s (``slow``).
+                 progress: bool = True, kill_after: float | None = None
+                 ) -> tuple[Counter[str], list[str], tuple[float, float]]:
+    """Every case in ``workers`` processes: a run of more than ``timeout`` s of processor
+    time, or killed after ``kill_after`` s of wall-clock time (default ``3 * timeout``: a
+    loaded machine stretches the wall clock), is ``slow``.
 
-    Returns the counts, a line for each ``bad`` or ``slow`` case, and the longest run [s].
-    A worker warms up (runs every file unmutated) before its first case, untimed.
+    Returns the counts, a line for each ``bad`` or ``slow`` case, and the longest run
+    [s] (wall clock, processor).  A worker warms up (:data:`WARM_UP`) before its first
+    case, untimed.
     """
+    kill = 3 * timeout if kill_after is None else kill_after
     from multiprocessing.connection import wait
 
     ctx = multiprocessing.get_context("spawn")
-    # the first worker compiles the kernels into numba's cache; the others start once it is
-    # ready and load them from there
+    # the first worker compiles the kernels into numba's cache (when they are not there);
+    # the others start once it is ready and load them from there
     pool = [_Worker(ctx)]
     wait([pool[0].conn])
     todo = list(reversed(everything))
     counts: Counter[str] = Counter()
     lines: list[str] = []
-    longest = 0.0
+    longest = (0.0, 0.0)
     done = 0
     pool += [_Worker(ctx) for _ in range(workers - 1)]
     while done < len(everything):
         busy = [w for w in pool if w.case is not None]
         now = time.perf_counter()
-        left = min((w.started + timeout - now for w in busy), default=None)
+        left = min((w.started + kill - now for w in busy), default=None)
         ready = wait([w.conn for w in pool if w.case is not None or not w.ready],
                      timeout=None if left is None else max(0.0, left))
         for i, w in enumerate(pool):
@@ -323,20 +335,22 @@ def run_parallel(everything: list[tuple[Path, Path_, str]], workers: int, timeou
             case = w.case
             if w.conn in ready:
                 try:
-                    kind, detail, seconds = w.conn.recv()
+                    kind, detail, seconds, cpu = w.conn.recv()
                 except EOFError:  # the worker died (a crash in compiled code)
-                    kind, detail, seconds = "bad", "the worker process died", 0.0
+                    kind, detail, seconds, cpu = "bad", "the worker process died", 0.0, 0.0
                     w.kill()
                     pool[i] = w = _Worker(ctx)
-            elif time.perf_counter() - w.started >= timeout:
-                kind, detail, seconds = "slow", f"killed after {timeout:g} s", timeout
+                if cpu > timeout:
+                    kind, detail = "slow", f"{cpu:.0f} s of processor time ({kind})"
+            elif time.perf_counter() - w.started >= kill:
+                kind, detail, seconds, cpu = "slow", f"killed after {kill:g} s", kill, kill
                 w.kill()
                 pool[i] = w = _Worker(ctx)
             else:
                 continue
             w.case = None
             done += 1
-            longest = max(longest, seconds)
+            longest = (max(longest[0], seconds), max(longest[1], cpu))
             counts[kind] += 1
             if kind in ("bad", "slow"):
                 lines.append(f"{_label(*case)}: {detail}")
@@ -360,7 +374,10 @@ def main(argv: list[str] | None = None) -> int:  # pragma: no cover - the full f
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--timeout", type=float, default=60.0,
-                        help="wall-clock limit of one run [s] (default 60)")
+                        help="processor time over which a run is slow [s] (default 60)")
+    parser.add_argument("--kill-after", type=float, default=None,
+                        help="wall-clock time after which a run is killed and counted slow "
+                        "[s] (default 3 x --timeout)")
     parser.add_argument("--kinds", help="comma-separated mutation kinds (default: all)")
     parser.add_argument("--per-group", type=int, metavar="N",
                         help="at most N cases of each file and kind, drawn with a fixed seed "
@@ -373,11 +390,12 @@ def main(argv: list[str] | None = None) -> int:  # pragma: no cover - the full f
     if args.per_group:
         everything = sample(everything, args.per_group)
     started = time.perf_counter()
-    counts, lines, longest = run_parallel(everything, args.workers, args.timeout)
+    counts, lines, longest = run_parallel(everything, args.workers, args.timeout,
+                                          kill_after=args.kill_after)
     print(f"{len(everything)} mutations of {len({c[0] for c in everything})} files in "
           f"{time.perf_counter() - started:.0f} s ({args.workers} workers), longest run "
-          f"{longest:.1f} s: " + ", ".join(f"{counts[k]} {k}" for k in
-                                          ("refused", "finite", "solver", "bad", "slow")))
+          f"{longest[0]:.1f} s ({longest[1]:.1f} s of processor time): " + ", ".join(
+              f"{counts[k]} {k}" for k in ("refused", "finite", "solver", "bad", "slow")))
     by_kind = Counter(c[2] for c in everything)
     print("  by kind: " + ", ".join(f"{k} {n}" for k, n in by_kind.items()))
     for line in lines:

@@ -279,10 +279,10 @@ def test_a_folder_output_cannot_be_standard_output(capsys, tmp_path, monkeypatch
 # ---------------------------------------------------------------- item 5: animate, report
 
 
-@pytest.mark.parametrize("fps", ["1e-300", "0.5", "0", "121"])
-def test_animate_takes_1_to_120_frames_per_second(capsys, tmp_path, fps) -> None:
-    refused(capsys, ["animate", "S1", "--fps", fps, "-o", str(tmp_path / "a.gif")],
-            "--fps", "from 1 to 120")
+def test_animate_takes_1_to_120_frames_per_second(capsys, tmp_path) -> None:
+    for fps in ("1e-300", "0.5", "0", "121"):
+        refused(capsys, ["animate", "S1", "--fps", fps, "-o", str(tmp_path / "a.gif")],
+                "--fps", "from 1 to 120")
     assert not os.listdir(tmp_path)
 
 

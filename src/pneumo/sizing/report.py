@@ -208,10 +208,11 @@ def pdf_bytes(text: str, folder: str | Path = ".") -> bytes:
     exe = chromium()
     if exe is None:
         raise InputError("--pdf", None, f"headless Chromium is needed for a PDF: {_CHROMIUM}")
-    with tempfile.TemporaryDirectory(dir=folder, prefix=".pneumo-pdf-") as tmp:
-        page = Path(tmp) / "report.html"
+    with tempfile.TemporaryDirectory(dir=folder, prefix=".pneumo-pdf-") as name:
+        tmp = Path(name).resolve()
+        page = tmp / "report.html"
         page.write_text(text, encoding="utf-8")
-        out = Path(tmp) / "report.pdf"
+        out = tmp / "report.pdf"
         try:
             proc = subprocess.run(
                 [exe, "--headless", "--no-sandbox", "--disable-gpu", "--no-pdf-header-footer",
