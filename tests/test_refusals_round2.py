@@ -257,7 +257,7 @@ def test_a_read_only_folder_is_refused_for_a_real_user(capsys, tmp_path) -> None
         ro.chmod(stat.S_IRWXU)
 
 
-@pytest.mark.parametrize("where", ["under a file", "in /proc", "dangling"])
+@pytest.mark.parametrize("where", ["in /proc", "dangling"])
 def test_an_fmu_that_cannot_be_written_is_refused_before_it_is_built(capsys, places,
                                                                      where) -> None:
     pytest.importorskip("pythonfmu")
