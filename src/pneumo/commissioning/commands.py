@@ -84,7 +84,6 @@ def add_commands(sub: Any) -> None:
 
 
 def _soft_plc(args: argparse.Namespace) -> int:
-
     from pneumo.commissioning.softplc import build_softplc
     from pneumo.export.commands import controller_of
     from pneumo.io.paths import check_output_folder
