@@ -80,7 +80,8 @@ def test_mp4_through_ffmpeg(tmp_path: Path) -> None:
     if shutil.which("ffmpeg") is None:
         pytest.skip("MP4 needs ffmpeg: install the Debian package 'ffmpeg' (.ci/run does)")
     out = tmp_path / "paper.mp4"
-    assert main(["animate", "paper", "-o", str(out), "--fps", "10", "-q", *SHORT]) == 0
+    assert main(["animate", "paper", "-o", str(out), "--fps", "10", "--speed", "1", "-q",
+                 *SHORT]) == 0
     assert out.read_bytes()[4:8] == b"ftyp"
     if shutil.which("ffprobe"):
         probe = subprocess.run(

@@ -35,7 +35,8 @@ def _installed_env(tmp_path: Path) -> dict[str, str]:
 def test_installed_pneumo_animates(tmp_path: Path) -> None:
     env = _installed_env(tmp_path)
     proc = subprocess.run([sys.executable, "-m", "pneumo", "animate", "paper", "-o", "p.gif",
-                           "--fps", "10", "--set", "simulation.t_end=0.3 s"], cwd=tmp_path,
+                           "--fps", "10", "--speed", "1", "--set", "simulation.t_end=0.3 s"],
+                          cwd=tmp_path,
                           env=env, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     with Image.open(tmp_path / "p.gif") as im:
