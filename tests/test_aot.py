@@ -37,8 +37,12 @@ def test_the_ahead_of_time_kernel_is_the_one_in_use() -> None:
 
     pneumo.load("S1").run()
     pneumo.load(CONTROL / "position_pid.toml", ['simulation.t_end="0.05 s"']).run()
+    from pneumo.kernel_entries import ENTRIES
+
     for name in ("integrate", "signals", "closed_loop"):
-        assert fast.compiled(name) is getattr(_kernel_aot, name), (name, STALE)
+        entry = ENTRIES[name]
+        assert fast.compiled(name, entry.function, entry.signature) is getattr(
+            _kernel_aot, name), (name, STALE)
 
 
 PROBE = """

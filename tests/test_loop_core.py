@@ -158,7 +158,7 @@ def test_the_compiled_loop_takes_its_arguments_by_name() -> None:
                                                              *scan.LoopI._fields]
     with pytest.raises(TypeError, match="missing"):
         scan.flat_arguments({"y0": np.zeros(1)})
-    settings = LoopSettings(1.0, 1e-3, 1e-6, 1e-3, 5e-3, 0.0, 10e-3, 1e-4, 1000, 99, 4, 1,
-                            2, 3)
+    settings = LoopSettings(1.0, 1e-3, 1e-6, 1e-3, 5e-3, 0.0, 10e-3, 1e-4, 0.0, 0.0, 1000,
+                            99, 4, 1, 2, 3, 0, 0, 99)
     cf, ci = settings.packed()
     assert cf[scan.LF.delay] == 5e-3 and ci[scan.LI.duty_slot] == 2 and ci.dtype == np.int64

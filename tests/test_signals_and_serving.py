@@ -29,7 +29,7 @@ import pneumo
 from pneumo.commissioning.regmap import COIL, FAULTS, HOLDING, INPUT, build
 from pneumo.commissioning.runtime import PlantRuntime
 from pneumo.control import compiled
-from pneumo.solvers import fast
+from pneumo.solvers import fast, rodas
 
 ROOT = Path(__file__).resolve().parents[1]
 CUSHIONED = str(ROOT / "examples" / "components" / "cushioned.toml")
@@ -58,7 +58,7 @@ def test_a_run_in_short_slices_is_the_run_in_one(monkeypatch: pytest.MonkeyPatch
                                                  name: str) -> None:
     whole = pneumo.load(name).run()
     calls = []
-    integrate = fast.compiled("integrate")
+    integrate = fast.compiled("integrate", rodas.integrate_flat)
     monkeypatch.setitem(fast._compiled, "integrate",
                         lambda *args: calls.append(args[10]) or integrate(*args))
     _sliced(monkeypatch, 7)
@@ -66,16 +66,23 @@ def test_a_run_in_short_slices_is_the_run_in_one(monkeypatch: pytest.MonkeyPatch
     assert _same(whole, sliced)
     assert sliced.metrics() == whole.metrics()
     assert sliced.info["accepted"] == whole.info["accepted"]
+    assert sliced.commands == whole.commands
+    assert sliced.info.get("valve_switches") == whole.info.get("valve_switches")
     if name != SERVO:  # the closed loop calls the integrator inside its own compiled call
         assert len(calls) > 50 and set(calls) == {7}
 
 
-def test_the_step_budget_counts_over_the_slices(monkeypatch: pytest.MonkeyPatch) -> None:
-    with pytest.raises(pneumo.errors.SolverError, match="maximum number of steps") as whole:
-        pneumo.load(CUSHIONED, ["simulation.max_steps=100"]).run()
+@pytest.mark.parametrize(("name", "steps", "message"), [
+    (CUSHIONED, 100, "maximum number of steps"),
+    # the closed loop's budget runs out at 0.713 s, in its 102nd slice of 7 scans
+    (SERVO, 2100, "whole budget of simulation.max_steps = 2100")])
+def test_the_step_budget_counts_over_the_slices(monkeypatch: pytest.MonkeyPatch, name: str,
+                                                steps: int, message: str) -> None:
+    with pytest.raises(pneumo.errors.SolverError, match=message) as whole:
+        pneumo.load(name, [f"simulation.max_steps={steps}"]).run()
     _sliced(monkeypatch, 7)
     with pytest.raises(pneumo.errors.SolverError) as sliced:
-        pneumo.load(CUSHIONED, ["simulation.max_steps=100"]).run()
+        pneumo.load(name, [f"simulation.max_steps={steps}"]).run()
     assert str(sliced.value) == str(whole.value)  # the same time and state
 
 

@@ -37,22 +37,32 @@ from pneumo.solvers.signatures import PLANT_TYPES, STEP
 
 #: float settings of a loop, by name (numba freezes the indices into literals)
 LoopF = namedtuple("LoopF", ["t_end", "scan", "rtol", "h_max", "delay", "min_on",
-                             "pwm_period", "pwm_resolution"])
+                             "pwm_period", "pwm_resolution", "h_next", "t_record"])
 #: integer settings of a loop: scans, the step budget, the plant's dynamic states, PWM
 #: on (1) or off, the duty's output slot, the number of controller outputs
-LoopI = namedtuple("LoopI", ["scans", "max_steps", "n_dyn", "pwm", "duty_slot", "outputs"])
+LoopI = namedtuple("LoopI", ["scans", "max_steps", "n_dyn", "pwm", "duty_slot", "outputs",
+                             "first_scan", "last_scan", "left"])
+#: a slice of the scans at a time: :func:`closed_loop` runs the scans
+#: ``ci[LI.first_scan]`` to ``ci[LI.last_scan] - 1`` and returns to Python, so that a
+#: signal is handled between slices.  What one slice hands on to the next: the state
+#: ``y``, the modes, the controller's state and outputs, the driver state, the sensors'
+#: ring of true values, the noise generator and the opening track (all updated in
+#: place), and ``LF.h_next`` (the next step), ``LF.t_record`` (the time of the last
+#: record) and ``LI.left`` (the steps left of the budget), written back
 LF = LoopF(*range(len(LoopF._fields)))
 LI = LoopI(*range(len(LoopI._fields)))
 
 #: the compiled entry's arguments after the controller's step, in order, with their numba
-#: types: the start, the loop's settings, the controller's parameters and state count,
+#: types: the state (updated in place), the loop's settings, the controller's parameters,
+#: the modes, the controller's state and outputs (updated in place),
 #: the sensor table with its ring of true values, each controller input's source, the
 #: set-point and the disturbances, the driver table (:class:`~pneumo.control.loop_core.
 #: Drivers`), the opening track and the plant's tables
 ARGUMENTS = (
-    ("y0", "float64[::1]"), ("atol", "float64[::1]"), ("cf", "float64[::1]"),
+    ("y", "float64[::1]"), ("atol", "float64[::1]"), ("cf", "float64[::1]"),
     ("ci", "int64[::1]"), ("noise", "uint64[::1]"), ("params", "float64[::1]"),
-    ("n_states", "int64"), ("sensor_i", "int64[:, ::1]"), ("sensor_f", "float64[:, ::1]"),
+    ("mode", "int64[::1]"), ("state", "float64[::1]"), ("outputs", "float64[::1]"),
+    ("sensor_i", "int64[:, ::1]"), ("sensor_f", "float64[:, ::1]"),
     ("history", "float64[:, ::1]"), ("sources", "int64[::1]"), ("sp_t", "float64[::1]"),
     ("sp_v", "float64[::1]"), ("dist_t", "float64[::1]"), ("dist_v", "float64[::1]"),
     ("dist_body", "int64[::1]"), ("force0", "float64[::1]"),
@@ -117,38 +127,43 @@ def _grown_signals(S: Signals, rows: int) -> Signals:
 
 
 @allocating
-def closed_loop(step: Step, P: PlantArrays, y0: np.ndarray, atol: np.ndarray,
+def closed_loop(step: Step, P: PlantArrays, y: np.ndarray, atol: np.ndarray,
                 cf: np.ndarray, ci: np.ndarray, noise: np.ndarray, params: np.ndarray,
-                n_states: int, sensor_i: np.ndarray, sensor_f: np.ndarray,
-                history: np.ndarray, sources: np.ndarray, sp_t: np.ndarray,
-                sp_v: np.ndarray, dist_t: np.ndarray, dist_v: np.ndarray,
-                dist_body: np.ndarray, force0: np.ndarray, D: Drivers, st: DriverState,
-                bp_t: np.ndarray, bp_v: np.ndarray, bp_n: np.ndarray) -> tuple[Any, ...]:
-    """Run the closed loop of ``ci[LI.scans]`` scans; see the module.
+                mode: np.ndarray, state: np.ndarray, outputs: np.ndarray,
+                sensor_i: np.ndarray, sensor_f: np.ndarray, history: np.ndarray,
+                sources: np.ndarray, sp_t: np.ndarray, sp_v: np.ndarray,
+                dist_t: np.ndarray, dist_v: np.ndarray, dist_body: np.ndarray,
+                force0: np.ndarray, D: Drivers, st: DriverState, bp_t: np.ndarray,
+                bp_v: np.ndarray, bp_n: np.ndarray) -> tuple[Any, ...]:
+    """Run the scans ``ci[LI.first_scan]`` to ``ci[LI.last_scan] - 1`` of the closed loop
+    of ``ci[LI.scans]`` scans, from the state ``y``, the modes, the controller's state and
+    outputs and the driver state ``st`` (all updated in place to where it stops); see the
+    module and :data:`LoopI`.
 
-    Returns the status, the time and state it stopped at, the joined records (times,
-    states, modes, events), the nine derived signals, the load force on every piston
-    at every record, the sample log (times, inputs, outputs), the command log (in
-    ``st``, returned as its rows) and the integrator's counters.
+    Returns the status, the time and state it stopped at, the records of these scans
+    (times, states, modes, events; after the first slice, row 0 is the last record of
+    the slice before, whose signals are not computed: the caller drops it), the nine
+    derived signals, the load force on every piston at every record, the sample log of
+    these scans (times, inputs, outputs), the command log of the run so far (in ``st``,
+    returned as its rows) and the integrator's counters of these scans.
     """
-    n = y0.size
+    n = y.size
     n_cyl = P.piston_i.shape[0]
     scans = ci[LI.scans]
+    k_first, k_last = ci[LI.first_scan], ci[LI.last_scan]
+    k_count = k_last - k_first
     scan = cf[LF.scan]
     A = Actuation(cf[LF.delay], cf[LF.min_on], ci[LI.pwm], cf[LF.pwm_period],
                   cf[LF.pwm_resolution], ci[LI.duty_slot])
-    y = y0.copy()
-    mode = np.zeros(n_cyl, dtype=np.int64)
-    state = np.zeros(n_states)
     n_in, n_out = sources.size, ci[LI.outputs]
     inputs = np.zeros(n_in)
-    outputs = np.zeros(n_out)
     readings = np.zeros(sensor_i.shape[0])
-    log_t = np.empty(scans)
-    log_in = np.empty((scans, n_in))
-    log_out = np.empty((scans, n_out))
+    log_t = np.empty(k_count)
+    log_in = np.empty((k_count, n_in))
+    log_out = np.empty((k_count, n_out))
+    # the load force is a function of the time alone (see disturbed_force): no carry
     force = force0.copy()
-    cap = 2 * scans + 16
+    cap = 2 * k_count + 16
     T = np.empty((cap, 1))
     Y = np.empty((cap, n))
     M = np.empty((cap, n_cyl), dtype=np.int64)
@@ -162,11 +177,20 @@ def closed_loop(step: Step, P: PlantArrays, y0: np.ndarray, atol: np.ndarray,
     # np.int64, not literals: the integrator's callees are compiled for int64 counts
     n_rec: int = np.int64(0)  # type: ignore[assignment]
     n_ev: int = np.int64(0)  # type: ignore[assignment]
-    left = ci[LI.max_steps]
-    h_next = 0.0
+    if k_first > 0:
+        # the last record of the slice before, again: a record's signals depend on the
+        # one before it (the segment a record on a boundary belongs to)
+        T[0, 0] = cf[LF.t_record]
+        for i in range(n):
+            Y[0, i] = y[i]
+        for c in range(n_cyl):
+            M[0, c] = mode[c]
+        n_rec += 1
+    left = ci[LI.left]
+    h_next = cf[LF.h_next]
     status = OK
-    t_stop = 0.0
-    for k in range(scans):
+    t_stop = k_first * scan
+    for k in range(k_first, k_last):
         t0 = k * scan
         t1 = cf[LF.t_end] if k == scans - 1 else (k + 1) * scan
         sense(k, y, P, sensor_i, sensor_f, history, noise, readings)
@@ -176,11 +200,11 @@ def closed_loop(step: Step, P: PlantArrays, y0: np.ndarray, atol: np.ndarray,
             status = TRACK_FULL
             t_stop = t0
             break
-        log_t[k] = t0
+        log_t[k - k_first] = t0
         for j in range(n_in):
-            log_in[k, j] = inputs[j]
+            log_in[k - k_first, j] = inputs[j]
         for j in range(n_out):
-            log_out[k, j] = outputs[j]
+            log_out[k - k_first, j] = outputs[j]
         disturbed_force(t0, dist_t, dist_v, dist_body, force0, force)
         track_forget_before(bp_t, bp_v, bp_n, t0)
         seg_t, seg_open = track_segments(bp_t, bp_v, bp_n, t0, t1)
@@ -212,6 +236,10 @@ def closed_loop(step: Step, P: PlantArrays, y0: np.ndarray, atol: np.ndarray,
                 FL[r, c] = force[c]
         t_stop = t1
     kept = n_rec
+    ci[LI.left] = left
+    cf[LF.h_next] = h_next
+    if n_rec > 0:
+        cf[LF.t_record] = T[n_rec - 1, 0]
     return (status, t_stop, y.copy(), grow_rows(T, kept)[:, 0].copy(), grow_rows(Y, kept),
             grow_rows(M, kept), grow_rows(EV, n_ev), grow_rows(S.p, kept), grow_rows(S.T, kept),
             grow_rows(S.V, kept), grow_rows(S.q, kept), grow_rows(S.F, kept), grow_rows(S.a, kept),
@@ -221,8 +249,9 @@ def closed_loop(step: Step, P: PlantArrays, y0: np.ndarray, atol: np.ndarray,
 
 
 @allocating
-def closed_loop_flat(step: Step, y0: np.ndarray, atol: np.ndarray, cf: np.ndarray,
-                     ci: np.ndarray, noise: np.ndarray, params: np.ndarray, n_states: int,
+def closed_loop_flat(step: Step, y: np.ndarray, atol: np.ndarray, cf: np.ndarray,
+                     ci: np.ndarray, noise: np.ndarray, params: np.ndarray,
+                     mode: np.ndarray, state: np.ndarray, outputs: np.ndarray,
                      sensor_i: np.ndarray, sensor_f: np.ndarray, history: np.ndarray,
                      sources: np.ndarray, sp_t: np.ndarray, sp_v: np.ndarray,
                      dist_t: np.ndarray, dist_v: np.ndarray, dist_body: np.ndarray,
@@ -242,6 +271,6 @@ def closed_loop_flat(step: Step, y0: np.ndarray, atol: np.ndarray, cf: np.ndarra
                     piston_f, poppet_i, poppet_f, spear_i, spear_f, spool_i, spool_f)
     D = Drivers(edges, n_paths, pos_open, pos_tau, code_pos, initial, kind, slot)
     st = DriverState(state_pos, state_since, state_level, state_log, state_n_log)
-    return closed_loop(step, P, y0, atol, cf, ci, noise, params, n_states, sensor_i,
-                       sensor_f, history, sources, sp_t, sp_v, dist_t, dist_v, dist_body,
-                       force0, D, st, bp_t, bp_v, bp_n)
+    return closed_loop(step, P, y, atol, cf, ci, noise, params, mode, state, outputs,
+                       sensor_i, sensor_f, history, sources, sp_t, sp_v, dist_t, dist_v,
+                       dist_body, force0, D, st, bp_t, bp_v, bp_n)
