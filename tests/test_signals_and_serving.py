@@ -129,9 +129,11 @@ def test_a_long_open_loop_run_stops_at_once(warm: None, src_env: dict[str, str],
 
 def test_a_long_closed_loop_run_stops_at_once(warm: None, src_env: dict[str, str],
                                               tmp_path: Path) -> None:
-    # 100 s at 1 ms scans (the most scans a run may take): about 10 s in the compiled loop
-    rc, took, err = _stopped(["run", SERVO, "--set", "simulation.t_end=100", "--csv",
-                              "out.csv"], signal.SIGTERM, src_env, tmp_path, 5.0)
+    # 1000 s at 10 ms scans (100,000, the most scans a run may take): over a minute in the
+    # compiled loop (100 s at 1 ms take only about 4 s, as long as the process's start)
+    rc, took, err = _stopped(["run", SERVO, "--set", "simulation.t_end=1000", "--set",
+                              "control.scan=0.01", "--csv", "out.csv"], signal.SIGTERM,
+                             src_env, tmp_path, 5.0)
     assert rc == 143, err
     assert took < 5.0, took
     assert err.strip() == "pneumo: terminated"
