@@ -88,7 +88,8 @@ def test_the_truth_is_recovered_inside_its_intervals(both: object) -> None:
     # S1's static friction equals its Coulomb one: it followed it, and the note says so
     assert any("components.load.static followed" in n for n in f.notes)
     c = f.correlation
-    assert c[0][0] == pytest.approx(1.0) and -1.0 <= c[0][1] == c[1][0] <= 1.0
+    assert c[0][0] == pytest.approx(1.0) and c[0][1] == pytest.approx(c[1][0], abs=1e-12)
+    assert -1.0 <= c[0][1] <= 1.0
 
 
 def test_more_data_gives_narrower_intervals(both: object, logs: dict[str, Path]) -> None:

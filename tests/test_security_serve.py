@@ -143,11 +143,15 @@ def test_a_scenario_whose_controller_file_lies_outside_its_folder_is_not_offered
 def test_validation_runs_in_a_worker_under_the_runs_budget(client: TestClient) -> None:
     service = client.app.state.service
     runs = service.pool.stats["runs"]
+    started = time.perf_counter()
     ok = _post(client, "/api/validate", "paper", [])
+    took = time.perf_counter() - started
     assert ok.status_code == 200 and ok.json() == {"ok": True}
     assert service.pool.stats["runs"] == runs + 1
     kept = service.limits
-    service.limits = dataclasses.replace(kept, max_seconds=1e-4)
+    # a budget well below what the validation just took: a fixed 1e-4 s was met by a warm
+    # worker on the ahead-of-time kernel, the answer back before the deadline
+    service.limits = dataclasses.replace(kept, max_seconds=min(1e-4, took / 20))
     try:
         over = _post(client, "/api/validate", "paper", [])
     finally:
@@ -234,7 +238,7 @@ def _reset(sock: socket.socket) -> None:
 def test_answers_held_for_slow_readers_are_bounded_per_client_and_in_all() -> None:
     from pneumo.teaching.limits import TimedH11Protocol
 
-    big = ["simulation.t_end=5"]  # an answer of about 0.7 MiB
+    big = ["simulation.t_end=5"]
     app = create_app(limits=Limits(workers=1, max_seconds=600))
     service = app.state.service
     protocol = type("Protocol", (TimedH11Protocol,), {"head_timeout": 120.0})
@@ -250,7 +254,8 @@ def test_answers_held_for_slow_readers_are_bounded_per_client_and_in_all() -> No
                           timeout=600)
         assert read.status_code == 200
         size = len(read.content)
-        assert size > 8 * CHUNK and limits()["queued"] == 0  # a reader holds nothing
+        # several chunks (the page's answer is resampled: about 0.28 MiB whatever t_end)
+        assert size > 4 * CHUNK and limits()["queued"] == 0  # a reader holds nothing
         # room for one answer per client and two in all
         outbox = service.outbox
         outbox.per_client, outbox.total = int(1.5 * size), int(2.5 * size)
@@ -267,7 +272,8 @@ def test_answers_held_for_slow_readers_are_bounded_per_client_and_in_all() -> No
             full = other.post(f"{url}/api/run", json={"scenario": "paper", "overrides": big},
                               timeout=600)
         assert full.status_code == 503 and "in all" in full.json()["error"], full.text
-        assert limits()["queued"] <= 2 * size  # never more than the caps allow
+        # never more than the caps allow (answers differ by a digit or two of their timings)
+        assert limits()["queued"] <= 2 * size + 1024
         assert httpx.post(f"{url}/api/run", json={"scenario": "paper"},
                           timeout=600).status_code == 200  # small answers pass
         # a client that leaves gives its share back

@@ -132,7 +132,8 @@ class WorkerPool:
         self.workers: list[Worker] = []
         self.idle: asyncio.Queue[Worker] | None = None
         #: counters for /api/limits and the tests
-        self.stats = {"runs": 0, "killed_over_budget": 0, "killed_client_gone": 0,
+        self.stats = {"runs": 0, "killed_over_budget": 0, "over_budget_answered": 0,
+                      "killed_client_gone": 0,
                       "died": 0, "retried": 0}
 
     def start(self) -> None:
@@ -258,7 +259,8 @@ class WorkerPool:
                                                     timeout=min(POLL_S, left))
                     loop.remove_reader(fd)
                     self.idle.put_nowait(worker)
-                    return result
+                    late = loop.time() > deadline
+                    break
                 if gone is not None and await gone():
                     self.stats["killed_client_gone"] += 1
                     raise ClientGoneError("the client disconnected")
@@ -267,6 +269,12 @@ class WorkerPool:
                 loop.remove_reader(fd)
             self._replace(worker)
             raise
+        if late:
+            # answered, but after its budget (the answer and the deadline fell in one turn
+            # of the event loop): over budget all the same, the worker is kept
+            self.stats["over_budget_answered"] += 1
+            raise OverBudgetError(f"the run took more than {seconds:g} s")
+        return result
 
 
 class _DiedError(Exception):
