@@ -168,3 +168,91 @@ def adiabatic_stop(mass: float, v0: float, p1: float, V1: float, area: float, p_
             hi = mid
     V2 = math.sqrt(lo * hi)
     return (V1 - V2) / area, p1 * (V1 / V2) ** k
+
+
+@jitable
+def spear_opening_slope(x: float, x_open: float, x_shut: float) -> float:
+    r"""Derivative of :func:`spear_opening` by the position: :math:`1/(x_{open} -
+    x_{shut})` on the taper, 0 where the bore is fully open or shut [1/m].
+
+    Parameters
+    ----------
+    x : float
+        Piston position [m]
+    x_open : float
+        Position of the cushion entry [m]
+    x_shut : float
+        Position beyond which the bore is shut [m]
+
+    Returns
+    -------
+    float
+        do/dx [1/m]
+
+    Examples
+    --------
+    >>> round(spear_opening_slope(0.385, 0.38, 0.39), 6)
+    -100.0
+    """
+    fraction = (x - x_shut) / (x_open - x_shut)
+    if fraction <= 0.0 or fraction >= 1.0:
+        return 0.0
+    return 1.0 / (x_open - x_shut)
+
+
+@jitable
+def bumper_force_partials(x: float, v: float, stroke: float, s_ret: float, k_ret: float,
+                          c_ret: float, s_ext: float, k_ext: float, c_ext: float
+                          ) -> tuple[float, float]:
+    r"""Partial derivatives of :func:`bumper_force` by position and velocity.
+
+    A compressed bumper that pushes contributes :math:`\mp k` and :math:`\mp c`
+    (:math:`-` at the extended end, where :math:`\delta = x - (L - s)`, the force
+    :math:`-(k\delta + c v)`; at the retracted end :math:`\delta = s - x`, the force
+    :math:`k\delta - c v`); a bumper not touching, or whose force is clipped at zero,
+    nothing.
+
+    Parameters
+    ----------
+    x : float
+        Piston position [m]
+    v : float
+        Piston velocity [m/s]
+    stroke : float
+        Stroke [m]
+    s_ret : float
+        Bumper thickness at the retracted end [m]
+    k_ret : float
+        Bumper stiffness at the retracted end [N/m]
+    c_ret : float
+        Bumper damping at the retracted end [N s/m]
+    s_ext : float
+        Bumper thickness at the extended end [m]
+    k_ext : float
+        Bumper stiffness at the extended end [N/m]
+    c_ext : float
+        Bumper damping at the extended end [N s/m]
+
+    Returns
+    -------
+    tuple of float
+        dF/dx [N/m] and dF/dv [N s/m]
+
+    Examples
+    --------
+    >>> bumper_force_partials(0.399, 0.0, 0.4, 0.0, 0.0, 0.0, 0.002, 1e6, 0.0)
+    (-1000000.0, -0.0)
+    """
+    dF_dx = 0.0
+    dF_dv = 0.0
+    if s_ext > 0.0:
+        d = x - (stroke - s_ext)
+        if d > 0.0 and k_ext * d + c_ext * v > 0.0:
+            dF_dx -= k_ext
+            dF_dv -= c_ext
+    if s_ret > 0.0:
+        d = s_ret - x
+        if d > 0.0 and k_ret * d - c_ret * v > 0.0:
+            dF_dx -= k_ret
+            dF_dv -= c_ret
+    return dF_dx, dF_dv

@@ -386,3 +386,297 @@ def restriction_flow(
         return q, Ta
     q = one_way_flow(law, pb, Tb, pa, C, b, m, dpc, area, rho0, T0, b_lam, k, R)
     return -q, Tb
+
+
+# ---------------------------------------------------------------------------------------
+# Partial derivatives of the laws above, for the kernel's analytic Jacobian.  Every law is
+# proportional to its conductance or area, so its derivative by the opening that scales
+# them is q / opening; the functions below give the derivatives by the pressures and the
+# upstream temperature.
+
+
+@jitable
+def iso6358_mass_flow_partials(
+    p1: float,
+    T1: float,
+    p2: float,
+    C: float,
+    b: float,
+    m: float = 0.5,
+    dpc: float = 0.0,
+    rho0: float = RHO_ANR,
+    T0: float = T_ANR,
+    b_lam: float = B_LAMINAR,
+) -> tuple[float, float, float, float]:
+    r""":func:`iso6358_mass_flow` and its partial derivatives, regime by regime.
+
+    Choked, :math:`q = q_c = C \rho_0 p_1 \sqrt{T_0/T_1}`; subsonic,
+    :math:`q = q_c (1 - s^2)^m` with :math:`s = (r - b)/(r_{max} - b)`; laminar, the
+    straight line :math:`q = q_c\,(1 - c^2)^m (r_{max} - r) / ((1 - c)(r_{max} - b))`
+    with :math:`c = (b_{lam} - b)/(1 - b)`; :math:`r = p_2/p_1`,
+    :math:`r_{max} = 1 - \Delta p_c / p_1`.  Every regime is :math:`\propto T_1^{-1/2}`.
+
+    Parameters
+    ----------
+    p1 : float
+        Upstream absolute pressure [Pa]
+    T1 : float
+        Upstream gas temperature [K]
+    p2 : float
+        Downstream absolute pressure, at most ``p1`` [Pa]
+    C : float
+        Sonic conductance [m^3/(s Pa)]
+    b : float
+        Critical pressure ratio, 0 <= b < 1 [-]
+    m : float
+        Subsonic index [-]
+    dpc : float
+        Cracking pressure [Pa]
+    rho0 : float
+        Reference density [kg/m^3]
+    T0 : float
+        Reference temperature [K]
+    b_lam : float
+        Pressure ratio where the laminar region starts (1989 form) [-]
+
+    Returns
+    -------
+    tuple of float
+        q [kg/s], dq/dp1 [kg/(s Pa)], dq/dT1 [kg/(s K)], dq/dp2 [kg/(s Pa)]
+
+    Examples
+    --------
+    >>> q, dp1, dT1, dp2 = iso6358_mass_flow_partials(7e5, 293.15, 1e5, 1e-8, 0.3)
+    >>> dp2 == 0.0 and abs(dp1 * 7e5 - q) < 1e-15
+    True
+    """
+    if p1 <= 0.0 or p2 >= p1:
+        return 0.0, 0.0, 0.0, 0.0
+    r_max = 1.0 - dpc / p1
+    r = p2 / p1
+    if r >= r_max:
+        return 0.0, 0.0, 0.0, 0.0
+    q_choked = C * rho0 * p1 * math.sqrt(T0 / T1)
+    if r <= b:
+        return q_choked, q_choked / p1, -0.5 * q_choked / T1, 0.0
+    span = r_max - b
+    dspan_dp1 = dpc / (p1 * p1)
+    dr_dp1 = -r / p1
+    r_lam = b + (b_lam - b) / (1.0 - b) * span
+    if r <= r_lam:
+        s = (r - b) / span
+        g = _power(1.0 - s * s, m)
+        dg_ds = -2.0 * m * s * g / (1.0 - s * s)
+        ds_dp1 = dr_dp1 / span - s / span * dspan_dp1
+        ds_dp2 = 1.0 / (p1 * span)
+        q = q_choked * g
+        return (q, q / p1 + q_choked * dg_ds * ds_dp1, -0.5 * q / T1,
+                q_choked * dg_ds * ds_dp2)
+    c = (b_lam - b) / (1.0 - b)
+    gain = _power(1.0 - c * c, m) / (1.0 - c)
+    line = (r_max - r) / span
+    q = q_choked * gain * line
+    dline_dp1 = (dspan_dp1 - dr_dp1) / span - line / span * dspan_dp1
+    dline_dp2 = -1.0 / (p1 * span)
+    return (q, q / p1 + q_choked * gain * dline_dp1, -0.5 * q / T1,
+            q_choked * gain * dline_dp2)
+
+
+@jitable
+def nozzle_mass_flow_partials(
+    p1: float,
+    T1: float,
+    p2: float,
+    S: float,
+    k: float = GAMMA_AIR,
+    R: float = R_AIR,
+    b_lam: float = B_LAMINAR,
+) -> tuple[float, float, float, float]:
+    r""":func:`nozzle_mass_flow` and its partial derivatives.
+
+    With :math:`q = S p_1 T_1^{-1/2} \psi(r)`, :math:`r = p_2/p_1`:
+    :math:`\partial q/\partial p_1 = q/p_1 - S T_1^{-1/2} r \psi'(r)`,
+    :math:`\partial q/\partial p_2 = S T_1^{-1/2} \psi'(r)`,
+    :math:`\partial q/\partial T_1 = -q/(2 T_1)`; :math:`\psi' = 0` choked,
+    :math:`\psi = C_2 r^{1/k}\sqrt{1 - r^{(k-1)/k}}` subsonic, and linear in r laminar.
+
+    Parameters
+    ----------
+    p1 : float
+        Upstream absolute pressure [Pa]
+    T1 : float
+        Upstream gas temperature [K]
+    p2 : float
+        Downstream absolute pressure, at most ``p1`` [Pa]
+    S : float
+        Effective flow area Cd*A [m^2]
+    k : float
+        Ratio of specific heats [-]
+    R : float
+        Specific gas constant [J/(kg K)]
+    b_lam : float
+        Pressure ratio where the laminar region starts [-]
+
+    Returns
+    -------
+    tuple of float
+        q [kg/s], dq/dp1 [kg/(s Pa)], dq/dT1 [kg/(s K)], dq/dp2 [kg/(s Pa)]
+
+    Examples
+    --------
+    >>> nozzle_mass_flow_partials(7e5, 293.15, 1e5, 1e-6)[3]
+    0.0
+    """
+    if p1 <= 0.0 or p2 >= p1:
+        return 0.0, 0.0, 0.0, 0.0
+    c1 = math.sqrt(k / R * (2.0 / (k + 1.0)) ** ((k + 1.0) / (k - 1.0)))
+    c2 = math.sqrt(2.0 * k / (R * (k - 1.0)))
+    b_cr = (2.0 / (k + 1.0)) ** (k / (k - 1.0))
+    e = (k - 1.0) / k
+    r = p2 / p1
+    unit = S / math.sqrt(T1)
+    if r <= b_cr:
+        q = unit * p1 * c1
+        return q, q / p1, -0.5 * q / T1, 0.0
+    if r <= b_lam:
+        root = math.sqrt(1.0 - r**e)
+        psi = c2 * r ** (1.0 / k) * root
+        dpsi = c2 * (r ** (1.0 / k - 1.0) / k * root
+                     - r ** (1.0 / k) * e * r ** (e - 1.0) / (2.0 * root))
+    else:
+        psi_lam = c2 * b_lam ** (1.0 / k) * math.sqrt(1.0 - b_lam**e)
+        psi = psi_lam * (1.0 - r) / (1.0 - b_lam)
+        dpsi = -psi_lam / (1.0 - b_lam)
+    q = unit * p1 * psi
+    return q, q / p1 - unit * r * dpsi, -0.5 * q / T1, unit * dpsi
+
+
+@jitable
+def seed_mass_flow_partials(
+    p1: float, T1: float, p2: float, A: float, R: float = R_AIR, b_lam: float = B_LAMINAR
+) -> tuple[float, float, float, float]:
+    r""":func:`seed_mass_flow` and its partial derivatives.
+
+    :math:`q = A\sqrt{(p_1^2 - p_2^2)/(R T_1)}`:
+    :math:`\partial q/\partial p_1 = q p_1/(p_1^2 - p_2^2)`,
+    :math:`\partial q/\partial p_2 = -q p_2/(p_1^2 - p_2^2)`; in the linear region
+    :math:`q = q_{lam}(p_1, T_1)(1 - r)/(1 - b_{lam})` with :math:`q_{lam} \propto p_1`;
+    :math:`\partial q/\partial T_1 = -q/(2 T_1)` in both.
+
+    Parameters
+    ----------
+    p1 : float
+        Upstream absolute pressure [Pa]
+    T1 : float
+        Upstream gas temperature [K]
+    p2 : float
+        Downstream absolute pressure, at most ``p1`` [Pa]
+    A : float
+        Flow area [m^2]
+    R : float
+        Specific gas constant [J/(kg K)]
+    b_lam : float
+        Pressure ratio where the linear region starts [-]
+
+    Returns
+    -------
+    tuple of float
+        q [kg/s], dq/dp1 [kg/(s Pa)], dq/dT1 [kg/(s K)], dq/dp2 [kg/(s Pa)]
+
+    Examples
+    --------
+    >>> q, dp1, dT1, dp2 = seed_mass_flow_partials(2e5, 293.15, 1e5, 1e-6)
+    >>> round(dp1 / -dp2, 6)
+    2.0
+    """
+    if p1 <= 0.0 or p2 >= p1:
+        return 0.0, 0.0, 0.0, 0.0
+    r = p2 / p1
+    if r > b_lam:
+        p2l = b_lam * p1
+        q_lam = A * math.sqrt((p1 + p2l) / (R * T1) * (p1 - p2l))
+        slope = q_lam / (p1 * (1.0 - b_lam))  # -dq/dp2
+        q = q_lam * (1.0 - r) / (1.0 - b_lam)
+        return q, q / p1 + slope * r, -0.5 * q / T1, -slope
+    q = A * math.sqrt((p1 + p2) / (R * T1) * (p1 - p2))
+    diff = p1 * p1 - p2 * p2
+    return q, q * p1 / diff, -0.5 * q / T1, -q * p2 / diff
+
+
+@jitable
+def one_way_flow_partials(
+    law: int,
+    p1: float,
+    T1: float,
+    p2: float,
+    C: float,
+    b: float,
+    m: float,
+    dpc: float,
+    area: float,
+    rho0: float,
+    T0: float,
+    b_lam: float,
+    k: float,
+    R: float,
+) -> tuple[float, float, float, float]:
+    """:func:`one_way_flow` and its partial derivatives (the parameters are its own).
+
+    Returns
+    -------
+    tuple of float
+        q [kg/s], dq/dp1 [kg/(s Pa)], dq/dT1 [kg/(s K)], dq/dp2 [kg/(s Pa)]
+
+    Examples
+    --------
+    >>> one_way_flow_partials(LAW_SEED, 2e5, 293.15, 1e5, 0.0, 0.0, 0.5, 0.0, 1e-6,
+    ...                       1.185, 293.15, 0.999, 1.4, 287.05)[0] > 0
+    True
+    """
+    if law == LAW_NOZZLE:
+        return nozzle_mass_flow_partials(p1, T1, p2, area, k, R, b_lam)
+    if law == LAW_SEED:
+        return seed_mass_flow_partials(p1, T1, p2, area, R, b_lam)
+    return iso6358_mass_flow_partials(p1, T1, p2, C, b, m, dpc, rho0, T0, b_lam)
+
+
+@jitable
+def restriction_flow_partials(
+    law: int,
+    pa: float,
+    Ta: float,
+    pb: float,
+    Tb: float,
+    C: float,
+    b: float,
+    m: float,
+    dpc: float,
+    area: float,
+    rho0: float,
+    T0: float,
+    b_lam: float,
+    k: float,
+    R: float,
+) -> tuple[float, float, float, float, float, float]:
+    """:func:`restriction_flow` and the partial derivatives of its flow (its parameters).
+
+    Returns
+    -------
+    tuple of float
+        q from a to b [kg/s], the temperature it carries [K], dq/dpa [kg/(s Pa)],
+        dq/dTa [kg/(s K)], dq/dpb [kg/(s Pa)], dq/dTb [kg/(s K)]
+
+    Examples
+    --------
+    >>> out = restriction_flow_partials(0, 1e5, 293.15, 7e5, 350.0, 4e-8, 0.3, 0.5, 0.0,
+    ...                                 0.0, 1.185, 293.15, 0.999, 1.4, 287.05)
+    >>> out[2] == 0.0, out[3] == 0.0, out[4] < 0.0  # choked from b: only pb counts
+    (True, True, True)
+    """
+    if pa >= pb:
+        q, d1, dT, d2 = one_way_flow_partials(law, pa, Ta, pb, C, b, m, dpc, area, rho0, T0,
+                                              b_lam, k, R)
+        return q, Ta, d1, dT, d2, 0.0
+    q, d1, dT, d2 = one_way_flow_partials(law, pb, Tb, pa, C, b, m, dpc, area, rho0, T0,
+                                          b_lam, k, R)
+    return -q, Tb, -d2, 0.0, -d1, -dT

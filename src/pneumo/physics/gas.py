@@ -158,3 +158,83 @@ def internal_energy_rate(h_net: float, p: float, dVdt: float, q_dot: float) -> f
     75.0
     """
     return h_net - p * dVdt + q_dot
+
+
+@jitable
+def pressure_from_energy_partials(U: float, V: float, k: float) -> tuple[float, float]:
+    r"""Partial derivatives of :func:`pressure_from_energy`.
+
+    :math:`\partial p/\partial U = (k - 1)/V`, :math:`\partial p/\partial V = -p/V`.
+
+    Parameters
+    ----------
+    U : float
+        Internal energy of the gas [J]
+    V : float
+        Volume [m^3]
+    k : float
+        Ratio of specific heats [-]
+
+    Returns
+    -------
+    tuple of float
+        dp/dU [Pa/J] and dp/dV [Pa/m^3]
+
+    Examples
+    --------
+    >>> pressure_from_energy_partials(250.0, 1e-3, 1.4)[1] == -1e8
+    True
+    """
+    dp_dU = (k - 1.0) / V
+    return dp_dU, -dp_dU * U / V
+
+
+@jitable
+def temperature_from_energy_partials(U: float, m: float, cv: float) -> tuple[float, float]:
+    r"""Partial derivatives of :func:`temperature_from_energy`.
+
+    :math:`\partial T/\partial U = 1/(m c_v)`, :math:`\partial T/\partial m = -T/m`.
+
+    Parameters
+    ----------
+    U : float
+        Internal energy [J]
+    m : float
+        Gas mass [kg]
+    cv : float
+        Specific heat at constant volume [J/(kg K)]
+
+    Returns
+    -------
+    tuple of float
+        dT/dU [K/J] and dT/dm [K/kg]
+
+    Examples
+    --------
+    >>> temperature_from_energy_partials(717.625 * 293.15, 1.0, 717.625)[1]
+    -293.15
+    """
+    dT_dU = 1.0 / (m * cv)
+    return dT_dU, -U * dT_dU / m
+
+
+@jitable
+def wall_heat_flow_slope(hA: float) -> float:
+    r"""Derivative of :func:`wall_heat_flow` by the gas temperature, :math:`-hA` [W/K].
+
+    Parameters
+    ----------
+    hA : float
+        Heat transfer conductance [W/K]
+
+    Returns
+    -------
+    float
+        d(Q_dot)/dT [W/K]
+
+    Examples
+    --------
+    >>> wall_heat_flow_slope(2.0)
+    -2.0
+    """
+    return -hA

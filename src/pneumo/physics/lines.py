@@ -15,6 +15,7 @@ MU_REF = 1.716e-5
 T_MU_REF = 273.15
 SUTHERLAND_S = 110.4
 
+
 @jitable
 def air_viscosity(T: float) -> float:
     r"""Dynamic viscosity of air by Sutherland's law.
@@ -70,3 +71,57 @@ def linear_mass_flow(p1: float, p2: float, G: float, dpc: float) -> float:
     0.008
     """
     return G * max(0.0, p1 - p2 - dpc)
+
+
+@jitable
+def air_viscosity_log_slope(T: float) -> float:
+    r"""Logarithmic slope of :func:`air_viscosity`,
+    :math:`d\ln\mu/dT = 3/(2T) - 1/(T + S)` [1/K].
+
+    Parameters
+    ----------
+    T : float
+        Gas temperature [K]
+
+    Returns
+    -------
+    float
+        d ln(mu) / dT [1/K]
+
+    Examples
+    --------
+    >>> round(air_viscosity_log_slope(293.15) * 1e3, 4)
+    2.6304
+    """
+    return 1.5 / T - 1.0 / (T + SUTHERLAND_S)
+
+
+@jitable
+def linear_mass_flow_partials(p1: float, p2: float, G: float, dpc: float
+                              ) -> tuple[float, float, float]:
+    r""":func:`linear_mass_flow` and its partial derivatives: :math:`\pm G` once cracked.
+
+    Parameters
+    ----------
+    p1 : float
+        Upstream absolute pressure [Pa]
+    p2 : float
+        Downstream absolute pressure [Pa]
+    G : float
+        Flow gain [kg/(s Pa)]
+    dpc : float
+        Cracking pressure [Pa]
+
+    Returns
+    -------
+    tuple of float
+        q [kg/s], dq/dp1 [kg/(s Pa)], dq/dp2 [kg/(s Pa)]
+
+    Examples
+    --------
+    >>> linear_mass_flow_partials(6e5, 5e5, 1e-7, 2e4)[1:]
+    (1e-07, -1e-07)
+    """
+    if p1 - p2 - dpc <= 0.0:
+        return 0.0, 0.0, 0.0
+    return G * (p1 - p2 - dpc), G, -G

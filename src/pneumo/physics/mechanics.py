@@ -264,3 +264,129 @@ def poppet_force(p_out: float, p0: float, A_diaphragm: float, F_set: float, k: f
         depth = y - y_max
         F -= max(0.0, k_stop * depth + c_stop * w * min(1.0, depth / delta0))
     return F
+
+
+@jitable
+def stribeck_friction_slope(v: float, direction: float, F_coulomb: float, F_static: float,
+                            v_stribeck: float, c_viscous: float) -> float:
+    r"""Derivative of :func:`stribeck_friction` by the velocity.
+
+    :math:`dF/dv = -2 s (F_s - F_c)\,(v/v_s^2)\,e^{-(v/v_s)^2} + c` (c alone without a
+    Stribeck velocity).
+
+    Parameters
+    ----------
+    v : float
+        Piston velocity [m/s]
+    direction : float
+        Sliding direction, +1 or -1 [-]
+    F_coulomb : float
+        Coulomb friction force [N]
+    F_static : float
+        Static friction force [N]
+    v_stribeck : float
+        Stribeck velocity, 0 for none [m/s]
+    c_viscous : float
+        Viscous friction coefficient [N s/m]
+
+    Returns
+    -------
+    float
+        dF/dv [N s/m]
+
+    Examples
+    --------
+    >>> stribeck_friction_slope(0.0, 1.0, 60.0, 90.0, 0.01, 50.0)
+    50.0
+    """
+    if v_stribeck <= 0.0:
+        return c_viscous
+    r = v / v_stribeck
+    return (-2.0 * direction * (F_static - F_coulomb) * r / v_stribeck * math.exp(-r * r)
+            + c_viscous)
+
+
+@jitable
+def spring_force_slope(x: float, k_return: float, k_load: float, s_load: float) -> float:
+    r"""Derivative of :func:`spring_force` by the position: :math:`k_r`, plus :math:`C_s`
+    once the load spring is engaged (:math:`x > s_{Cs}`).
+
+    Parameters
+    ----------
+    x : float
+        Piston position [m]
+    k_return : float
+        Return spring rate [N/m]
+    k_load : float
+        Load spring stiffness Cs [N/m]
+    s_load : float
+        Position where the load spring engages [m]
+
+    Returns
+    -------
+    float
+        dF/dx [N/m]
+
+    Examples
+    --------
+    >>> spring_force_slope(0.3, 0.0, 1000.0, 0.25)
+    1000.0
+    """
+    return k_return + (k_load if x > s_load else 0.0)
+
+
+@jitable
+def poppet_force_partials(y: float, w: float, y_max: float, k: float, A_diaphragm: float,
+                          k_stop: float, c_stop: float) -> tuple[float, float, float]:
+    r"""Partial derivatives of :func:`poppet_force` (it is linear in the set force, slope 1).
+
+    :math:`\partial F/\partial p_{out} = -A_m`; by the lift :math:`-k` plus, in contact,
+    :math:`-(k_s + c_s \dot\delta/\delta_0)` (while the damping fades in) or
+    :math:`-k_s`; by the velocity :math:`-c_s \min(1, \delta/\delta_0)` in contact.  A
+    contact whose force is clipped at zero adds nothing.
+
+    Parameters
+    ----------
+    y : float
+        Lift [m]
+    w : float
+        Lift velocity [m/s]
+    y_max : float
+        Lift limit [m]
+    k : float
+        Total spring rate on the poppet [N/m]
+    A_diaphragm : float
+        Diaphragm effective area [m^2]
+    k_stop : float
+        Contact stiffness [N/m]
+    c_stop : float
+        Contact damping [N s/m]
+
+    Returns
+    -------
+    tuple of float
+        dF/dp_out [m^2], dF/dy [N/m], dF/dw [N s/m]
+
+    Examples
+    --------
+    >>> poppet_force_partials(1e-3, 0.0, 2e-3, 1e4, 1e-3, 1e7, 1e3)
+    (-0.001, -10000.0, 0.0)
+    """
+    delta0 = 1e-6
+    dF_dy = -k
+    dF_dw = 0.0
+    if y < 0.0:
+        depth = -y
+        fade = min(1.0, depth / delta0)
+        if k_stop * depth - c_stop * w * fade > 0.0:
+            dfade = 1.0 / delta0 if depth < delta0 else 0.0
+            dF_dy -= k_stop - c_stop * w * dfade
+            dF_dw -= c_stop * fade
+    elif y > y_max:
+        depth = y - y_max
+        fade = min(1.0, depth / delta0)
+        if k_stop * depth + c_stop * w * fade > 0.0:
+            dfade = 1.0 / delta0 if depth < delta0 else 0.0
+            dF_dy -= k_stop + c_stop * w * dfade
+            dF_dw -= c_stop * fade
+    return -A_diaphragm, dF_dy, dF_dw

@@ -157,3 +157,37 @@ def step_response(t: float, omega: float, zeta: float) -> float:
     root = math.sqrt(1.0 - zeta * zeta)
     return 1.0 - math.exp(-zeta * omega * t) / root * math.sin(omega * root * t
                                                                 + math.acos(zeta))
+
+
+@jitable
+def spool_opening_slope(s: float, side: float, overlap: float, leak: float) -> float:
+    r"""Derivative of :func:`spool_opening` by the spool position:
+    :math:`\sigma (1 - \lambda)/(1 - e)` while the edge meters, 0 closed or fully open [-].
+
+    Parameters
+    ----------
+    s : float
+        Spool position, -1 to 1 [-]
+    side : float
+        +1 or -1, the side the path opens on [-]
+    overlap : float
+        Overlap as a fraction of the travel [-]
+    leak : float
+        Leakage opening of a closed edge [-]
+
+    Returns
+    -------
+    float
+        do/ds [-]
+
+    Examples
+    --------
+    >>> spool_opening_slope(0.5, -1.0, 0.0, 0.0)
+    0.0
+    >>> spool_opening_slope(0.5, 1.0, 0.0, 0.0)
+    1.0
+    """
+    travel = (side * s - overlap) / (1.0 - overlap)
+    if travel <= 0.0 or travel >= 1.0:
+        return 0.0
+    return side * (1.0 - leak) / (1.0 - overlap)
