@@ -94,7 +94,7 @@ def test_restriction_partials_both_directions(law: int, pa: float, pb: float) ->
 
     q, T, dpa, dTa, dpb, dTb = flow.restriction_flow_partials(*args)
     assert q == pytest.approx(flow.restriction_flow(*args)[0], rel=1e-12)
-    assert T == flow.restriction_flow(*args)[1]
+    assert flow.restriction_flow(*args)[1] == T
     scale = abs(q) / max(pa, pb)
     for index, value in ((1, dpa), (3, dpb)):
         _close(value, _fd(q_of, args, index), scale)

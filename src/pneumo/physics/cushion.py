@@ -241,7 +241,7 @@ def bumper_force_partials(x: float, v: float, stroke: float, s_ret: float, k_ret
     Examples
     --------
     >>> bumper_force_partials(0.399, 0.0, 0.4, 0.0, 0.0, 0.0, 0.002, 1e6, 0.0)
-    (-1000000.0, -0.0)
+    (-1000000.0, 0.0)
     """
     dF_dx = 0.0
     dF_dv = 0.0

@@ -182,8 +182,8 @@ def pressure_from_energy_partials(U: float, V: float, k: float) -> tuple[float, 
 
     Examples
     --------
-    >>> pressure_from_energy_partials(250.0, 1e-3, 1.4)[1] == -1e8
-    True
+    >>> [round(d) for d in pressure_from_energy_partials(250.0, 1e-3, 1.4)]
+    [400, -100000000]
     """
     dp_dU = (k - 1.0) / V
     return dp_dU, -dp_dU * U / V

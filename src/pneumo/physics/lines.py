@@ -91,7 +91,7 @@ def air_viscosity_log_slope(T: float) -> float:
     Examples
     --------
     >>> round(air_viscosity_log_slope(293.15) * 1e3, 4)
-    2.6304
+    2.6388
     """
     return 1.5 / T - 1.0 / (T + SUTHERLAND_S)
 

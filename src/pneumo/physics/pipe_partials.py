@@ -5,7 +5,8 @@ The lumped pipe laws (:func:`~pneumo.physics.pipeflow.isothermal_pipe_flow`,
 :math:`R(u; p_1, p_2, T, \\mu) = 0` in :math:`u = \\ln G`.  Whatever iteration finds the
 root, its derivatives follow from the root alone:
 
-.. math:: \\frac{\\partial u}{\\partial x} = -\\frac{\\partial R/\\partial x}{\\partial R/\\partial u},
+.. math:: \\frac{\\partial u}{\\partial x}
+          = -\\frac{\\partial R/\\partial x}{\\partial R/\\partial u},
           \\qquad \\frac{\\partial q}{\\partial x} = q \\frac{\\partial u}{\\partial x},
 
 so each function here takes the converged flow and re-derives the regime (friction factor,
@@ -66,7 +67,7 @@ def isothermal_pipe_flow_partials(q: float, p1: float, p2: float, T: float, d: f
     --------
     >>> from pneumo.physics.pipeflow import isothermal_pipe_flow
     >>> args = (7e5, 1e5, 293.15, 0.01, 2.0, 0.0, 1.813e-5, 287.05)
-    >>> isothermal_pipe_flow_partials(isothermal_pipe_flow(*args), *args)[1]  # choked
+    >>> abs(isothermal_pipe_flow_partials(isothermal_pipe_flow(*args), *args)[1])  # choked
     0.0
     """
     if p1 <= p2 or q <= 0.0:
@@ -139,7 +140,7 @@ def fanno_pipe_flow_partials(q: float, p1: float, p2: float, T0: float, d: float
     --------
     >>> from pneumo.physics.fanno import fanno_pipe_flow
     >>> args = (7e5, 1e5, 293.15, 0.01, 2.0, 0.0, 1.813e-5, 1.4, 287.05)
-    >>> fanno_pipe_flow_partials(fanno_pipe_flow(*args), *args)[1]  # choked
+    >>> abs(fanno_pipe_flow_partials(fanno_pipe_flow(*args), *args)[1])  # choked
     0.0
     """
     if p1 <= p2 or q <= 0.0:
