@@ -60,7 +60,7 @@ def test_iso6358_partials_closed() -> None:
     """Below the cracking pressure and with no pressure difference there is no flow."""
     assert flow.iso6358_mass_flow_partials(7e5, 293.0, 6.99e5, 1e-8, 0.3, 0.5, 2e3) == (
         0.0, 0.0, 0.0, 0.0)
-    assert flow.iso6358_mass_flow_partials(5e5, 293.0, 5e5, 1e-8, 0.3) == (0.0,) * 4
+    assert flow.iso6358_mass_flow_partials(5e5, 293.0, 5.1e5, 1e-8, 0.3) == (0.0,) * 4
 
 
 @pytest.mark.parametrize("p2", [1e5, 5e5, 6.998e5])
@@ -250,3 +250,34 @@ def test_segment_flow_rate_partials(q: float, pa: float, pb: float) -> None:
         else:
             numeric = _fd(rate, args, i, rel=step)
         _close(out[i + 1], numeric, scales[i], rtol=1e-4)
+
+
+@pytest.mark.parametrize("law", [flow.LAW_ISO6358, flow.LAW_NOZZLE, flow.LAW_SEED])
+def test_restriction_slopes_at_equal_pressures(law: int) -> None:
+    """No flow at equal pressures, but the slope of the laminar line (a one-sided one: the
+    gas carries the temperature of the side it would leave)."""
+    args = (law, 3e5, 300.0, 3e5, 340.0, 1e-8, 0.3, 0.5, 0.0, 1e-6, RHO0, T0, 0.999, K_GAS,
+            R_GAS)
+    q, _, dpa, _, dpb, _ = flow.restriction_flow_partials(*args)
+    h = 1e-3
+    up = list(args)
+    up[1] += h
+    forward = flow.restriction_flow(*up)[0] / h
+    assert q == 0.0
+    assert dpa == pytest.approx(forward, rel=1e-5)
+    assert dpb == pytest.approx(-dpa, rel=1e-12)
+
+
+@pytest.mark.parametrize("adiabatic", [False, True])
+def test_pipe_slopes_at_equal_pressures(adiabatic: bool) -> None:
+    """At equal pressures the pipe laws' slope is the Hagen-Poiseuille one, the isothermal
+    law's (at low Mach number the adiabatic law is isothermal; fanno_pipe_flow itself
+    fails at a pressure difference this small)."""
+    p, d, L, mu = 3e5, 0.01, 1.0, 1.85e-5
+    h = 0.01
+    forward = pipeflow.isothermal_pipe_flow(p + h, p, 300.0, d, L, 0.0, mu, R_GAS) / h
+    if adiabatic:
+        slope = fanno_pipe_flow_partials(0.0, p, p, 300.0, d, L, 0.0, mu, K_GAS, R_GAS)[0]
+    else:
+        slope = isothermal_pipe_flow_partials(0.0, p, p, 300.0, d, L, 0.0, mu, R_GAS)[0]
+    assert slope == pytest.approx(forward, rel=1e-4)

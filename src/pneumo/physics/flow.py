@@ -450,11 +450,12 @@ def iso6358_mass_flow_partials(
     >>> dp2 == 0.0 and abs(dp1 * 7e5 - q) < 1e-15
     True
     """
-    if p1 <= 0.0 or p2 >= p1:
+    # at equal pressures without a cracking pressure the slopes are the laminar line's
+    if p1 <= 0.0 or p2 > p1:
         return 0.0, 0.0, 0.0, 0.0
     r_max = 1.0 - dpc / p1
     r = p2 / p1
-    if r >= r_max:
+    if r > r_max or (r == r_max and dpc > 0.0):
         return 0.0, 0.0, 0.0, 0.0
     q_choked = C * rho0 * p1 * math.sqrt(T0 / T1)
     if r <= b:
@@ -527,7 +528,8 @@ def nozzle_mass_flow_partials(
     >>> nozzle_mass_flow_partials(7e5, 293.15, 1e5, 1e-6)[3]
     0.0
     """
-    if p1 <= 0.0 or p2 >= p1:
+    # at equal pressures: the laminar line's slopes
+    if p1 <= 0.0 or p2 > p1:
         return 0.0, 0.0, 0.0, 0.0
     c1 = math.sqrt(k / R * (2.0 / (k + 1.0)) ** ((k + 1.0) / (k - 1.0)))
     c2 = math.sqrt(2.0 * k / (R * (k - 1.0)))
@@ -589,7 +591,8 @@ def seed_mass_flow_partials(
     >>> round(dp1 / -dp2, 6)
     2.0
     """
-    if p1 <= 0.0 or p2 >= p1:
+    # at equal pressures: the linear region's slopes
+    if p1 <= 0.0 or p2 > p1:
         return 0.0, 0.0, 0.0, 0.0
     r = p2 / p1
     if r > b_lam:

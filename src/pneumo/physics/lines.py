@@ -122,6 +122,7 @@ def linear_mass_flow_partials(p1: float, p2: float, G: float, dpc: float
     >>> linear_mass_flow_partials(6e5, 5e5, 1e-7, 2e4)[1:]
     (1e-07, -1e-07)
     """
-    if p1 - p2 - dpc <= 0.0:
+    # at the cracking limit itself: the slope of the open side
+    if p1 - p2 - dpc < 0.0:
         return 0.0, 0.0, 0.0
     return G * (p1 - p2 - dpc), G, -G

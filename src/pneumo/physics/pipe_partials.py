@@ -25,6 +25,45 @@ from pneumo.physics.pipeflow import RE_LAMINAR, choking_z, critical_pressure_rat
 
 
 @jitable
+def laminar_limit_slope(p: float, T: float, d: float, L: float, mu: float, R: float
+                        ) -> float:
+    r"""Slope dq/dp1 = -dq/dp2 of the pipe laws at equal pressures [kg/(s Pa)].
+
+    As the pressure difference vanishes the flow is laminar and slow,
+    :math:`p_1^2 - p_2^2 = 64 \mu L R T\, G / d^2` (Hagen-Poiseuille at the mean density;
+    the acceleration term is of second order in G), so
+    :math:`\partial q/\partial p_1 = A\, 2 p\, d^2/(64 \mu L R T)`, isothermal and
+    adiabatic alike (at low Mach number the static temperature is the stagnation one).
+
+    Parameters
+    ----------
+    p : float
+        The common pressure [Pa]
+    T : float
+        Gas temperature [K]
+    d : float
+        Inner diameter [m]
+    L : float
+        Length [m]
+    mu : float
+        Dynamic viscosity [Pa s]
+    R : float
+        Specific gas constant [J/(kg K)]
+
+    Returns
+    -------
+    float
+        dq/dp1 [kg/(s Pa)]
+
+    Examples
+    --------
+    >>> laminar_limit_slope(1e5, 293.15, 0.004, 1.0, 1.8e-5, 287.05) > 0.0
+    True
+    """
+    return 0.25 * math.pi * d * d * 2.0 * p * d * d / (64.0 * mu * L * R * T)
+
+
+@jitable
 def isothermal_pipe_flow_partials(q: float, p1: float, p2: float, T: float, d: float,
                                   L: float, roughness: float, mu: float, R: float
                                   ) -> tuple[float, float, float, float]:
@@ -70,7 +109,10 @@ def isothermal_pipe_flow_partials(q: float, p1: float, p2: float, T: float, d: f
     >>> abs(isothermal_pipe_flow_partials(isothermal_pipe_flow(*args), *args)[1])  # choked
     0.0
     """
-    if p1 <= p2 or q <= 0.0:
+    if p1 == p2:
+        slope = laminar_limit_slope(p1, T, d, L, mu, R)
+        return slope, -slope, 0.0, 0.0
+    if p1 < p2 or q <= 0.0:
         return 0.0, 0.0, 0.0, 0.0
     area = 0.25 * math.pi * d * d
     f, slope = friction_slope(q / area * d / mu, roughness / d)
@@ -143,7 +185,10 @@ def fanno_pipe_flow_partials(q: float, p1: float, p2: float, T0: float, d: float
     >>> abs(fanno_pipe_flow_partials(fanno_pipe_flow(*args), *args)[1])  # choked
     0.0
     """
-    if p1 <= p2 or q <= 0.0:
+    if p1 == p2:
+        slope = laminar_limit_slope(p1, T0, d, L, mu, R)
+        return slope, -slope, 0.0, 0.0
+    if p1 < p2 or q <= 0.0:
         return 0.0, 0.0, 0.0, 0.0
     G = q / (0.25 * math.pi * d * d)
     f, slope = friction_slope(G * d / mu, roughness / d)

@@ -44,8 +44,10 @@ _KERNEL_SOURCES = (
     "physics/gas.py",
     "physics/lines.py",
     "physics/mechanics.py",
+    "physics/pipe_partials.py",
     "physics/pipeflow.py",
     "physics/spool.py",
+    "solvers/jacobian.py",
     "solvers/kernel.py",
     "solvers/rodas.py",
 )

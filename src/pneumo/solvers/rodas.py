@@ -21,6 +21,8 @@ from collections import namedtuple
 import numpy as np
 
 from pneumo._jit import allocating, jitable
+from pneumo.circuit.layout import NOZZLE, PATH, POPPET
+from pneumo.solvers.jacobian import jacobian
 from pneumo.solvers.kernel import (
     BF,
     BI,
@@ -40,6 +42,9 @@ from pneumo.solvers.kernel import (
     rest_mode,
     segment_of,
 )
+
+PI_DRIVER, PI_BLOCK = PATH.i.driver, PATH.i.block
+QI_STATE, QF_LIFT_MAX, ZF_FULL_LIFT = POPPET.i.state, POPPET.f.lift_max, NOZZLE.f.full_lift
 
 # RODAS4 coefficients (Hairer and Wanner, rodas.f, METH = 1)
 GAMMA = 0.25
@@ -180,9 +185,15 @@ def _copy(dst: np.ndarray, src: np.ndarray) -> None:
 
 #: the integrator's work arrays, one bundle: derivatives at the step's start and end,
 #: scratch, the state after a step and at an event, the Jacobian and its factored
-#: iteration matrix, the stages, the event functions and the counters
+#: iteration matrix, the stages, the event functions, the counters and the step
+#: controller's memory (see :func:`_next_step`)
 StepWork = namedtuple("StepWork", ["f0", "f1", "ftmp", "fx", "ytmp", "ynew", "ystar", "J",
-                                   "E", "piv", "K", "g_old", "g_new", "g_try", "stats"])
+                                   "E", "piv", "K", "g_old", "g_new", "g_try", "stats",
+                                   "ctl"])
+
+# entries of the step controller's memory: the last accepted step [s], its error [-], and
+# whether there is one
+CTL_H, CTL_ERR, CTL_SEEN = 0, 1, 2
 
 
 @allocating
@@ -191,7 +202,8 @@ def new_step_work(n: int, n_bodies: int) -> StepWork:
     return StepWork(np.empty(n), np.empty(n), np.empty(n), np.zeros(n), np.empty(n),
                     np.empty(n), np.empty(n), np.zeros((n, n)), np.empty((n, n)),
                     np.empty(n, dtype=np.int64), np.empty((6, n)), np.empty(2 * n_bodies),
-                    np.empty(2 * n_bodies), np.empty(2 * n_bodies), np.zeros(4, dtype=np.int64))
+                    np.empty(2 * n_bodies), np.empty(2 * n_bodies), np.zeros(4, dtype=np.int64),
+                    np.zeros(3))
 
 
 @allocating
@@ -364,7 +376,7 @@ def _run_span(y: Arr, mode: Arr, t_end: float, land: int, rtol: float, atol: Arr
             # call, which takes it again from here (the same step: it is deterministic)
             h = h_wanted
             break
-        h_next = h * min(6.0, max(0.2, 0.9 * max(err, 1e-10) ** -0.25))
+        h_next = _next_step(h, err, stats[ST_REJECTED] != rejected_before, s.ctl)
         if hit_end and stats[ST_REJECTED] == rejected_before:
             # a step cut short to land on a segment boundary says nothing against the
             # step the controller wanted: do not let the cut shrink the next one
@@ -474,30 +486,35 @@ def _record(t_out: np.ndarray, y_out: np.ndarray, mode_out: np.ndarray, n_out: i
 @jitable
 def _jacobian(seg: int, t: float, y: Arr, mode: Arr, rtol: float, atol: Arr, n_dyn: int,
               nonautonomous: bool, P: PlantArrays, u: Inputs, w: Work, s: StepWork) -> None:
-    """Forward-difference Jacobian over the dynamic states, and df/dt while a valve moves."""
-    n = y.size
-    J, fx, ftmp, f0 = s.J, s.fx, s.ftmp, s.f0
-    sqrt_eps = 1.4901161193847656e-08
-    for j in range(n_dyn):
-        yj = y[j]
-        delta = sqrt_eps * max(abs(yj), atol[j] / rtol)
-        y[j] = yj + delta
-        evaluate(seg, t, y, mode, P, u, ftmp, w)
-        y[j] = yj
-        inv = 1.0 / delta
-        for i in range(n):
-            J[i, j] = (ftmp[i] - f0[i]) * inv
-    s.stats[ST_RHS] += n_dyn
+    """The exact Jacobian over the dynamic states and df/dt, analytic
+    (:func:`pneumo.solvers.jacobian.jacobian`; the stage array is its scratch), at every
+    step: no evaluation of the right-hand side."""
+    jacobian(seg, t, y, mode, P, u, w, s.J, s.fx, s.K, n_dyn)
     s.stats[ST_JACOBIANS] += 1
-    if nonautonomous:
-        dt = sqrt_eps * max(abs(t), 1e-3)
-        evaluate(seg, t + dt, y, mode, P, u, ftmp, w)
-        s.stats[ST_RHS] += 1
-        for i in range(n):
-            fx[i] = (ftmp[i] - f0[i]) / dt
-    else:
-        for i in range(n):
-            fx[i] = 0.0
+
+
+@jitable
+def _next_step(h: float, err: float, after_rejection: bool, ctl: Arr) -> float:
+    """The step to try after an accepted step ``h`` of error ``err``: Gustafsson's predictive
+    controller as in Hairer and Wanner's ``rodas.f`` (Solving ODEs II, sec. IV.8, eq. 8.21).
+
+    The classical choice ``h (0.9/err)^(1/4)`` alone keeps overshooting where the error
+    grows along the solution and the next step is rejected; the predictive factor
+    ``(h_acc/h) (err^2/err_acc)^(1/4) / 0.9`` from the previous accepted step (``ctl``
+    holds it) catches that trend.  The step grows at most 6-fold, shrinks at most
+    5-fold, and does not grow right after a rejection.
+    """
+    fac = max(1.0 / 6.0, min(5.0, err**0.25 / 0.9))
+    if ctl[CTL_SEEN] > 0.0:
+        predicted = ctl[CTL_H] / h * (err * err / ctl[CTL_ERR]) ** 0.25 / 0.9
+        fac = max(fac, max(1.0 / 6.0, min(5.0, predicted)))
+    ctl[CTL_H] = h
+    ctl[CTL_ERR] = max(1e-2, err)
+    ctl[CTL_SEEN] = 1.0
+    h_new = h / fac
+    if after_rejection:
+        h_new = min(h_new, h)
+    return h_new
 
 
 @jitable
@@ -538,11 +555,42 @@ def _accepted_step(t: float, y: Arr, h: float, t_seg_end: float, rtol: float, at
             return OK, h, err, hit_end
         s.stats[ST_REJECTED] += 1
         if ok:
-            h *= max(0.2, 0.9 * err ** -0.25)
+            # a poppet that crossed one of its kinks (its seat, its lift limit, where a
+            # path it drives opens fully) fails the step for the kink, not for its size:
+            # the retry ends on the kink, and the next step starts from it
+            theta = _kink_fraction(y, s.ynew, P)
+            h *= theta if theta < 1.0 else max(0.2, 0.9 * err ** -0.25)
         else:
             h *= 0.25
         if h < 1e-14 * max(1.0, abs(t)):
             return STEP_UNDERFLOW, h, err, hit_end
+
+
+#: a kink closer to the step's start than this fraction of it is left to the error control
+KINK_MIN_FRACTION = 0.01
+
+
+@jitable
+def _kink_fraction(y: Arr, ynew: Arr, P: PlantArrays) -> float:
+    """Fraction of the step from ``y`` to ``ynew`` at which a poppet's lift first crosses a
+    kink of the equations, by linear interpolation: its seat (lift 0, where the contact
+    force starts and the paths it drives open), its lift limit, or the lift at which a
+    path it drives opens fully; 1 when none is crossed."""
+    theta = 1.0
+    for e in range(P.path_i.shape[0]):
+        c = P.path_i[e, PI_DRIVER]
+        if c < 0:
+            continue
+        sx = P.poppet_i[c, QI_STATE]
+        y0 = y[sx]
+        y1 = ynew[sx]
+        for kink in (0.0, P.poppet_f[c, QF_LIFT_MAX],
+                     P.nozzle_f[P.path_i[e, PI_BLOCK], ZF_FULL_LIFT]):
+            if (y0 - kink) * (y1 - kink) < 0.0:
+                fraction = (y0 - kink) / (y0 - y1)
+                if KINK_MIN_FRACTION < fraction < theta:
+                    theta = fraction
+    return theta
 
 
 @jitable
