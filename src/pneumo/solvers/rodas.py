@@ -280,6 +280,9 @@ def integrate_into(y: Arr, mode: Arr, t0: float, t_end: float, h0: float, fresh:
     """
     n_cyl = P.piston_i.shape[0]
     stats = s.stats
+    # the step controller starts afresh in every call, so that a loop stepping in short
+    # calls with one work bundle takes the steps of a loop with a new bundle per call
+    s.ctl[CTL_SEEN] = 0.0
     t = t0
     seg = segment_of(t, u.seg_t, 0)
     evaluate(seg, t, y, mode, P, u, s.f0, w)
