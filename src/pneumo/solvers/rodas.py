@@ -185,15 +185,9 @@ def _copy(dst: np.ndarray, src: np.ndarray) -> None:
 
 #: the integrator's work arrays, one bundle: derivatives at the step's start and end,
 #: scratch, the state after a step and at an event, the Jacobian and its factored
-#: iteration matrix, the stages, the event functions, the counters and the step
-#: controller's memory (see :func:`_next_step`)
+#: iteration matrix, the stages, the event functions and the counters
 StepWork = namedtuple("StepWork", ["f0", "f1", "ftmp", "fx", "ytmp", "ynew", "ystar", "J",
-                                   "E", "piv", "K", "g_old", "g_new", "g_try", "stats",
-                                   "ctl"])
-
-# entries of the step controller's memory: the last accepted step [s], its error [-], and
-# whether there is one
-CTL_H, CTL_ERR, CTL_SEEN = 0, 1, 2
+                                   "E", "piv", "K", "g_old", "g_new", "g_try", "stats"])
 
 
 @allocating
@@ -202,8 +196,7 @@ def new_step_work(n: int, n_bodies: int) -> StepWork:
     return StepWork(np.empty(n), np.empty(n), np.empty(n), np.zeros(n), np.empty(n),
                     np.empty(n), np.empty(n), np.zeros((n, n)), np.empty((n, n)),
                     np.empty(n, dtype=np.int64), np.empty((6, n)), np.empty(2 * n_bodies),
-                    np.empty(2 * n_bodies), np.empty(2 * n_bodies), np.zeros(4, dtype=np.int64),
-                    np.zeros(3))
+                    np.empty(2 * n_bodies), np.empty(2 * n_bodies), np.zeros(4, dtype=np.int64))
 
 
 @allocating
@@ -280,9 +273,6 @@ def integrate_into(y: Arr, mode: Arr, t0: float, t_end: float, h0: float, fresh:
     """
     n_cyl = P.piston_i.shape[0]
     stats = s.stats
-    # the step controller starts afresh in every call, so that a loop stepping in short
-    # calls with one work bundle takes the steps of a loop with a new bundle per call
-    s.ctl[CTL_SEEN] = 0.0
     t = t0
     seg = segment_of(t, u.seg_t, 0)
     evaluate(seg, t, y, mode, P, u, s.f0, w)
@@ -379,7 +369,7 @@ def _run_span(y: Arr, mode: Arr, t_end: float, land: int, rtol: float, atol: Arr
             # call, which takes it again from here (the same step: it is deterministic)
             h = h_wanted
             break
-        h_next = _next_step(h, err, stats[ST_REJECTED] != rejected_before, s.ctl)
+        h_next = _next_step(h, err, stats[ST_REJECTED] != rejected_before)
         if hit_end and stats[ST_REJECTED] == rejected_before:
             # a step cut short to land on a segment boundary says nothing against the
             # step the controller wanted: do not let the cut shrink the next one
@@ -497,24 +487,15 @@ def _jacobian(seg: int, t: float, y: Arr, mode: Arr, rtol: float, atol: Arr, n_d
 
 
 @jitable
-def _next_step(h: float, err: float, after_rejection: bool, ctl: Arr) -> float:
-    """The step to try after an accepted step ``h`` of error ``err``: Gustafsson's predictive
-    controller as in Hairer and Wanner's ``rodas.f`` (Solving ODEs II, sec. IV.8, eq. 8.21).
-
-    The classical choice ``h (0.9/err)^(1/4)`` alone keeps overshooting where the error
-    grows along the solution and the next step is rejected; the predictive factor
-    ``(h_acc/h) (err^2/err_acc)^(1/4) / 0.9`` from the previous accepted step (``ctl``
-    holds it) catches that trend.  The step grows at most 6-fold, shrinks at most
-    5-fold, and does not grow right after a rejection.
+def _next_step(h: float, err: float, after_rejection: bool) -> float:
+    """The step to try after an accepted step ``h`` of error ``err``: ``h (0.9/err)^(1/4)``,
+    at most 6-fold larger and 5-fold smaller, and no larger than ``h`` right after a
+    rejection (as Hairer and Wanner's ``rodas.f``; growing again at once is what gets a
+    step rejected twice).  It keeps no memory between steps (Gustafsson's predictive
+    controller would), so that a run stepped in short calls takes the steps of one long
+    run.
     """
-    fac = max(1.0 / 6.0, min(5.0, err**0.25 / 0.9))
-    if ctl[CTL_SEEN] > 0.0:
-        predicted = ctl[CTL_H] / h * (err * err / ctl[CTL_ERR]) ** 0.25 / 0.9
-        fac = max(fac, max(1.0 / 6.0, min(5.0, predicted)))
-    ctl[CTL_H] = h
-    ctl[CTL_ERR] = max(1e-2, err)
-    ctl[CTL_SEEN] = 1.0
-    h_new = h / fac
+    h_new = h * min(6.0, max(0.2, 0.9 * max(err, 1e-10) ** -0.25))
     if after_rejection:
         h_new = min(h_new, h)
     return h_new
