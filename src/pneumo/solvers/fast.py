@@ -49,8 +49,10 @@ _KERNEL_SOURCES = (
     "physics/lines.py",
     "physics/mechanics.py",
     "physics/pipe_regimes.py",
+    "physics/pipe_partials.py",
     "physics/pipeflow.py",
     "physics/spool.py",
+    "solvers/jacobian.py",
     "solvers/kernel.py",
     "solvers/rodas.py",
 )
