@@ -127,15 +127,15 @@ def _complex(z: np.ndarray) -> str:
                      for p in z) or "none"
 
 
-def _operating_plant(args: argparse.Namespace, key: str, value: float) -> tuple[Any, Any]:
+def _operating_plant(args: argparse.Namespace, key: str, value: float, sim: Any
+                     ) -> tuple[Any, Any]:
     """The plant and the operating point of ``--at``: a time reached by the scenario's
-    schedule or its closed loop, or a held position."""
+    schedule or its closed loop, or a held position (``sim``: the scenario loaded)."""
     from pneumo.plant.linear import result_point
     from pneumo.simulation import load
 
     if key == "x":
         return held_plant(args.scenario, args.overrides, value), None
-    sim = load(args.scenario, args.overrides)
     if sim.control is None or value == 0.0:
         plant = sim.plant()
         plant.advance_to(value)
@@ -160,8 +160,9 @@ def _linearize(args: argparse.Namespace) -> int:
     check_output("--plot", args.plot, ("png", "pdf", "svg"), stdout=False)
     check_output("--json", args.json_path, ("json",))
     check_outputs([("--json", args.json_path)])
-    name = load(args.scenario, args.overrides).name
-    plant, point = _operating_plant(args, key, value)
+    sim = load(args.scenario, args.overrides)
+    name = sim.name
+    plant, point = _operating_plant(args, key, value, sim)
     model = linearize(plant, point)
     for option, signal, pool in (("--input", args.input_name, model.inputs),
                                  ("--output", args.output_name, model.outputs)):

@@ -145,8 +145,8 @@ def _overrides(params: Sequence[Parameter], u: np.ndarray,
     return out
 
 
-def _link_static_friction(doc: Mapping[str, Any], scenario: Any,
-                          params: Sequence[Parameter]) -> dict[str, tuple[str, float]]:
+def _link_static_friction(scenario: Any, params: Sequence[Parameter]
+                          ) -> dict[str, tuple[str, float]]:
     """Coulomb keys fitted without their static key: static follows (see the module)."""
     keys = {p.key for p in params}
     linked = {}
@@ -204,7 +204,7 @@ def prepare(base: str, specs: Sequence[ExperimentSpec], vary: Sequence[str],
     for v in variables:
         lo_si = float(v.value_at(float(v.lo or 0.0))[1])
         hi_si = float(v.value_at(float(v.hi or 0.0))[1])
-        start = _base_value(base_sim.scenario, study.document, v.key)
+        start = _base_value(base_sim.scenario, v.key)
         if start is None:
             raise InputError("--vary", v.text, f"a key with a number in the base file "
                              f"({v.key} has none: give it there first)")
@@ -214,7 +214,7 @@ def prepare(base: str, specs: Sequence[ExperimentSpec], vary: Sequence[str],
         params.append(Parameter(v, lo_si, hi_si, start))
     keys = {p.key for p in params}
     units, p_amb, scenario = _signal_units(base, list(common_sets))
-    linked = _link_static_friction(study.document, scenario, params)
+    linked = _link_static_friction(scenario, params)
     experiments = []
     for spec in specs:
         for s in spec.sets:
@@ -260,7 +260,7 @@ def _noise_value(text: str, unit: str, p_amb: float, name: str) -> float:
     return value
 
 
-def _base_value(scenario: Any, doc: Mapping[str, Any], key: str) -> float | None:
+def _base_value(scenario: Any, key: str) -> float | None:
     """The base scenario's validated value of ``key`` [SI], or None."""
     parts = key.split(".")
     if parts[0] != "components" or len(parts) < 3:
@@ -344,9 +344,7 @@ def fit(base: str, specs: Sequence[ExperimentSpec], vary: Sequence[str], *,
                 out.append((model - y) / exp.sigma[name])
         return np.concatenate(out)
 
-    r0 = residuals(u0)
-    if counters["failed"] and np.all(r0 == PENALTY):
-        pass  # the start may fail; the search may still find points that run
+    residuals(u0)  # the start, counted as an evaluation (least_squares runs it again)
     lower = np.zeros(n_p + n_d)
     upper = np.ones(n_p + n_d)
     solution = least_squares(residuals, u0, bounds=(lower, upper), method="trf",

@@ -105,7 +105,7 @@ class Log:
             self.signals[name] = (t[keep], y[keep])
 
 
-def _separator(header: str, path: Path) -> str:
+def _separator(header: str) -> str:
     if ";" in header and "," not in header:
         return ";"
     if "\t" in header and "," not in header:
@@ -128,7 +128,7 @@ def read_log(path: str | Path, maps: Sequence[ColumnMap]) -> Log:
     lines = text.splitlines()
     if not lines or not lines[0].strip():
         raise InputError(option, str(path), "a CSV file with a header row")
-    sep = _separator(lines[0], path)
+    sep = _separator(lines[0])
     rows = list(csv.reader(lines, delimiter=sep))
     header = [h.strip() for h in rows[0]]
     times = [m for m in maps if m.signal == "t"]
